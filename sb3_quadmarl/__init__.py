@@ -1,0 +1,18 @@
+"""sb3_quadmarl: Stable-Baselines3 extension for multi-agent RL low-level quadrotor control.
+
+Importing the package registers ``QuadrotorSARL-v0`` and ``QuadrotorMARL-v0`` with gymnasium.
+"""
+
+import gymnasium as gym
+
+from sb3_quadmarl.envs import QuadrotorEnvConfig, QuadrotorMARLEnv, QuadrotorSARLEnv, QuadrotorVecEnv
+
+__version__ = "0.1.0"
+
+EPISODE_STEPS = 2000  # 10 s at 200 Hz
+
+for _env_id, _entry in (("QuadrotorSARL-v0", "QuadrotorSARLEnv"), ("QuadrotorMARL-v0", "QuadrotorMARLEnv")):
+    if _env_id not in gym.registry:
+        gym.register(id=_env_id, entry_point=f"sb3_quadmarl.envs:{_entry}", max_episode_steps=EPISODE_STEPS)
+
+__all__ = ["QuadrotorEnvConfig", "QuadrotorMARLEnv", "QuadrotorSARLEnv", "QuadrotorVecEnv", "__version__"]

@@ -1,0 +1,140 @@
+"""Every number that defines the envs, in one place, with its meaning and unit."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from sb3_quadmarl.dynamics.params import QuadrotorParams
+
+
+@dataclass(frozen=True)
+class InitialStateDistribution:
+    """Training starts, each quantity uniform and independent per axis around the goal.
+
+    :param hover_probability: chance that a start is at the goal position and level.
+    :param position: half-width of the position cube around x_d [m].
+    :param velocity: half-width of the initial velocity per axis [m/s].
+    :param tilt_deg: half-width of the initial roll and pitch [deg].
+    :param body_rate: half-width of the initial body rate per axis [rad/s].
+    :param yaw_error_deg: half-width of the initial heading error against b1d [deg]; 180 is a
+        uniform heading, so large commanded yaw errors are trained (the released code never
+        trains them).
+    """
+
+    hover_probability: float = 0.1
+    position: float = 0.5
+    velocity: float = 1.0
+    tilt_deg: float = 50.0
+    body_rate: float = math.pi / 2
+    yaw_error_deg: float = 180.0
+
+
+@dataclass(frozen=True)
+class QuadrotorEnvConfig:
+    """Configuration shared by ``QuadrotorSARL-v0`` and ``QuadrotorMARL-v0``.
+
+    Every field can be passed as a ``gym.make`` keyword.
+
+    Flight bounds double as observation scales, so each observed error lies in [-1, 1] until
+    the vehicle leaves the bounds (a crash):
+
+    :param x_lim: position-error bound and scale [m].
+    :param v_lim: velocity-error bound and scale [m/s].
+    :param W_lim: body-rate bound and scale [rad/s]; 2 pi leaves room for a fast 150 deg yaw.
+    :param I_lim: scale of the integral observations, which are clipped to [-1, 1] [m s, rad s].
+    :param alpha: leak of the integral errors, e_I_dot = -alpha e_I + e (paper eq. SS).
+    :param k_x: weight of ||e_x||^2. The other ``k_*`` weight ||e_Ix||^2, ||e_v||^2, |e_b1|,
+        |e_Ib1|, |e_b3|, ||e_W||^2 (SARL), e_W3^2 (yaw agent) and ||e_w12||^2 (translation
+        agent), all on the normalized errors (angles divided by pi).
+    :param crash_penalty: reward of the step that leaves the flight bounds (the episode ends).
+    :param tau_max: MARL action scale of each component of tau [N m].
+    :param M3_max: MARL action scale of M3 [N m]; ``None`` takes the nominal vehicle's yaw
+        moment capacity at hover, 4 c_tf (m g / 4 - T_min).
+    :param heading_error_obs: append (e_b1, e_Ib1) to the SARL observation and to o2, as the
+        released code does. On by default: the yaw integral cannot be recovered from the
+        paper's observation, and steady heading errors are what it removes.
+    :param domain_randomization: draw m, d, J, c_tf, c_tw within ``±randomization_spread`` at
+        every reset (training); switch off for evaluation.
+    :param randomization_spread: relative half-width of domain randomization.
+    :param nominal: parameters the controller side assumes: action scaling, mixer and the
+        decoupled-moment conversion use them; the randomized vehicle is only in the physics.
+    :param init: distribution of training starts.
+    :param physics: physics backend name (``"ode"``).
+    :param physics_kwargs: keyword arguments of that backend.
+    :param dt: control period [s] (200 Hz).
+    """
+
+    x_lim: float = 1.0
+    v_lim: float = 2.0
+    W_lim: float = 2.0 * math.pi
+    I_lim: float = 10.0
+    alpha: float = 0.01
+    k_x: float = 7.0
+    k_Ix: float = 0.04
+    k_v: float = 0.25
+    k_b1: float = 2.0
+    k_Ib1: float = 0.06
+    k_b3: float = 3.5
+    k_W: float = 0.25
+    k_W3: float = 0.25
+    k_w12: float = 0.25
+    crash_penalty: float = 1.0
+    tau_max: float = 1.0
+    M3_max: float | None = None
+    heading_error_obs: bool = True
+    domain_randomization: bool = True
+    randomization_spread: float = 0.05
+    nominal: QuadrotorParams = field(default_factory=QuadrotorParams)
+    init: InitialStateDistribution = field(default_factory=InitialStateDistribution)
+    physics: str = "ode"
+    physics_kwargs: dict = field(default_factory=dict)
+    dt: float = 0.005
+
+    def __post_init__(self) -> None:
+        if isinstance(self.init, dict):
+            object.__setattr__(self, "init", _build(InitialStateDistribution, self.init, "init"))
+        if isinstance(self.nominal, dict):
+            object.__setattr__(self, "nominal", QuadrotorParams(**self.nominal))
+        for name in ("x_lim", "v_lim", "W_lim", "I_lim", "dt", "tau_max"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"env option {name} must be positive, got {getattr(self, name)!r}")
+        if self.M3_max is not None and not self.M3_max > 0:
+            raise ValueError(f"env option M3_max must be positive or None, got {self.M3_max!r}")
+        if self.alpha < 0:
+            raise ValueError(f"env option alpha must be >= 0, got {self.alpha}")
+
+    @property
+    def yaw_moment_scale(self) -> float:
+        """M3 per unit of the yaw action [N m]."""
+        if self.M3_max is not None:
+            return self.M3_max
+        p = self.nominal
+        return 4.0 * p.c_tf * (p.hover_thrust - p.T_min)
+
+    @classmethod
+    def from_kwargs(cls, **kwargs) -> "QuadrotorEnvConfig":
+        """Build from ``gym.make`` keywords, naming any unknown one."""
+        return _build(cls, kwargs, "env")
+
+
+def _build(cls, kwargs: dict, what: str):
+    valid = {f.name for f in fields(cls)}
+    unknown = sorted(set(kwargs) - valid)
+    if unknown:
+        raise ValueError(f"unknown {what} option(s) {unknown}; valid options: {sorted(valid)}")
+    return cls(**kwargs)
+
+
+def as_vector(value, name: str, default) -> np.ndarray:
+    """A finite float 3-vector from user input, or ``default`` when ``value`` is None."""
+    if value is None:
+        return np.array(default, dtype=float)
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr

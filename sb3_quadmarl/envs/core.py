@@ -1,0 +1,128 @@
+"""The env core shared by the gymnasium envs and the batched VecEnv: N vehicles, their goals,
+integrals and errors, stepped together through a physics backend."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sb3_quadmarl.dynamics.params import QuadrotorParams
+from sb3_quadmarl.envs.config import QuadrotorEnvConfig
+from sb3_quadmarl.envs.errors import ErrorState, compute_errors, leaky_integral_step
+from sb3_quadmarl.envs.initial_states import OPTION_KEYS, Goal, parse_goal, parse_state, sample_state
+from sb3_quadmarl.envs.observations import build_observation, normalized_fields
+from sb3_quadmarl.envs.rewards import out_of_bounds
+from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask
+from sb3_quadmarl.physics.base import QuadrotorState, make_backend
+
+
+def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
+    """Actions as float64 clipped to [-1, 1]; wrong shapes and NaN/inf raise ``ValueError``."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got {a.shape}")
+    if not np.isfinite(a).all():
+        raise ValueError(f"action must be finite, got {np.asarray(action)!r}")
+    return np.clip(a, -1.0, 1.0)
+
+
+class QuadrotorCore:
+    """``n_envs`` quadrotors of one task, with physics from the backend named in ``cfg``."""
+
+    def __init__(self, task: str, n_envs: int, cfg: QuadrotorEnvConfig) -> None:
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}; available: {sorted(TASKS)}")
+        self.cfg = cfg
+        self.task: QuadrotorTask = TASKS[task](cfg)
+        self.n_envs = n = n_envs
+        self.backend = make_backend(cfg.physics, n, cfg.dt, **cfg.physics_kwargs)
+        self.params = [cfg.nominal] * n
+        self.goals = [parse_goal(None)] * n
+        self.x_d, self.v_d, self.W_d = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        self.R_goal = np.tile(np.eye(3), (n, 1, 1))
+        self.T_min = np.full((n, 1), cfg.nominal.T_min)
+        self.T_max = np.full((n, 1), cfg.nominal.T_max)
+        self.err = ErrorState(n)
+        self._e_x_prev, self._e_b1_prev = np.zeros((n, 3)), np.zeros(n)
+        self.thrusts = np.zeros((n, 4))
+        self.obs = np.zeros((n, self.task.obs_dim))
+        self.fields: dict[str, np.ndarray] = {}
+
+    # ---- resets and goals --------------------------------------------------------------------
+
+    def reset_env(self, k: int, rng: np.random.Generator, options: dict | None = None) -> None:
+        """Start env ``k`` from ``options`` (keys ``state``, ``goal``, ``params``) or a random start.
+
+        Call :meth:`refresh` once after resetting envs.
+        """
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(OPTION_KEYS))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; valid: {list(OPTION_KEYS)}")
+        goal = parse_goal(options.get("goal"))
+        params = options.get("params")
+        if params is None:
+            c = self.cfg
+            params = c.nominal.randomized(rng, c.randomization_spread) if c.domain_randomization else c.nominal
+        elif not isinstance(params, QuadrotorParams):
+            raise ValueError(f"reset option params must be a QuadrotorParams, got {type(params).__name__}")
+        if options.get("state") is not None:
+            state = parse_state(options["state"], goal)
+        else:
+            state = sample_state(self.cfg.init, goal, rng)
+        self.params[k] = params
+        self.T_min[k], self.T_max[k] = params.T_min, params.T_max
+        self.backend.reset(k, state, params)
+        self._set_goal_arrays(k, goal)
+        self.err.I_x[k], self.err.I_b1[k] = 0.0, 0.0
+
+    def set_goal(self, k: int, **goal) -> None:
+        """Shift env ``k``'s goal mid-episode (any of x, v, b1, W); integrals carry over."""
+        new = parse_goal(goal, current=self.goals[k])
+        turn = new.frame.T @ self.R_goal[k]  # integrals are kept in the goal frame
+        self.err.I_x[k] = turn @ self.err.I_x[k]
+        self._set_goal_arrays(k, new)
+        self.refresh()
+
+    def _set_goal_arrays(self, k: int, goal: Goal) -> None:
+        self.goals[k] = goal
+        self.x_d[k], self.v_d[k], self.W_d[k], self.R_goal[k] = goal.x, goal.v, goal.W, goal.frame
+
+    # ---- stepping ----------------------------------------------------------------------------
+
+    def refresh(self) -> np.ndarray:
+        """Recompute errors and observations from the current state without integrating."""
+        self._compute_errors()
+        self._e_x_prev[:], self._e_b1_prev[:] = self.err.e_x, self.err.e_b1
+        return self._observe()
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Apply checked actions (N, action_dim); return (obs, reward, agent_rewards, crashed)."""
+        err, cfg = self.err, self.cfg
+        commanded = self.task.commanded_thrusts(actions, err, self.backend.state.W)
+        np.clip(commanded, self.T_min, self.T_max, out=self.thrusts)  # the motors' true limits
+        self.backend.step(self.thrusts)
+        self._compute_errors()
+        leaky_integral_step(err.I_x, self._e_x_prev, err.e_x, cfg.alpha, cfg.dt)
+        leaky_integral_step(err.I_b1, self._e_b1_prev, err.e_b1, cfg.alpha, cfg.dt)
+        self._e_x_prev[:], self._e_b1_prev[:] = err.e_x, err.e_b1
+        obs = self._observe()
+        reward, agent_rewards = self.task.rewards(self.fields)
+        crashed = out_of_bounds(self.fields)
+        if crashed.any():
+            reward[crashed] = -cfg.crash_penalty
+            agent_rewards[crashed] = -cfg.crash_penalty
+        return obs, reward, agent_rewards, crashed
+
+    def _compute_errors(self) -> None:
+        s, e = self.backend.state, self.err
+        compute_errors(s.x, s.v, s.R, s.W, self.x_d, self.v_d, self.W_d, self.R_goal, e.e_x, e.e_v, e.e_W, e.R_rel, e.e_w12, e.e_b1, e.e_b3)
+
+    def _observe(self) -> np.ndarray:
+        self.fields = normalized_fields(self.err, self.cfg)
+        return build_observation(self.task.layouts, self.fields, self.obs)
+
+    def state(self, k: int) -> QuadrotorState:
+        """Physical state of env ``k`` (copies; paper frame, SI units)."""
+        return self.backend.state[k]

@@ -1,0 +1,176 @@
+"""What distinguishes the SARL env from the joint-action MARL env: action mapping,
+observation layout and reward. Everything else lives in the shared core."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sb3_quadmarl.dynamics.mixer import allocate_thrusts
+from sb3_quadmarl.envs.config import QuadrotorEnvConfig
+from sb3_quadmarl.envs.errors import ErrorState
+from sb3_quadmarl.envs.observations import ObservationLayout, sarl_layout, translation_layout, yaw_layout
+from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward, yaw_reward
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One agent of the joint-action env: which part of the observation it sees and which part
+    of the action it owns.
+
+    :param name: agent name (``"translation"``, ``"yaw"``; ``"sarl"`` for the single agent).
+    :param obs_slice: its observation o_i inside the joint observation.
+    :param action_slice: its action a_i inside the joint action.
+    :param nominal_action: the paper's nominal action a_bar for L_M, in the [-1, 1] action scale.
+    """
+
+    name: str
+    obs_slice: slice
+    action_slice: slice
+    nominal_action: np.ndarray
+
+    @property
+    def obs_dim(self) -> int:
+        return self.obs_slice.stop - self.obs_slice.start
+
+    @property
+    def action_dim(self) -> int:
+        return self.action_slice.stop - self.action_slice.start
+
+
+def _thrust_to_action(T: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    return 2.0 * (np.asarray(T, dtype=float) - lo) / (hi - lo) - 1.0
+
+
+def _action_to_thrust(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    return lo + 0.5 * (np.asarray(a, dtype=float) + 1.0) * (hi - lo)
+
+
+class QuadrotorTask:
+    """Base of the two tasks. Subclasses set ``layouts``, ``action_dim`` and ``agents``."""
+
+    name: str
+    layouts: tuple[ObservationLayout, ...]
+    action_dim: int
+    agents: tuple[AgentSpec, ...]
+
+    def __init__(self, cfg: QuadrotorEnvConfig) -> None:
+        self.cfg = cfg
+        p = cfg.nominal
+        self._T_lo, self._T_hi = p.T_min, p.T_max
+
+    @property
+    def obs_dim(self) -> int:
+        return sum(layout.size for layout in self.layouts)
+
+    @property
+    def nominal_action(self) -> np.ndarray:
+        """The joint nominal action (concatenation of the agents' a_bar)."""
+        return np.concatenate([agent.nominal_action for agent in self.agents])
+
+    def commanded_thrusts(self, actions: np.ndarray, err: ErrorState, W: np.ndarray) -> np.ndarray:
+        """Motor thrust commands (N, 4) [N] for actions (N, action_dim) in [-1, 1]."""
+        raise NotImplementedError
+
+    def rewards(self, fields: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """(scalar reward (N,), per-agent rewards (N, n_agents))."""
+        raise NotImplementedError
+
+    def action_to_physical(self, action: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def physical_to_action(self, physical: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _allocate(self, wrench: np.ndarray) -> np.ndarray:
+        p = self.cfg.nominal
+        return allocate_thrusts(wrench, p.d, p.c_tf, p.T_min, p.T_max)
+
+
+class SARLTask(QuadrotorTask):
+    """One agent, action = 4 motor thrusts, a_i in [-1, 1] -> T_i in [T_min, T_max] (affine)."""
+
+    name = "sarl"
+    action_dim = 4
+
+    def __init__(self, cfg: QuadrotorEnvConfig) -> None:
+        super().__init__(cfg)
+        self.layouts = (sarl_layout(cfg),)
+        hover = _thrust_to_action(np.full(4, cfg.nominal.hover_thrust), self._T_lo, self._T_hi)
+        self.agents = (AgentSpec("sarl", slice(0, self.layouts[0].size), slice(0, 4), hover),)
+
+    def commanded_thrusts(self, actions, err, W):
+        return _action_to_thrust(actions, self._T_lo, self._T_hi)
+
+    def rewards(self, fields):
+        r = sarl_reward(fields, self.cfg)
+        return r, r[:, None]
+
+    def action_to_physical(self, action):
+        """Motor thrusts T1..T4 [N]."""
+        return _action_to_thrust(action, self._T_lo, self._T_hi)
+
+    def physical_to_action(self, physical):
+        return _thrust_to_action(physical, self._T_lo, self._T_hi)
+
+
+class MARLTask(QuadrotorTask):
+    """Joint action (a1 = (f, tau), a2 = M3): agent 1 translation, agent 2 yaw (decoupled yaw).
+
+    a_f in [-1, 1] -> f in [4 T_min, 4 T_max] (affine), tau = tau_max a_tau in the goal frame,
+    M3 = M3_max a_M3. The joint action goes through :meth:`decoupled_moments` and the mixer
+    with the per-motor limits enforced, translation first.
+    """
+
+    name = "marl"
+    action_dim = 5
+
+    def __init__(self, cfg: QuadrotorEnvConfig) -> None:
+        super().__init__(cfg)
+        self.layouts = (translation_layout(cfg), yaw_layout(cfg))
+        n1 = self.layouts[0].size
+        a_f = _thrust_to_action(cfg.nominal.hover_thrust, self._T_lo, self._T_hi)
+        self.agents = (
+            AgentSpec("translation", slice(0, n1), slice(0, 4), np.array([a_f, 0.0, 0.0, 0.0])),
+            AgentSpec("yaw", slice(n1, n1 + self.layouts[1].size), slice(4, 5), np.zeros(1)),
+        )
+        self._scale = np.array([1.0, cfg.tau_max, cfg.tau_max, cfg.tau_max, cfg.yaw_moment_scale])
+
+    def decoupled_moments(self, f, tau, M3, R_rel, W):
+        """(f, tau, M3) -> (f, M1, M2, M3), M1 = b1.tau + J3 W2 W3, M2 = b2.tau - J3 W3 W1 (paper sec. MARL).
+
+        tau and the columns of ``R_rel`` are in the goal frame (b1.tau is frame-invariant); J3 is
+        the nominal one (the controller does not know the randomized vehicle).
+        """
+        J3 = self.cfg.nominal.J[2, 2]
+        wrench = np.empty((f.shape[0], 4))
+        wrench[:, 0] = f
+        wrench[:, 1] = np.einsum("ij,ij->i", R_rel[:, :, 0], tau) + J3 * W[:, 1] * W[:, 2]
+        wrench[:, 2] = np.einsum("ij,ij->i", R_rel[:, :, 1], tau) - J3 * W[:, 2] * W[:, 0]
+        wrench[:, 3] = M3
+        return wrench
+
+    def commanded_thrusts(self, actions, err, W):
+        phys = self.action_to_physical(actions)
+        return self._allocate(self.decoupled_moments(phys[:, 0], phys[:, 1:4], phys[:, 4], err.R_rel, W))
+
+    def rewards(self, fields):
+        r = np.stack([translation_reward(fields, self.cfg), yaw_reward(fields, self.cfg)], axis=1)
+        return r.mean(axis=1), r
+
+    def action_to_physical(self, action):
+        """(f [N], tau [N m] (goal frame), M3 [N m])."""
+        action = np.asarray(action, dtype=float)
+        out = action * self._scale
+        out[..., 0] = 4.0 * _action_to_thrust(action[..., 0], self._T_lo, self._T_hi)
+        return out
+
+    def physical_to_action(self, physical):
+        physical = np.asarray(physical, dtype=float)
+        out = physical / self._scale
+        out[..., 0] = _thrust_to_action(physical[..., 0] / 4.0, self._T_lo, self._T_hi)
+        return out
+
+
+TASKS: dict[str, type[QuadrotorTask]] = {"sarl": SARLTask, "marl": MARLTask}

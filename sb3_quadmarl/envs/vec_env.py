@@ -1,0 +1,112 @@
+"""A native SB3 VecEnv that steps N quadrotors in one call of the physics kernel."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils import seeding
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from sb3_quadmarl.envs.config import QuadrotorEnvConfig
+from sb3_quadmarl.envs.core import QuadrotorCore, check_action
+from sb3_quadmarl.envs.gym_env import step_info
+
+DEFAULT_EPISODE_STEPS = 2000  # 10 s at 200 Hz
+
+
+class QuadrotorVecEnv(VecEnv):
+    """``n_envs`` copies of ``QuadrotorSARL-v0`` / ``QuadrotorMARL-v0`` as one batched VecEnv.
+
+    Same observations, rewards and infos as ``DummyVecEnv`` over the gymnasium env, seeded the
+    same way (env ``k`` uses ``seed + k``), with auto-reset, ``terminal_observation`` and
+    ``TimeLimit.truncated``.
+
+    :param task: ``"sarl"`` or ``"marl"``.
+    :param n_envs: number of vehicles.
+    :param max_episode_steps: time limit (truncation) in steps.
+    :param kwargs: fields of :class:`~sb3_quadmarl.envs.config.QuadrotorEnvConfig`.
+    """
+
+    def __init__(self, task: str, n_envs: int, max_episode_steps: int = DEFAULT_EPISODE_STEPS, **kwargs: Any) -> None:
+        self.config = QuadrotorEnvConfig.from_kwargs(**kwargs)
+        self._core = QuadrotorCore(task, n_envs, self.config)
+        t = self._core.task
+        super().__init__(
+            n_envs,
+            gym.spaces.Box(-1.0, 1.0, (t.obs_dim,), np.float32),
+            gym.spaces.Box(-1.0, 1.0, (t.action_dim,), np.float32),
+        )
+        self.max_episode_steps = max_episode_steps
+        self._rngs = [seeding.np_random(None)[0] for _ in range(n_envs)]
+        self._steps = np.zeros(n_envs, dtype=np.int64)
+        self._actions = np.zeros((n_envs, t.action_dim))
+
+    @property
+    def core(self) -> QuadrotorCore:
+        return self._core
+
+    @property
+    def agents(self):
+        return self._core.task.agents
+
+    def _reset_env(self, k: int) -> None:
+        if self._seeds[k] is not None:
+            self._rngs[k] = seeding.np_random(self._seeds[k])[0]
+        self._core.reset_env(k, self._rngs[k], self._options[k] or None)
+        self._steps[k] = 0
+
+    def reset(self) -> np.ndarray:
+        for k in range(self.num_envs):
+            self._reset_env(k)
+        self._reset_seeds()
+        self._reset_options()
+        obs = self._core.refresh()
+        self.reset_infos = [step_info(self._core, k, None, False) for k in range(self.num_envs)]
+        return obs.astype(np.float32)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = check_action(actions, (self.num_envs,) + self.action_space.shape)
+
+    def step_wait(self):
+        obs, reward, agent_rewards, crashed = self._core.step(self._actions)
+        self._steps += 1
+        truncated = self._steps >= self.max_episode_steps
+        dones = crashed | truncated
+        infos = [step_info(self._core, k, agent_rewards, crashed[k]) for k in range(self.num_envs)]
+        obs = obs.astype(np.float32)
+        if dones.any():
+            for k in np.flatnonzero(dones):
+                infos[k]["TimeLimit.truncated"] = bool(truncated[k] and not crashed[k])
+                infos[k]["terminal_observation"] = obs[k].copy()
+                self._reset_env(k)
+            self._reset_options()
+            obs = self._core.refresh().astype(np.float32)
+        return obs, reward.astype(np.float32), dones, infos
+
+    def set_goal(self, k: int, **goal: Any) -> None:
+        """Shift env ``k``'s goal mid-episode."""
+        self._core.set_goal(k, **goal)
+
+    def close(self) -> None:
+        self._core.backend.close()
+
+    def _indices(self, indices: VecEnvIndices) -> Sequence[int]:
+        return list(self._get_indices(indices))
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        value = getattr(self, attr_name)
+        return [value for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(f"QuadrotorVecEnv shares one core between envs; cannot set {attr_name!r} per env")
+
+    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
+        if method_name == "set_goal":
+            return [self.set_goal(k, *method_args, **method_kwargs) for k in self._indices(indices)]
+        method = getattr(self, method_name)
+        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
