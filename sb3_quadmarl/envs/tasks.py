@@ -47,6 +47,20 @@ def _action_to_thrust(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return lo + 0.5 * (np.asarray(a, dtype=float) + 1.0) * (hi - lo)
 
 
+def decoupled_moments(f, tau, M3, R, W, J3):
+    """(f, tau, M3) -> (f, M1, M2, M3), M1 = b1.tau + J3 W2 W3, M2 = b2.tau - J3 W3 W1 (paper sec. MARL).
+
+    Batched: f, M3 (N,); tau (N, 3) and the columns b1, b2 of R (N, 3, 3) in one common frame
+    (b_i . tau does not depend on which); W (N, 3) body rates.
+    """
+    wrench = np.empty((f.shape[0], 4))
+    wrench[:, 0] = f
+    wrench[:, 1] = np.einsum("ij,ij->i", R[:, :, 0], tau) + J3 * W[:, 1] * W[:, 2]
+    wrench[:, 2] = np.einsum("ij,ij->i", R[:, :, 1], tau) - J3 * W[:, 2] * W[:, 0]
+    wrench[:, 3] = M3
+    return wrench
+
+
 class QuadrotorTask:
     """Base of the two tasks. Subclasses set ``layouts``, ``action_dim`` and ``agents``."""
 
@@ -137,23 +151,10 @@ class MARLTask(QuadrotorTask):
         )
         self._scale = np.array([1.0, cfg.tau_max, cfg.tau_max, cfg.tau_max, cfg.yaw_moment_scale])
 
-    def decoupled_moments(self, f, tau, M3, R_rel, W):
-        """(f, tau, M3) -> (f, M1, M2, M3), M1 = b1.tau + J3 W2 W3, M2 = b2.tau - J3 W3 W1 (paper sec. MARL).
-
-        tau and the columns of ``R_rel`` are in the goal frame (b1.tau is frame-invariant); J3 is
-        the nominal one (the controller does not know the randomized vehicle).
-        """
-        J3 = self.cfg.nominal.J[2, 2]
-        wrench = np.empty((f.shape[0], 4))
-        wrench[:, 0] = f
-        wrench[:, 1] = np.einsum("ij,ij->i", R_rel[:, :, 0], tau) + J3 * W[:, 1] * W[:, 2]
-        wrench[:, 2] = np.einsum("ij,ij->i", R_rel[:, :, 1], tau) - J3 * W[:, 2] * W[:, 0]
-        wrench[:, 3] = M3
-        return wrench
-
     def commanded_thrusts(self, actions, err, W):
         phys = self.action_to_physical(actions)
-        return self._allocate(self.decoupled_moments(phys[:, 0], phys[:, 1:4], phys[:, 4], err.R_rel, W))
+        J3 = self.cfg.nominal.J[2, 2]  # the controller side does not know the randomized vehicle
+        return self._allocate(decoupled_moments(phys[:, 0], phys[:, 1:4], phys[:, 4], err.R_rel, W, J3))
 
     def rewards(self, fields):
         r = np.stack([translation_reward(fields, self.cfg), yaw_reward(fields, self.cfg)], axis=1)

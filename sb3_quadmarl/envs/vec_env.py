@@ -33,6 +33,7 @@ class QuadrotorVecEnv(VecEnv):
         self.config = QuadrotorEnvConfig.from_kwargs(**kwargs)
         self._core = QuadrotorCore(task, n_envs, self.config)
         t = self._core.task
+        self.render_mode = None
         super().__init__(
             n_envs,
             gym.spaces.Box(-1.0, 1.0, (t.obs_dim,), np.float32),

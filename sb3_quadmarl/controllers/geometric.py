@@ -1,0 +1,160 @@
+"""Geometric controller on SE(3) (Lee, Leok & McClamroch 2010) with the decoupled yaw of
+Gamagedara et al. (2019): thrust direction b3 first, heading b1 at lowest priority.
+
+It reads the same normalized observations a policy gets and returns actions in the env's
+action scale, with an SB3-like :meth:`GeometricController.predict`, so it is evaluated exactly
+like a trained model. All vectors are in the goal frame, where b1d = e1 and x_d = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sb3_quadmarl.dynamics.mixer import allocate_thrusts
+from sb3_quadmarl.envs.config import QuadrotorEnvConfig
+from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask, decoupled_moments
+
+
+@dataclass(frozen=True)
+class GeometricGains:
+    """Gains (SI units) of the three loops.
+
+    Defaults: position loop at 5 rad/s (damping 0.85), thrust direction at 30 rad/s (0.9),
+    heading at 6 rad/s (0.9), for the nominal m = 2.15 kg, J1 = 0.022, J3 = 0.035 kg m^2.
+
+    :param k_x: position gain [N/m]. :param k_v: velocity gain [N s/m].
+    :param k_i: gain on the leaky position integral e_Ix [N/(m s)].
+    :param k_b: thrust-direction gain [N m]. :param k_w: its rate gain [N m s].
+    :param k_y: heading gain [N m/rad]. :param k_wy: yaw-rate gain [N m s/rad].
+    :param k_yi: gain on the heading integral e_Ib1 [N m/(rad s)] (needs ``heading_error_obs``).
+    :param max_tilt_rate: cap on the commanded rate of b3 [rad/s].
+    :param max_yaw_rate: cap on the commanded yaw rate [rad/s].
+
+    The attitude loops are PD laws written as angle -> capped rate command -> rate loop, the
+    same law as long as no cap is active; the caps keep large errors (a 150 deg heading error,
+    a start far from the goal) from spinning the vehicle out of its body-rate bounds.
+    """
+
+    k_x: float = 54.0
+    k_v: float = 18.3
+    k_i: float = 1.0
+    k_b: float = 19.8
+    k_w: float = 1.19
+    k_y: float = 1.26
+    k_wy: float = 0.378
+    k_yi: float = 0.0
+    max_tilt_rate: float = 4.0
+    max_yaw_rate: float = 4.0
+
+
+def _cap(a: np.ndarray, limit: float) -> np.ndarray:
+    """Scale rows of ``a`` down to norm ``limit`` where they exceed it."""
+    norm = np.linalg.norm(a, axis=-1, keepdims=True)
+    return a * np.minimum(1.0, limit / np.maximum(norm, 1e-12))
+
+
+def _unit(a: np.ndarray) -> np.ndarray:
+    return a / np.linalg.norm(a, axis=-1, keepdims=True)
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", a, b)
+
+
+class GeometricController:
+    """Model-based baseline for ``QuadrotorSARL-v0`` and ``QuadrotorMARL-v0``.
+
+    :param env: the env (gymnasium env, its wrappers, or a VecEnv) whose observations it reads;
+        or pass ``config`` and ``task`` instead.
+    :param gains: loop gains; the defaults are tuned for the paper's nominal vehicle.
+    """
+
+    def __init__(
+        self,
+        env: Any = None,
+        gains: GeometricGains | None = None,
+        *,
+        config: QuadrotorEnvConfig | None = None,
+        task: str | None = None,
+    ) -> None:
+        if env is not None:
+            config, task = _env_config_and_task(env)
+        if config is None or task not in TASKS:
+            raise ValueError(f"GeometricController needs an env, or a config and a task in {sorted(TASKS)}")
+        self.config = config
+        self.task: QuadrotorTask = TASKS[task](config)
+        self.gains = gains or GeometricGains()
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """Actions for one observation (obs_dim,) or a batch (N, obs_dim), as SB3's ``predict``."""
+        obs = np.asarray(observation, dtype=np.float64)
+        if obs.shape[-1] != self.task.obs_dim or obs.ndim not in (1, 2):
+            raise ValueError(f"observation must have shape ({self.task.obs_dim},) or (N, {self.task.obs_dim}), got {obs.shape}")
+        batch = obs.reshape(-1, self.task.obs_dim)
+        action = np.clip(self.task.physical_to_action(self._control(batch)), -1.0, 1.0).astype(np.float32)
+        return (action[0] if obs.ndim == 1 else action), None
+
+    # ---- the control law ---------------------------------------------------------------------
+
+    def _decode(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        c = self.config
+        parts, start = {}, 0
+        for layout in self.task.layouts:
+            n = layout.size
+            parts.update(layout.decode(obs[:, start : start + n]))
+            start += n
+        out = {"e_x": parts["e_x"] * c.x_lim, "e_v": parts["e_v"] * c.v_lim, "e_Ix": parts["e_Ix"] * c.I_lim}
+        if "R" in parts:
+            R = parts["R"].reshape(-1, 3, 3).transpose(0, 2, 1)  # columns b1, b2, b3
+            b1, b2, b3 = R[:, :, 0], R[:, :, 1], R[:, :, 2]
+            W = parts["e_W"] * c.W_lim
+        else:
+            b1, b3 = parts["b1"], parts["b3"]
+            b2 = np.cross(b3, b1)
+            w12 = parts["e_w12"] * c.W_lim
+            W = np.stack([_dot(w12, b1), _dot(w12, b2), parts["e_W3"][:, 0] * c.W_lim], axis=1)
+        out.update(b1=b1, b2=b2, b3=b3, W=W)
+        if "e_b1" in parts:
+            out["e_b1"], out["e_Ib1"] = parts["e_b1"][:, 0] * math.pi, parts["e_Ib1"][:, 0] * c.I_lim
+        else:
+            b1c = np.array([1.0, 0.0, 0.0]) - b3[:, :1] * b3  # (I - b3 b3^T) e1
+            out["e_b1"] = np.arctan2(_dot(np.cross(b1c, b1), b3), _dot(b1c, b1))
+            out["e_Ib1"] = np.zeros(len(b1))
+        return out
+
+    def _control(self, obs: np.ndarray) -> np.ndarray:
+        """Physical command: (f, tau, M3) for MARL, motor thrusts for SARL."""
+        k, p, s = self.gains, self.config.nominal, self._decode(obs)
+        e3 = np.array([0.0, 0.0, 1.0])
+        # translation: the force the thrust must supply, A = -f b3c (e3 down, thrust along -b3)
+        A = -k.k_x * s["e_x"] - k.k_v * s["e_v"] - k.k_i * s["e_Ix"] - p.m * p.g * e3
+        b3, b3c = s["b3"], _unit(-A)
+        f = -_dot(A, b3)
+        # thrust direction (decoupled b3 dynamics): e_b = b3c x b3, rate error on omega_12
+        W = s["W"]
+        w12 = W[:, :1] * s["b1"] + W[:, 1:2] * s["b2"]
+        w12_cmd = _cap(-(k.k_b / k.k_w) * np.cross(b3c, b3), k.max_tilt_rate)
+        tau = -k.k_w * (w12 - w12_cmd)
+        tau -= _dot(tau, b3)[:, None] * b3  # tau . b3 = 0
+        # heading (lowest priority): double integrator in e_b1
+        W3_cmd = np.clip(-(k.k_y / k.k_wy) * s["e_b1"], -k.max_yaw_rate, k.max_yaw_rate)
+        M3 = -k.k_wy * (W[:, 2] - W3_cmd) - k.k_yi * s["e_Ib1"]
+        if self.task.name == "marl":
+            return np.concatenate([f[:, None], tau, M3[:, None]], axis=1)
+        wrench = decoupled_moments(f, tau, M3, np.stack([s["b1"], s["b2"], b3], axis=2), W, p.J[2, 2])
+        return allocate_thrusts(wrench, p.d, p.c_tf, p.T_min, p.T_max)
+
+
+def _env_config_and_task(env: Any) -> tuple[QuadrotorEnvConfig, str]:
+    core = env.get_attr("_core")[0] if hasattr(env, "get_attr") else env.unwrapped._core  # VecEnv or gym env
+    return core.cfg, core.task.name

@@ -1,0 +1,145 @@
+"""The evaluation protocol every method goes through (geometric controller, SARL, DTDE, CTDE).
+
+100 starts with x0 uniform in a 0.5 m cube around x_d = 0, at rest and level, with an initial
+heading error psi0 against b1d = e1; 7 s at 200 Hz; no noise, no domain randomization. The
+starts depend only on ``seed``, so every method sees the same ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from sb3_quadmarl.dynamics.so3 import rotation_z
+from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+from sb3_quadmarl.evaluation.metrics import caps_smoothness
+
+
+class Predictor(Protocol):
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True): ...
+
+
+@dataclass(frozen=True)
+class ProtocolConfig:
+    """:param n_starts: starts per psi0. :param yaw0_deg: initial heading errors [deg].
+    :param duration_s: episode length [s]. :param cube: edge of the start cube [m].
+    :param seed: seed of the starts."""
+
+    n_starts: int = 100
+    yaw0_deg: tuple[float, ...] = (30.0, 150.0)
+    duration_s: float = 7.0
+    cube: float = 0.5
+    seed: int = 0
+
+
+@dataclass
+class ProtocolRow:
+    """Result for one psi0: means over all flown steps of all starts.
+
+    ex_cm: mean ||e_x|| [cm]; eb1_deg: mean |e_b1| [deg]; crashes: episodes that left the
+    flight bounds; smoothness: CAPS Sm of the motor thrusts scaled to [-1, 1];
+    thrust_rate_N: mean |T_i(t+1) - T_i(t)| [N].
+    """
+
+    yaw0_deg: float
+    ex_cm: float
+    eb1_deg: float
+    crashes: int
+    n_starts: int
+    smoothness: float
+    thrust_rate_N: float
+    trajectory: dict[str, list] | None = field(default=None, repr=False)
+
+    def to_dict(self, with_trajectory: bool = False) -> dict:
+        d = asdict(self)
+        if not with_trajectory:
+            d.pop("trajectory")
+        return d
+
+
+def protocol_starts(config: ProtocolConfig, yaw0_deg: float) -> list[dict]:
+    """Reset options of the protocol's starts for one psi0 (same positions for every psi0)."""
+    rng = np.random.default_rng(config.seed)
+    x0 = rng.uniform(-config.cube / 2, config.cube / 2, size=(config.n_starts, 3))
+    R0 = rotation_z(np.deg2rad(yaw0_deg))
+    goal = {"x": np.zeros(3), "b1": np.array([1.0, 0.0, 0.0])}
+    return [{"state": {"x": x, "v": np.zeros(3), "R": R0, "W": np.zeros(3)}, "goal": goal} for x in x0]
+
+
+def run_protocol(
+    policy: Predictor,
+    task: str,
+    config: ProtocolConfig = ProtocolConfig(),
+    env_kwargs: dict | None = None,
+    record_start: int | None = None,
+) -> list[ProtocolRow]:
+    """Fly ``policy`` through the protocol in the ``task`` env (``"sarl"`` or ``"marl"``).
+
+    :param env_kwargs: extra env options (e.g. ``physics``); domain randomization is forced off.
+    :param record_start: index of a start whose trajectory (t, e_x, R, thrusts) is kept.
+    """
+    kwargs = dict(env_kwargs or {})
+    kwargs["domain_randomization"] = False
+    dt = kwargs.get("dt", 0.005)
+    steps = int(round(config.duration_s / dt))
+    n = config.n_starts
+    # one step of slack so that no episode is truncated (and auto-reset) inside the window
+    env = QuadrotorVecEnv(task, n, max_episode_steps=steps + 1, **kwargs)
+    core = env.core
+    lo, hi = env.config.nominal.T_min, env.config.nominal.T_max
+    rows = []
+    try:
+        for yaw0 in config.yaw0_deg:
+            env.set_options(protocol_starts(config, yaw0))
+            obs = env.reset()
+            alive = np.ones(n, dtype=bool)
+            ex, eb1 = np.zeros((steps, n)), np.zeros((steps, n))
+            thrusts = np.zeros((steps, n, 4))
+            flown = np.zeros((steps, n), dtype=bool)
+            traj: dict[str, list] = {"t": [], "e_x": [], "R": [], "thrusts": []}
+            for t in range(steps):
+                action, _ = policy.predict(obs, deterministic=True)
+                obs, _, dones, infos = env.step(action)
+                flown[t] = alive
+                ex[t], eb1[t], thrusts[t] = np.linalg.norm(core.err.e_x, axis=1), np.abs(core.err.e_b1), core.thrusts
+                for k in np.flatnonzero(dones):  # a crash: the env has already been reset
+                    ex[t, k], eb1[t, k] = np.linalg.norm(infos[k]["e_x"]), abs(infos[k]["e_b1"])
+                if record_start is not None and alive[record_start] and not dones[record_start]:
+                    traj["t"].append((t + 1) * dt)
+                    traj["e_x"].append(core.err.e_x[record_start].tolist())
+                    traj["R"].append(core.err.R_rel[record_start].tolist())
+                    traj["thrusts"].append(core.thrusts[record_start].tolist())
+                alive &= ~dones
+            scaled = 2.0 * (thrusts - lo) / (hi - lo) - 1.0
+            smooth = [caps_smoothness(scaled[flown[:, k], k], 1.0 / dt) for k in range(n)]
+            rates = [np.abs(np.diff(thrusts[flown[:, k], k], axis=0)).mean() for k in range(n) if flown[:, k].sum() > 1]
+            rows.append(
+                ProtocolRow(
+                    yaw0_deg=float(yaw0),
+                    ex_cm=float(100.0 * ex[flown].mean()),
+                    eb1_deg=float(np.rad2deg(eb1[flown].mean())),
+                    crashes=int((~alive).sum()),
+                    n_starts=n,
+                    smoothness=float(np.mean(smooth)),
+                    thrust_rate_N=float(np.mean(rates)) if rates else 0.0,
+                    trajectory=traj if record_start is not None else None,
+                )
+            )
+    finally:
+        env.close()
+    return rows
+
+
+def format_table(rows: list[ProtocolRow], name: str = "") -> str:
+    """Markdown table in the paper's layout, one line per psi0."""
+    lines = [
+        "| method | psi0 [deg] | e_x [cm] | e_b1 [deg] | crashes | smoothness Sm | mean dT [N] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {name} | {r.yaw0_deg:.0f} | {r.ex_cm:.2f} | {r.eb1_deg:.2f} | {r.crashes}/{r.n_starts} | {r.smoothness:.4f} | {r.thrust_rate_N:.4f} |"
+        )
+    return "\n".join(lines)
