@@ -51,7 +51,8 @@ def allocate_thrusts(wrench, d, c_tf, T_min, T_max):
 
     Feasible wrenches map exactly through eq. (mixer). Otherwise translation keeps priority
     over yaw (decoupled-yaw control): |M1|, |M2| are clipped to what the motors can make,
-    then f to the range that leaves those moments feasible, and finally M3 to what remains.
+    then f to the range that leaves those moments feasible, and finally M3 to what remains
+    (the interval for M3 holds 0 unless f itself needs unequal pairs).
 
     With a = (T1+T3)/2 and b = (T2+T4)/2, the mixer reads T1,3 = a ± M2/2d, T2,4 = b ∓ M1/2d,
     a = f/4 - M3/4c, b = f/4 + M3/4c, so each limit is an interval on a or b.
@@ -67,7 +68,7 @@ def allocate_thrusts(wrench, d, c_tf, T_min, T_max):
         h1, h2 = abs(m1) / (2.0 * d), abs(m2) / (2.0 * d)  # half-differences of the pairs
         a_lo, a_hi = lo + h2, hi - h2
         b_lo, b_hi = lo + h1, hi - h1
-        q = min(max(0.25 * wrench[k, 0], max(a_lo, b_lo)), min(a_hi, b_hi))  # f/4
+        q = min(max(0.25 * wrench[k, 0], 0.5 * (a_lo + b_lo)), 0.5 * (a_hi + b_hi))  # f/4 = (a + b)/2
         y_lo = max(q - a_hi, b_lo - q)  # bounds on M3/(4c)
         y_hi = min(q - a_lo, b_hi - q)
         y = min(max(wrench[k, 3] / (4.0 * c_tf), y_lo), y_hi)
