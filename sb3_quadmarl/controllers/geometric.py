@@ -151,7 +151,8 @@ class GeometricController:
         M3 = -k.k_wy * (W[:, 2] - W3_cmd) - k.k_yi * s["e_Ib1"]
         if self.task.name == "marl":
             return np.concatenate([f[:, None], tau, M3[:, None]], axis=1)
-        wrench = decoupled_moments(f, tau, M3, np.stack([s["b1"], s["b2"], b3], axis=2), W, p.J[2, 2])
+        R = np.ascontiguousarray(np.stack([s["b1"], s["b2"], b3], axis=2))
+        wrench = decoupled_moments(f, np.ascontiguousarray(tau), np.ascontiguousarray(M3), R, np.ascontiguousarray(W), p.J[2, 2])
         return allocate_thrusts(wrench, p.d, p.c_tf, p.T_min, p.T_max)
 
 

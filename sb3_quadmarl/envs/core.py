@@ -9,8 +9,8 @@ from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState, compute_errors, leaky_integral_step
 from sb3_quadmarl.envs.initial_states import OPTION_KEYS, Goal, parse_goal, parse_state, sample_state
-from sb3_quadmarl.envs.observations import build_observation, normalized_fields
-from sb3_quadmarl.envs.rewards import out_of_bounds
+from sb3_quadmarl.envs.observations import FeatureMatrix
+from sb3_quadmarl.envs.rewards import RewardMatrix
 from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask
 from sb3_quadmarl.physics.base import QuadrotorState, make_backend
 
@@ -22,7 +22,7 @@ def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
         raise ValueError(f"action must have shape {shape}, got {a.shape}")
     if not np.isfinite(a).all():
         raise ValueError(f"action must be finite, got {np.asarray(action)!r}")
-    return np.clip(a, -1.0, 1.0)
+    return np.minimum(np.maximum(a, -1.0), 1.0)
 
 
 class QuadrotorCore:
@@ -44,8 +44,10 @@ class QuadrotorCore:
         self.err = ErrorState(n)
         self._e_x_prev, self._e_b1_prev = np.zeros((n, 3)), np.zeros(n)
         self.thrusts = np.zeros((n, 4))
+        self.features = FeatureMatrix(self.task.field_names, n)
+        self._obs_columns = self.features.columns_of(self.task.layouts)
+        self._rewards = RewardMatrix(self.task.reward_weights, self.features.columns, self.features.values.shape[1])
         self.obs = np.zeros((n, self.task.obs_dim))
-        self.fields: dict[str, np.ndarray] = {}
 
     # ---- resets and goals --------------------------------------------------------------------
 
@@ -101,15 +103,16 @@ class QuadrotorCore:
         """Apply checked actions (N, action_dim); return (obs, reward, agent_rewards, crashed)."""
         err, cfg = self.err, self.cfg
         commanded = self.task.commanded_thrusts(actions, err, self.backend.state.W)
-        np.clip(commanded, self.T_min, self.T_max, out=self.thrusts)  # the motors' true limits
+        np.minimum(np.maximum(commanded, self.T_min), self.T_max, out=self.thrusts)  # the motors' true limits
         self.backend.step(self.thrusts)
         self._compute_errors()
         leaky_integral_step(err.I_x, self._e_x_prev, err.e_x, cfg.alpha, cfg.dt)
         leaky_integral_step(err.I_b1, self._e_b1_prev, err.e_b1, cfg.alpha, cfg.dt)
         self._e_x_prev[:], self._e_b1_prev[:] = err.e_x, err.e_b1
         obs = self._observe()
-        reward, agent_rewards = self.task.rewards(self.fields)
-        crashed = out_of_bounds(self.fields)
+        agent_rewards = self._rewards(self.features.values)
+        reward = agent_rewards.mean(axis=1)
+        crashed = self.features.out_of_bounds()
         if crashed.any():
             reward[crashed] = -cfg.crash_penalty
             agent_rewards[crashed] = -cfg.crash_penalty
@@ -120,8 +123,9 @@ class QuadrotorCore:
         compute_errors(s.x, s.v, s.R, s.W, self.x_d, self.v_d, self.W_d, self.R_goal, e.e_x, e.e_v, e.e_W, e.R_rel, e.e_w12, e.e_b1, e.e_b3)
 
     def _observe(self) -> np.ndarray:
-        self.fields = normalized_fields(self.err, self.cfg)
-        return build_observation(self.task.layouts, self.fields, self.obs)
+        features = self.features.update(self.err, self.cfg)
+        self.obs = features[:, self._obs_columns]
+        return self.obs
 
     def state(self, k: int) -> QuadrotorState:
         """Physical state of env ``k`` (copies; paper frame, SI units)."""

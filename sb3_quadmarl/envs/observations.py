@@ -50,34 +50,55 @@ def yaw_layout(cfg: QuadrotorEnvConfig) -> ObservationLayout:
     return ObservationLayout((("b1", 3), ("e_W3", 1)) + extra)
 
 
-def normalized_fields(err: ErrorState, cfg: QuadrotorEnvConfig) -> dict[str, np.ndarray]:
-    """Every observable quantity, scaled so that it lies in [-1, 1] inside the flight bounds.
-
-    R is flattened column by column (b1, b2, b3), as the released code does.
-    """
-    R = err.R_rel
-    return {
-        "e_x": err.e_x / cfg.x_lim,
-        "e_Ix": np.clip(err.I_x / cfg.I_lim, -1.0, 1.0),
-        "e_v": err.e_v / cfg.v_lim,
-        "R": R.transpose(0, 2, 1).reshape(R.shape[0], 9),
-        "e_W": err.e_W / cfg.W_lim,
-        "e_W3": err.e_W[:, 2:3] / cfg.W_lim,
-        "b1": R[:, :, 0],
-        "b3": R[:, :, 2],
-        "e_w12": err.e_w12 / cfg.W_lim,
-        "e_b1": err.e_b1[:, None] / math.pi,
-        "e_Ib1": np.clip(err.I_b1[:, None] / cfg.I_lim, -1.0, 1.0),
-        "e_b3": err.e_b3[:, None] / math.pi,
-    }
+def _clip_unit(a: np.ndarray) -> np.ndarray:
+    return np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip costs 3x more on tiny arrays
 
 
-def build_observation(layouts: tuple[ObservationLayout, ...], values: dict[str, np.ndarray], out: np.ndarray) -> np.ndarray:
-    """Concatenate the layouts' fields (o1 || o2 for MARL) into ``out`` (N, size), clipped to [-1, 1]."""
-    start = 0
-    for layout in layouts:
-        for name, n in layout.fields:
-            out[:, start : start + n] = values[name]
-            start += n
-    np.clip(out, -1.0, 1.0, out=out)
-    return out
+# every observable quantity, scaled so that it lies in [-1, 1] inside the flight bounds:
+# errors over their bounds, angles over pi, integrals over I_lim
+_FIELDS = {
+    "e_x": lambda err, cfg: err.e_x / cfg.x_lim,
+    "e_Ix": lambda err, cfg: _clip_unit(err.I_x / cfg.I_lim),
+    "e_v": lambda err, cfg: err.e_v / cfg.v_lim,
+    "R": lambda err, cfg: err.R_rel.transpose(0, 2, 1).reshape(err.R_rel.shape[0], 9),  # columns b1, b2, b3
+    "e_W": lambda err, cfg: err.e_W / cfg.W_lim,
+    "e_W3": lambda err, cfg: err.e_W[:, 2:3] / cfg.W_lim,
+    "b1": lambda err, cfg: err.R_rel[:, :, 0],
+    "b3": lambda err, cfg: err.R_rel[:, :, 2],
+    "e_w12": lambda err, cfg: err.e_w12 / cfg.W_lim,
+    "e_b1": lambda err, cfg: err.e_b1[:, None] / math.pi,
+    "e_Ib1": lambda err, cfg: _clip_unit(err.I_b1[:, None] / cfg.I_lim),
+    "e_b3": lambda err, cfg: err.e_b3[:, None] / math.pi,
+}
+FIELD_SIZES = {"e_x": 3, "e_Ix": 3, "e_v": 3, "R": 9, "e_W": 3, "e_W3": 1, "b1": 3, "b3": 3, "e_w12": 3, "e_b1": 1, "e_Ib1": 1, "e_b3": 1}
+BOUNDED_FIELDS = ("e_x", "e_v", "e_W")  # leaving [-1, 1] in any of these is a crash
+
+
+class FeatureMatrix:
+    """All normalized fields of ``names`` side by side in one (N, K) array, clipped to [-1, 1];
+    observations are a column gather from it, rewards two matrix products."""
+
+    def __init__(self, names: tuple[str, ...], n: int) -> None:
+        self.names = names
+        self.columns: dict[str, slice] = {}
+        start = 0
+        for name in names:
+            self.columns[name] = slice(start, start + FIELD_SIZES[name])
+            start += FIELD_SIZES[name]
+        self.values = np.zeros((n, start))
+        self._bounded = np.concatenate([np.arange(start)[self.columns[f]] for f in BOUNDED_FIELDS])
+
+    def columns_of(self, layouts: tuple[ObservationLayout, ...]) -> np.ndarray:
+        """Column indices that make up the concatenated observation of ``layouts``."""
+        idx = np.arange(self.values.shape[1])
+        return np.concatenate([idx[self.columns[name]] for layout in layouts for name, _ in layout.fields])
+
+    def update(self, err: ErrorState, cfg: QuadrotorEnvConfig) -> np.ndarray:
+        out = self.values
+        for name in self.names:
+            out[:, self.columns[name]] = _FIELDS[name](err, cfg)
+        return np.minimum(np.maximum(out, -1.0, out=out), 1.0, out=out)
+
+    def out_of_bounds(self) -> np.ndarray:
+        """Crash: a normalized position, velocity or body-rate error reached its bound."""
+        return np.abs(self.values[:, self._bounded]).max(axis=1) >= 1.0

@@ -6,12 +6,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from sb3_quadmarl.dynamics.mixer import allocate_thrusts
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState
-from sb3_quadmarl.envs.observations import ObservationLayout, sarl_layout, translation_layout, yaw_layout
-from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward, yaw_reward
+from sb3_quadmarl.envs.observations import BOUNDED_FIELDS, ObservationLayout, sarl_layout, translation_layout, yaw_layout
+from sb3_quadmarl.envs.rewards import RewardWeights, sarl_reward, translation_reward, yaw_reward
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,7 @@ def _action_to_thrust(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return lo + 0.5 * (np.asarray(a, dtype=float) + 1.0) * (hi - lo)
 
 
+@njit(cache=True)
 def decoupled_moments(f, tau, M3, R, W, J3):
     """(f, tau, M3) -> (f, M1, M2, M3), M1 = b1.tau + J3 W2 W3, M2 = b2.tau - J3 W3 W1 (paper sec. MARL).
 
@@ -54,10 +56,11 @@ def decoupled_moments(f, tau, M3, R, W, J3):
     (b_i . tau does not depend on which); W (N, 3) body rates.
     """
     wrench = np.empty((f.shape[0], 4))
-    wrench[:, 0] = f
-    wrench[:, 1] = np.einsum("ij,ij->i", R[:, :, 0], tau) + J3 * W[:, 1] * W[:, 2]
-    wrench[:, 2] = np.einsum("ij,ij->i", R[:, :, 1], tau) - J3 * W[:, 2] * W[:, 0]
-    wrench[:, 3] = M3
+    for k in range(f.shape[0]):
+        wrench[k, 0] = f[k]
+        wrench[k, 1] = R[k, 0, 0] * tau[k, 0] + R[k, 1, 0] * tau[k, 1] + R[k, 2, 0] * tau[k, 2] + J3 * W[k, 1] * W[k, 2]
+        wrench[k, 2] = R[k, 0, 1] * tau[k, 0] + R[k, 1, 1] * tau[k, 1] + R[k, 2, 1] * tau[k, 2] - J3 * W[k, 2] * W[k, 0]
+        wrench[k, 3] = M3[k]
     return wrench
 
 
@@ -68,11 +71,20 @@ class QuadrotorTask:
     layouts: tuple[ObservationLayout, ...]
     action_dim: int
     agents: tuple[AgentSpec, ...]
+    reward_weights: tuple[RewardWeights, ...]  # one per agent; the scalar reward is their mean
 
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         self.cfg = cfg
         p = cfg.nominal
         self._T_lo, self._T_hi = p.T_min, p.T_max
+
+    @property
+    def field_names(self) -> tuple[str, ...]:
+        """Normalized fields the observation, the reward and the crash test read."""
+        names = {name for layout in self.layouts for name, _ in layout.fields} | set(BOUNDED_FIELDS)
+        for w in self.reward_weights:
+            names |= set(w.quadratic) | set(w.linear)
+        return tuple(sorted(names))
 
     @property
     def obs_dim(self) -> int:
@@ -85,10 +97,6 @@ class QuadrotorTask:
 
     def commanded_thrusts(self, actions: np.ndarray, err: ErrorState, W: np.ndarray) -> np.ndarray:
         """Motor thrust commands (N, 4) [N] for actions (N, action_dim) in [-1, 1]."""
-        raise NotImplementedError
-
-    def rewards(self, fields: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """(scalar reward (N,), per-agent rewards (N, n_agents))."""
         raise NotImplementedError
 
     def action_to_physical(self, action: np.ndarray) -> np.ndarray:
@@ -111,15 +119,12 @@ class SARLTask(QuadrotorTask):
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         super().__init__(cfg)
         self.layouts = (sarl_layout(cfg),)
+        self.reward_weights = (sarl_reward(cfg),)
         hover = _thrust_to_action(np.full(4, cfg.nominal.hover_thrust), self._T_lo, self._T_hi)
         self.agents = (AgentSpec("sarl", slice(0, self.layouts[0].size), slice(0, 4), hover),)
 
     def commanded_thrusts(self, actions, err, W):
         return _action_to_thrust(actions, self._T_lo, self._T_hi)
-
-    def rewards(self, fields):
-        r = sarl_reward(fields, self.cfg)
-        return r, r[:, None]
 
     def action_to_physical(self, action):
         """Motor thrusts T1..T4 [N]."""
@@ -143,6 +148,7 @@ class MARLTask(QuadrotorTask):
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         super().__init__(cfg)
         self.layouts = (translation_layout(cfg), yaw_layout(cfg))
+        self.reward_weights = (translation_reward(cfg), yaw_reward(cfg))
         n1 = self.layouts[0].size
         a_f = _thrust_to_action(cfg.nominal.hover_thrust, self._T_lo, self._T_hi)
         self.agents = (
@@ -155,10 +161,6 @@ class MARLTask(QuadrotorTask):
         phys = self.action_to_physical(actions)
         J3 = self.cfg.nominal.J[2, 2]  # the controller side does not know the randomized vehicle
         return self._allocate(decoupled_moments(phys[:, 0], phys[:, 1:4], phys[:, 4], err.R_rel, W, J3))
-
-    def rewards(self, fields):
-        r = np.stack([translation_reward(fields, self.cfg), yaw_reward(fields, self.cfg)], axis=1)
-        return r.mean(axis=1), r
 
     def action_to_physical(self, action):
         """(f [N], tau [N m] (goal frame), M3 [N m])."""
