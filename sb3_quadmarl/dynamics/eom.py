@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from sb3_quadmarl.dynamics.mixer import thrusts_to_wrench
-from sb3_quadmarl.dynamics.so3 import cross3, matmul3, matvec3, reorthonormalize3
+from sb3_quadmarl.dynamics.so3 import cross3, matvec3, reorthonormalize3
 
 
 @njit(cache=True)
@@ -60,7 +60,7 @@ def rk4_step(x, v, R, W, thrusts, m, g, d, c_tf, J, J_inv, dt, substeps):
 
 def derivatives_numpy(state: np.ndarray, thrusts: np.ndarray, params) -> np.ndarray:
     """Flat 18-vector form (x, v, vec R row-major, W) of the EOM, for reference integrators."""
-    x, v, R, W = state[0:3], state[3:6], state[6:15].reshape(3, 3), state[15:18]
+    v, R, W = state[3:6], state[6:15].reshape(3, 3), state[15:18]
     f, M = thrusts_to_wrench(np.asarray(thrusts, dtype=float), params.d, params.c_tf)
     out = equations_of_motion(v, R, W, f, M, params.m, params.g, params.J, np.linalg.inv(params.J))
     return np.concatenate([out[0], out[1], out[2].ravel(), out[3]])
