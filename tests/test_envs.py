@@ -59,8 +59,10 @@ def test_spaces_and_episode_length():
 
 
 def test_unknown_env_option_is_named():
-    with pytest.raises(ValueError, match="k_typo"):
+    with pytest.raises(TypeError, match="k_typo"):
         gym.make("QuadrotorSARL-v0", k_typo=1.0)
+    with pytest.raises(TypeError, match="unknown init option"):
+        gym.make("QuadrotorSARL-v0", init={"positon": 1.0})
     with pytest.raises(ValueError, match="unknown physics backend 'warp'"):
         gym.make("QuadrotorSARL-v0", physics="warp")
 

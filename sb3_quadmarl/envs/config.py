@@ -123,8 +123,8 @@ class QuadrotorEnvConfig:
 def _build(cls, kwargs: dict, what: str):
     valid = {f.name for f in fields(cls)}
     unknown = sorted(set(kwargs) - valid)
-    if unknown:
-        raise ValueError(f"unknown {what} option(s) {unknown}; valid options: {sorted(valid)}")
+    if unknown:  # TypeError, as for any unexpected keyword argument
+        raise TypeError(f"unknown {what} option(s) {unknown}; valid options: {sorted(valid)}")
     return cls(**kwargs)
 
 

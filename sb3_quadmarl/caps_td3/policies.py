@@ -1,0 +1,24 @@
+"""CAPS-TD3 policy: SB3's TD3 policy with the paper's networks and optimizer as defaults."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch as th
+from stable_baselines3.td3.policies import TD3Policy
+
+PAPER_NET_ARCH = {"pi": [16, 16], "qf": [512, 512]}
+
+
+class CAPSTD3Policy(TD3Policy):
+    """``TD3Policy`` whose defaults are the paper's: actor MLP [16, 16] and twin critics
+    [512, 512], ReLU, tanh output, AdamW (torch defaults, weight decay 0.01).
+
+    Every ``TD3Policy`` argument is accepted; pass ``net_arch``/``optimizer_class`` to change them.
+    """
+
+    def __init__(self, *args: Any, net_arch: list[int] | dict[str, list[int]] | None = None, optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW, **kwargs: Any) -> None:
+        super().__init__(*args, net_arch=PAPER_NET_ARCH if net_arch is None else net_arch, optimizer_class=optimizer_class, **kwargs)
+
+
+MlpPolicy = CAPSTD3Policy

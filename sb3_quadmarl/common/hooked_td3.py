@@ -1,0 +1,216 @@
+"""SB3's TD3 with its gradient step split into overridable hooks, shared by CAPS-TD3 and MATD3.
+
+``train()`` below is SB3 2.9's ``TD3.train`` with the critic and actor losses moved into
+:meth:`HookedTD3._critic_loss` and :meth:`HookedTD3._actor_loss`; with the defaults it gives
+bit-identical weights to ``stable_baselines3.TD3`` for the same seed (tested).
+"""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+import numpy as np
+import torch as th
+from stable_baselines3 import TD3
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, VectorizedActionNoise
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayBufferSamples, Schedule
+from stable_baselines3.common.utils import polyak_update
+from torch.nn import functional as F
+
+from sb3_quadmarl.common.schedules import SGDRSchedule, linear_decay
+
+SelfHookedTD3 = TypeVar("SelfHookedTD3", bound="HookedTD3")
+Logs = dict[str, float]
+
+
+def _base_noises(noise: ActionNoise | None) -> list[ActionNoise]:
+    if noise is None:
+        return []
+    return list(noise.noises) if isinstance(noise, VectorizedActionNoise) else [noise]
+
+
+class HookedTD3(TD3):
+    """TD3 (Fujimoto et al. 2018) with loss hooks and the paper's training-recipe options.
+
+    Every argument of :class:`stable_baselines3.TD3` keeps its meaning; in addition:
+
+    :param max_grad_norm: clip the critic's and the actor's gradients to this global norm
+        before each optimizer step (paper: 100); ``None`` leaves them alone, as TD3 does.
+    :param final_action_noise: decay the exploration noise's standard deviation linearly from
+        its initial value to this one over the training progress (paper: 0.3 -> 0.05); needs a
+        ``NormalActionNoise``. ``None`` keeps it constant.
+    :param sgdr_kwargs: follow SGDR from the initial learning rate instead of ``learning_rate``'s
+        own schedule; keys of :class:`~sb3_quadmarl.common.schedules.SGDRSchedule` other than
+        ``initial`` (``eta_min``, ``t0_fraction``, ``t_mult``). Plain data, so it fits a YAML file.
+    """
+
+    def __init__(
+        self,
+        policy: str | type,
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-3,
+        buffer_size: int = 1_000_000,
+        learning_starts: int = 100,
+        batch_size: int = 256,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        n_steps: int = 1,
+        policy_delay: int = 2,
+        target_policy_noise: float = 0.2,
+        target_noise_clip: float = 0.5,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        max_grad_norm: float | None = None,
+        final_action_noise: float | None = None,
+        sgdr_kwargs: dict[str, Any] | None = None,
+        _init_setup_model: bool = True,
+    ) -> None:
+        self.max_grad_norm = max_grad_norm
+        self.final_action_noise = final_action_noise
+        self.sgdr_kwargs = sgdr_kwargs
+        self.initial_action_noise: np.ndarray | None = None
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=action_noise,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage,
+            n_steps=n_steps,
+            policy_delay=policy_delay,
+            target_policy_noise=target_policy_noise,
+            target_noise_clip=target_noise_clip,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        if _init_setup_model:
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        if self.sgdr_kwargs and not isinstance(self.learning_rate, SGDRSchedule):
+            initial = self.learning_rate if isinstance(self.learning_rate, (int, float)) else self.learning_rate(1.0)
+            unknown = sorted(set(self.sgdr_kwargs) - {"eta_min", "t0_fraction", "t_mult"})
+            if unknown:
+                raise ValueError(f"unknown sgdr_kwargs key(s) {unknown}; valid: eta_min, t0_fraction, t_mult")
+            self.learning_rate = SGDRSchedule(float(initial), **self.sgdr_kwargs)
+        if self.max_grad_norm is not None and not self.max_grad_norm > 0:
+            raise ValueError(f"max_grad_norm must be positive or None, got {self.max_grad_norm}")
+        super()._setup_model()
+        noises = _base_noises(self.action_noise)
+        if self.final_action_noise is not None:
+            if not noises or not all(isinstance(n, NormalActionNoise) for n in noises):
+                raise ValueError("final_action_noise needs action_noise to be a NormalActionNoise")
+            if self.initial_action_noise is None:  # not yet restored by load()
+                self.initial_action_noise = np.array(noises[0]._sigma, dtype=np.float64)
+
+    # ---- the hooks -----------------------------------------------------------------------------
+
+    def _critic_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
+        """Clipped double-Q TD loss with target policy smoothing (TD3)."""
+        discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
+        with th.no_grad():
+            noise = replay_data.actions.clone().data.normal_(0, self.target_policy_noise)
+            noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+            next_actions = (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
+            next_q_values = th.cat(self.critic_target(replay_data.next_observations, next_actions), dim=1)
+            next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
+            target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
+        current_q_values = self.critic(replay_data.observations, replay_data.actions)
+        loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+        return loss, {}
+
+    def _actor_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
+        """Deterministic policy gradient through the first critic: -Q1(s, pi(s))."""
+        return -self.critic.q1_forward(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
+
+    # ---- the shared training step ------------------------------------------------------------
+
+    def _optimize(self, module: th.nn.Module, loss: th.Tensor) -> None:
+        module.optimizer.zero_grad()
+        loss.backward()
+        if self.max_grad_norm is not None:
+            th.nn.utils.clip_grad_norm_(module.parameters(), self.max_grad_norm)
+        module.optimizer.step()
+
+    def _update_targets(self) -> None:
+        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
+        # Copy running stats, see SB3 GH issue #996
+        polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
+        polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        actor_losses, critic_losses = [], []
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            critic_loss, critic_logs = self._critic_loss(replay_data)
+            critic_losses.append(critic_loss.item())
+            self._optimize(self.critic, critic_loss)
+            for key, value in critic_logs.items():
+                self.logger.record_mean(key, value)
+            if self._n_updates % self.policy_delay == 0:
+                actor_loss, actor_logs = self._actor_loss(replay_data)
+                actor_losses.append(actor_loss.item())
+                self._optimize(self.actor, actor_loss)
+                self._update_targets()
+                for key, value in actor_logs.items():
+                    self.logger.record_mean(key, value)
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        if len(actor_losses) > 0:
+            self.logger.record("train/actor_loss", np.mean(actor_losses))
+        self.logger.record("train/critic_loss", np.mean(critic_losses))
+
+    def _on_step(self) -> None:
+        super()._on_step()
+        noises = _base_noises(self.action_noise)
+        if self.final_action_noise is not None and noises:
+            sigma = linear_decay(self.initial_action_noise, self.final_action_noise, self._current_progress_remaining)
+            for noise in noises:
+                noise._sigma = sigma.copy()
+        if noises and isinstance(noises[0], NormalActionNoise):
+            self.logger.record("train/noise_scale", float(np.mean(noises[0]._sigma)))
+
+    def learn(
+        self: SelfHookedTD3,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfHookedTD3:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name or type(self).__name__,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
