@@ -13,7 +13,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from sb3_quadmarl import CAPSTD3
-from sb3_quadmarl.common import SGDRSchedule, spatial_smoothness
+from sb3_quadmarl.common import SGDRSchedule, perturb
 
 SMALL = dict(net_arch=[32, 32], optimizer_class=th.optim.Adam)
 OFF = dict(lambda_t=0.0, lambda_s=0.0, lambda_m=0.0)
@@ -62,21 +62,19 @@ def test_each_term_changes_the_actor_gradient_only_when_weighted(warm_model, ter
     assert list(logs) == [f"train/{tag}"] and logs[f"train/{tag}"] > 0
 
 
-def test_spatial_term_perturbs_the_observation():
+def test_spatial_term_perturbs_the_observation(warm_model):
+    model, batch = warm_model
+    model.lambda_t, model.lambda_s, model.lambda_m = 0.0, 0.5, 0.0
     seen = []
-    net = th.nn.Linear(3, 2)
-
-    def actor(x):
-        seen.append(x.detach().clone())
-        return net(x)
-
-    obs = th.zeros(4096, 3)
-    value = spatial_smoothness(actor, obs, net(obs), sigma=0.05)
-    (perturbed,) = seen
-    assert perturbed.shape == obs.shape and not th.equal(perturbed, obs)
-    assert perturbed.std().item() == pytest.approx(0.05, rel=0.05)
-    assert value.item() > 0
-    assert spatial_smoothness(net, obs, net(obs), sigma=0.0).item() == 0.0
+    hook = model.actor.register_forward_pre_hook(lambda module, args: seen.append(args[0].detach().clone()))
+    try:
+        model._actor_loss(batch)
+    finally:
+        hook.remove()
+    plain, perturbed = seen  # pi(s), then pi(s_bar)
+    assert th.equal(plain, batch.observations)
+    assert (perturbed - plain).std().item() == pytest.approx(model.caps_sigma, rel=0.15)
+    assert perturb(th.zeros(4096, 3), 0.05).std().item() == pytest.approx(0.05, rel=0.05)
 
 
 def test_nominal_action_defaults_to_hover_and_converts_physical_units():

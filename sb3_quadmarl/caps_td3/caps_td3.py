@@ -12,7 +12,7 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from sb3_quadmarl.caps_td3.policies import CAPSTD3Policy, MlpPolicy
 from sb3_quadmarl.common.hooked_td3 import HookedTD3, Logs
-from sb3_quadmarl.common.regularizers import magnitude, spatial_smoothness, temporal_smoothness
+from sb3_quadmarl.common.regularizers import CAPSGroup, caps_penalty
 
 
 class CAPSTD3(HookedTD3):
@@ -91,20 +91,9 @@ class CAPSTD3(HookedTD3):
         obs = replay_data.observations
         actions = self.actor(obs)
         loss = -self.critic.q1_forward(obs, actions).mean()
-        logs: Logs = {}
-        if self.lambda_t > 0:
-            l_t = temporal_smoothness(actions, self.actor(replay_data.next_observations))
-            loss = loss + self.lambda_t * l_t
-            logs["train/caps_temporal"] = l_t.item()
-        if self.lambda_s > 0:
-            l_s = spatial_smoothness(self.actor, obs, actions, self.caps_sigma)
-            loss = loss + self.lambda_s * l_s
-            logs["train/caps_spatial"] = l_s.item()
-        if self.lambda_m > 0:
-            l_m = magnitude(actions, self._nominal_tensor)
-            loss = loss + self.lambda_m * l_m
-            logs["train/caps_magnitude"] = l_m.item()
-        return loss, logs
+        group = CAPSGroup("", slice(None), self.lambda_t, self.lambda_s, self.lambda_m)
+        penalty, logs = caps_penalty(self.actor, obs, replay_data.next_observations, actions, self._nominal_tensor, self.caps_sigma, [group])
+        return loss + penalty, logs
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_nominal_tensor"]

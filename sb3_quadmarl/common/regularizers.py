@@ -1,9 +1,10 @@
 """Policy regularization: CAPS temporal L_T and spatial L_S (Mysore et al. 2021) and the
 paper's magnitude term L_M (eq. L_M). D is the Euclidean distance per sample, then the mean
-over the batch."""
+over the batch. :func:`caps_penalty` applies them per agent (one agent for SARL)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import torch as th
@@ -18,12 +19,62 @@ def temporal_smoothness(actions: th.Tensor, next_actions: th.Tensor) -> th.Tenso
     return _distance(actions, next_actions)
 
 
-def spatial_smoothness(actor: Callable[[th.Tensor], th.Tensor], observations: th.Tensor, actions: th.Tensor, sigma: float) -> th.Tensor:
-    """L_S = D(pi(s_t), pi(s_bar)), s_bar ~ N(s_t, sigma): the **observation** is perturbed
-    (the released code perturbs the action, which makes the term inert)."""
-    return _distance(actions, actor(observations + sigma * th.randn_like(observations)))
+def perturb(observations: th.Tensor, sigma: float) -> th.Tensor:
+    """s_bar ~ N(s, sigma): L_S perturbs the **observation** (the released code perturbs the
+    action, which leaves the term without a useful gradient)."""
+    return observations + sigma * th.randn_like(observations)
+
+
+def spatial_smoothness(actions: th.Tensor, perturbed_actions: th.Tensor) -> th.Tensor:
+    """L_S = D(pi(s_t), pi(s_bar))."""
+    return _distance(actions, perturbed_actions)
 
 
 def magnitude(actions: th.Tensor, nominal_action: th.Tensor) -> th.Tensor:
     """L_M = D(pi(s_t), a_bar) toward the nominal action a_bar (paper eq. L_M)."""
     return _distance(actions, nominal_action)
+
+
+@dataclass(frozen=True)
+class CAPSGroup:
+    """The regularizer weights of one agent and the part of the joint action it owns.
+
+    :param prefix: log-key prefix (``""`` for a single agent, else ``"<agent>/"``).
+    """
+
+    prefix: str
+    actions: slice
+    lambda_t: float
+    lambda_s: float
+    lambda_m: float
+
+
+def caps_penalty(
+    actor: Callable[[th.Tensor], th.Tensor],
+    observations: th.Tensor,
+    next_observations: th.Tensor,
+    actions: th.Tensor,
+    nominal_action: th.Tensor,
+    sigma: float,
+    groups: list[CAPSGroup],
+) -> tuple[th.Tensor | float, dict[str, float]]:
+    """sum over agents of lambda_T L_T + lambda_S L_S + lambda_M L_M (paper eq. J_caps), and
+    the value of each term for logging. Terms with weight 0 are not computed at all (no RNG
+    drawn), so a zero-weight run is exactly TD3."""
+    penalty: th.Tensor | float = 0.0
+    logs: dict[str, float] = {}
+    next_actions = actor(next_observations) if any(g.lambda_t > 0 for g in groups) else None
+    perturbed = actor(perturb(observations, sigma)) if any(g.lambda_s > 0 for g in groups) else None
+    for g in groups:
+        a = actions[:, g.actions]
+        terms = (
+            ("caps_temporal", g.lambda_t, lambda: temporal_smoothness(a, next_actions[:, g.actions])),
+            ("caps_spatial", g.lambda_s, lambda: spatial_smoothness(a, perturbed[:, g.actions])),
+            ("caps_magnitude", g.lambda_m, lambda: magnitude(a, nominal_action[g.actions])),
+        )
+        for name, weight, term in terms:
+            if weight > 0:
+                value = term()
+                penalty = penalty + weight * value
+                logs[f"train/{g.prefix}{name}"] = value.item()
+    return penalty, logs
