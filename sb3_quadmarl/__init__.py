@@ -6,6 +6,7 @@ Importing the package registers ``QuadrotorSARL-v0`` and ``QuadrotorMARL-v0`` wi
 import gymnasium as gym
 
 from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy
+from sb3_quadmarl.matd3 import MATD3, MATD3Policy
 from sb3_quadmarl.envs import QuadrotorEnvConfig, QuadrotorMARLEnv, QuadrotorSARLEnv, QuadrotorVecEnv
 
 __version__ = "0.1.0"
@@ -16,4 +17,4 @@ for _env_id, _entry in (("QuadrotorSARL-v0", "QuadrotorSARLEnv"), ("QuadrotorMAR
     if _env_id not in gym.registry:
         gym.register(id=_env_id, entry_point=f"sb3_quadmarl.envs:{_entry}", max_episode_steps=EPISODE_STEPS)
 
-__all__ = ["CAPSTD3", "CAPSTD3Policy", "QuadrotorEnvConfig", "QuadrotorMARLEnv", "QuadrotorSARLEnv", "QuadrotorVecEnv", "__version__"]
+__all__ = ["CAPSTD3", "CAPSTD3Policy", "MATD3", "MATD3Policy", "QuadrotorEnvConfig", "QuadrotorMARLEnv", "QuadrotorSARLEnv", "QuadrotorVecEnv", "__version__"]

@@ -92,7 +92,7 @@ class CAPSTD3(HookedTD3):
         actions = self.actor(obs)
         loss = -self.critic.q1_forward(obs, actions).mean()
         group = CAPSGroup("", slice(None), self.lambda_t, self.lambda_s, self.lambda_m)
-        penalty, logs = caps_penalty(self.actor, obs, replay_data.next_observations, actions, self._nominal_tensor, self.caps_sigma, [group])
+        (penalty,), logs = caps_penalty(self.actor, obs, replay_data.next_observations, actions, self._nominal_tensor, self.caps_sigma, [group])
         return loss + penalty, logs
 
     def _excluded_save_params(self) -> list[str]:

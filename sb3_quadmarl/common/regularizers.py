@@ -57,15 +57,16 @@ def caps_penalty(
     nominal_action: th.Tensor,
     sigma: float,
     groups: list[CAPSGroup],
-) -> tuple[th.Tensor | float, dict[str, float]]:
-    """sum over agents of lambda_T L_T + lambda_S L_S + lambda_M L_M (paper eq. J_caps), and
-    the value of each term for logging. Terms with weight 0 are not computed at all (no RNG
-    drawn), so a zero-weight run is exactly TD3."""
-    penalty: th.Tensor | float = 0.0
+) -> tuple[list[th.Tensor | float], dict[str, float]]:
+    """Per agent, lambda_T L_T + lambda_S L_S + lambda_M L_M (paper eq. J_caps), and the value
+    of each term for logging. Terms with weight 0 are not computed at all (no RNG drawn), so a
+    zero-weight run is exactly TD3."""
+    penalties: list[th.Tensor | float] = []
     logs: dict[str, float] = {}
     next_actions = actor(next_observations) if any(g.lambda_t > 0 for g in groups) else None
     perturbed = actor(perturb(observations, sigma)) if any(g.lambda_s > 0 for g in groups) else None
     for g in groups:
+        penalty: th.Tensor | float = 0.0
         a = actions[:, g.actions]
         terms = (
             ("caps_temporal", g.lambda_t, lambda: temporal_smoothness(a, next_actions[:, g.actions])),
@@ -77,4 +78,5 @@ def caps_penalty(
                 value = term()
                 penalty = penalty + weight * value
                 logs[f"train/{g.prefix}{name}"] = value.item()
-    return penalty, logs
+        penalties.append(penalty)
+    return penalties, logs

@@ -1,0 +1,196 @@
+"""MATD3 (Ackermann et al. 2019) over a joint-action env: decentralized actors, per-agent
+twin critics (CTDE or DTDE), per-agent rewards, on the shared hook-based TD3 step."""
+
+from __future__ import annotations
+
+import copy
+from collections import deque
+from typing import Any, ClassVar
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv
+from torch.nn import functional as F
+
+from sb3_quadmarl.common.hooked_td3 import HookedTD3, Logs
+from sb3_quadmarl.common.regularizers import CAPSGroup, caps_penalty
+from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
+from sb3_quadmarl.matd3.policies import MATD3Policy, MlpPolicy
+
+PerAgent = float | list[float]
+
+
+class MATD3(HookedTD3):
+    """Multi-agent TD3 for an env whose ``agents`` attribute lists each agent's observation and
+    action slice and nominal action (``QuadrotorMARL-v0``: translation (f, tau) and yaw M3).
+
+    Training: agent i's twin critics learn y_i = r_i + gamma (1 - d) min_k Q'_{i,k}(s', a'),
+    a' = (pi'_1(o'_1), ..., pi'_N(o'_N)) + clipped noise (target policy smoothing for every
+    agent); the actor of agent i follows grad_{a_i} Q_{i,1}(s, a) with the other agents'
+    actions from the batch, plus its CAPS terms. Execution is decentralized: a_i = pi_i(o_i).
+
+    All arguments of :class:`~sb3_quadmarl.common.hooked_td3.HookedTD3`, plus:
+
+    :param mode: ``"ctde"`` (critics see all observations and actions) or ``"dtde"`` (each
+        critic sees only its agent); overrides ``policy_kwargs["mode"]``.
+    :param lambda_t: weight of L_T, one value for all agents or one per agent.
+    :param lambda_s: weight of L_S (observation perturbation ``caps_sigma``), per agent or shared.
+    :param lambda_m: weight of L_M toward each agent's nominal action, per agent or shared.
+    :param caps_sigma: standard deviation of the observation perturbation of L_S.
+    :param nominal_action: joint nominal action in the env's action units; ``None`` takes the
+        agents' nominal actions from the env ((mg, 0, 0, 0) and 0 for the quadrotor), else zeros.
+
+    An env without ``agents`` is one agent that sees and does everything: MATD3 is then TD3.
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy, "MATD3Policy": MATD3Policy}
+    policy: MATD3Policy
+
+    def __init__(
+        self,
+        policy: str | type[MATD3Policy],
+        env: GymEnv | str,
+        *args: Any,
+        mode: str = "ctde",
+        lambda_t: PerAgent = 0.6,
+        lambda_s: PerAgent = 0.3,
+        lambda_m: PerAgent = 0.4,
+        caps_sigma: float = 0.05,
+        nominal_action: np.ndarray | list[float] | None = None,
+        _init_setup_model: bool = True,
+        **kwargs: Any,
+    ) -> None:
+        self.mode = mode
+        self.lambda_t, self.lambda_s, self.lambda_m = lambda_t, lambda_s, lambda_m
+        self.caps_sigma = caps_sigma
+        self.nominal_action = None if nominal_action is None else np.asarray(nominal_action, dtype=np.float64)
+        self.agent_names: list[str] | None = None
+        self.nominal_action_scaled: np.ndarray | None = None
+        super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
+        if _init_setup_model:
+            self._setup_model()
+
+    # ---- set-up ------------------------------------------------------------------------------
+
+    def _read_agents(self) -> None:
+        """Agent names and slices from the env's agent spec (or one agent owning everything)."""
+        agents = self.env.get_attr("agents")[0] if self.env is not None and self.env.has_attr("agents") else None
+        if agents is None:
+            self.agent_names = ["agent"]
+            obs_slices = [(0, self.observation_space.shape[0])]
+            action_slices = [(0, self.action_space.shape[0])]
+            nominal = np.zeros(self.action_space.shape)
+        else:
+            self.agent_names = [a.name for a in agents]
+            obs_slices = [(a.obs_slice.start, a.obs_slice.stop) for a in agents]
+            action_slices = [(a.action_slice.start, a.action_slice.stop) for a in agents]
+            nominal = np.zeros(self.action_space.shape)
+            for a in agents:
+                nominal[a.action_slice] = a.nominal_action
+        self.policy_kwargs = {**self.policy_kwargs, "obs_slices": obs_slices, "action_slices": action_slices}
+        self._env_nominal = nominal
+
+    def _setup_model(self) -> None:
+        if self.agent_names is None:  # first construction; load() restores these
+            self._read_agents()
+        self.policy_kwargs = {**self.policy_kwargs, "mode": self.mode}
+        n = len(self.agent_names)
+        for name in ("lambda_t", "lambda_s", "lambda_m"):
+            values = np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (n,)) if np.ndim(getattr(self, name)) == 0 else np.asarray(getattr(self, name), dtype=float)
+            if values.shape != (n,) or not np.all(np.isfinite(values) & (values >= 0)):
+                raise ValueError(f"{name} must be a number >= 0 or one per agent ({n}), got {getattr(self, name)!r}")
+        if self.replay_buffer_class is None:
+            self.replay_buffer_class = MultiAgentReplayBuffer
+        if issubclass(self.replay_buffer_class, MultiAgentReplayBuffer):
+            self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": n}
+        else:
+            raise ValueError(f"MATD3 needs a MultiAgentReplayBuffer, got {self.replay_buffer_class.__name__}")
+        super()._setup_model()
+        if self.n_steps > 1 or self.optimize_memory_usage:
+            if np.any(np.asarray(self.lambda_t) > 0):
+                raise ValueError("lambda_t > 0 needs the true next observation: disable n-step replay and optimize_memory_usage")
+        if self.nominal_action_scaled is None:
+            if self.nominal_action is not None:
+                if self.nominal_action.shape != self.action_space.shape:
+                    raise ValueError(f"nominal_action must have the action shape {self.action_space.shape}, got {self.nominal_action.shape}")
+                nominal = self.nominal_action
+                if self.env is not None and self.env.has_attr("physical_to_action"):
+                    nominal = np.asarray(self.env.env_method("physical_to_action", nominal, indices=0)[0])
+                self.nominal_action_scaled = self.policy.scale_action(nominal.astype(np.float32)).astype(np.float64)
+            else:
+                self.nominal_action_scaled = self.policy.scale_action(self._env_nominal.astype(np.float32)).astype(np.float64)
+        self._nominal_tensor = th.as_tensor(self.nominal_action_scaled, dtype=th.float32, device=self.device)
+        weights = [np.broadcast_to(np.asarray(getattr(self, k), dtype=float), (n,)) for k in ("lambda_t", "lambda_s", "lambda_m")]
+        prefix = (lambda name: "") if n == 1 else (lambda name: f"{name}/")
+        self._caps_groups = [
+            CAPSGroup(prefix(name), slice(*self.policy.action_slices[i]), float(weights[0][i]), float(weights[1][i]), float(weights[2][i]))
+            for i, name in enumerate(self.agent_names)
+        ]
+        self._episode_agent_returns = np.zeros((self.n_envs, n))
+        self.ep_agent_return_buffer: deque = deque(maxlen=self._stats_window_size)
+
+    # ---- the hooks -----------------------------------------------------------------------------
+
+    def _critic_loss(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[th.Tensor, Logs]:
+        """sum_i sum_k MSE(Q_{i,k}(s, a), y_i), y_i = r_i + gamma (1 - d) min_k Q'_{i,k}(s', a')."""
+        discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
+        with th.no_grad():
+            noise = replay_data.actions.clone().data.normal_(0, self.target_policy_noise)
+            noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+            next_actions = (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
+            next_q, _ = th.min(self.critic_target(replay_data.next_observations, next_actions), dim=1)  # (N, B, 1)
+            rewards = replay_data.agent_rewards.T.unsqueeze(-1)
+            target_q = rewards + (1 - replay_data.dones) * discounts * next_q
+        current_q = self.critic(replay_data.observations, replay_data.actions)
+        per_agent = [sum(F.mse_loss(current_q[i, k], target_q[i]) for k in range(self.critic.n_critics)) for i in range(len(self.agent_names))]
+        logs = {} if len(per_agent) == 1 else {f"train/{name}/critic_loss": loss.item() for name, loss in zip(self.agent_names, per_agent)}
+        return sum(per_agent), logs
+
+    def _agent_actor_losses(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[list[th.Tensor], Logs]:
+        """Per agent i: -Q_{i,1}(s, a_1, .., pi_i(o_i), .., a_N) + CAPS_i. Agent i's own action
+        comes from its actor and the others' from the batch, so no agent's loss reaches another
+        agent's actor."""
+        obs = replay_data.observations
+        actions = self.actor(obs)
+        joint = []
+        for group in self._caps_groups:
+            a = replay_data.actions.clone()
+            a[:, group.actions] = actions[:, group.actions]
+            joint.append(a)
+        q = self.critic.agent_q1(obs, th.stack(joint))  # (N, B, 1)
+        penalties, logs = caps_penalty(self.actor, obs, replay_data.next_observations, actions, self._nominal_tensor, self.caps_sigma, self._caps_groups)
+        losses = [-q[i].mean() + penalties[i] for i in range(len(joint))]
+        if len(losses) > 1:
+            logs.update({f"train/{name}/actor_loss": loss.item() for name, loss in zip(self.agent_names, losses)})
+        return losses, logs
+
+    def _actor_loss(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[th.Tensor, Logs]:
+        losses, logs = self._agent_actor_losses(replay_data)
+        return sum(losses), logs
+
+    # ---- per-agent episode returns, deployment ---------------------------------------------------
+
+    def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
+        super()._update_info_buffer(infos, dones)
+        for k, info in enumerate(infos):
+            if "agent_rewards" in info:
+                self._episode_agent_returns[k] += info["agent_rewards"]
+            if dones is not None and dones[k]:
+                self.ep_agent_return_buffer.append(self._episode_agent_returns[k].copy())
+                self._episode_agent_returns[k] = 0.0
+
+    def dump_logs(self) -> None:
+        if len(self.ep_agent_return_buffer) > 0 and len(self.agent_names) > 1:
+            means = np.mean(self.ep_agent_return_buffer, axis=0)
+            for name, value in zip(self.agent_names, means):
+                self.logger.record(f"rollout/{name}/ep_rew_mean", float(value))
+        super().dump_logs()
+
+    def agent_actor(self, agent: int | str) -> th.nn.Module:
+        """A copy of one agent's actor, o_i -> a_i in [-1, 1], to deploy it alone."""
+        i = self.agent_names.index(agent) if isinstance(agent, str) else agent
+        return copy.deepcopy(self.actor.agent_network(i)).eval()
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_nominal_tensor", "_caps_groups", "_episode_agent_returns", "ep_agent_return_buffer", "_env_nominal"]

@@ -1,0 +1,257 @@
+"""MATD3 networks: decentralized actors pi_i(o_i) and per-agent twin critics, centralized
+(CTDE: Q_i(o_1..o_N, a_1..a_N)) or independent (DTDE: Q_i(o_i, a_i))."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BaseModel, BasePolicy
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import FlattenExtractor, create_mlp
+from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.td3.policies import TD3Policy
+from torch import nn
+
+Slices = list[tuple[int, int]]
+MODES = ("ctde", "dtde")
+
+
+def _slice(bounds: tuple[int, int]) -> slice:
+    return slice(int(bounds[0]), int(bounds[1]))
+
+
+class MultiAgentActor(BasePolicy):
+    """One MLP per agent on its observation slice; outputs concatenated in joint-action order.
+
+    :param obs_slices: (start, stop) of each agent's observation in the joint observation.
+    :param action_slices: (start, stop) of each agent's action; together they tile the joint action.
+    :param net_archs: hidden widths of each agent's MLP (tanh output).
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Box,
+        action_space: spaces.Box,
+        obs_slices: Slices,
+        action_slices: Slices,
+        net_archs: list[list[int]],
+        activation_fn: type[nn.Module] = nn.ReLU,
+    ) -> None:
+        super().__init__(observation_space, action_space, features_extractor=FlattenExtractor(observation_space), squash_output=True)
+        order = sorted(range(len(action_slices)), key=lambda i: action_slices[i][0])
+        stops = [0] + [action_slices[i][1] for i in order]
+        if [action_slices[i][0] for i in order] != stops[:-1] or stops[-1] != get_action_dim(action_space):
+            raise ValueError(f"agent action slices {action_slices} must tile the joint action of size {get_action_dim(action_space)}")
+        self.obs_slices, self.action_slices, self.net_archs = obs_slices, action_slices, net_archs
+        self.activation_fn = activation_fn
+        self._order = order
+        self.agents = nn.ModuleList(
+            nn.Sequential(*create_mlp(o[1] - o[0], a[1] - a[0], arch, activation_fn, squash_output=True))
+            for o, a, arch in zip(obs_slices, action_slices, net_archs)
+        )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.pop("normalize_images", None)
+        data.update(obs_slices=self.obs_slices, action_slices=self.action_slices, net_archs=self.net_archs, activation_fn=self.activation_fn)
+        return data
+
+    def forward(self, obs: th.Tensor) -> th.Tensor:
+        features = self.extract_features(obs, self.features_extractor)
+        outputs = [self.agents[i](features[:, _slice(self.obs_slices[i])]) for i in self._order]
+        return th.cat(outputs, dim=1)
+
+    def _predict(self, observation: th.Tensor, deterministic: bool = False) -> th.Tensor:
+        return self(observation)
+
+    def agent_network(self, i: int) -> nn.Sequential:
+        """Agent i's own MLP, o_i -> a_i in [-1, 1], for decentralized deployment."""
+        return self.agents[i]
+
+
+class MultiAgentCritic(BaseModel):
+    """``n_critics`` Q-heads per agent. CTDE heads read the joint (obs, action); DTDE heads only
+    their agent's slices.
+
+    With ``batched=True`` every head of every agent runs in one batched matmul per layer
+    (inputs gathered per head, zero-padded for DTDE), instead of one small MLP per head; the
+    two give the same values to float tolerance, and the unbatched one is SB3's
+    ``ContinuousCritic`` layout exactly.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Box,
+        action_space: spaces.Box,
+        obs_slices: Slices,
+        action_slices: Slices,
+        net_arch: list[int],
+        mode: str = "ctde",
+        n_critics: int = 2,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        batched: bool = True,
+    ) -> None:
+        super().__init__(observation_space, action_space, features_extractor=FlattenExtractor(observation_space))
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        self.obs_slices, self.action_slices, self.net_arch = obs_slices, action_slices, net_arch
+        self.mode, self.n_critics, self.activation_fn, self.batched = mode, n_critics, activation_fn, batched
+        self.activation = activation_fn()
+        self.n_agents = len(obs_slices)
+        obs_dim = self.features_extractor.features_dim
+        joint = list(range(obs_dim + get_action_dim(action_space)))
+        inputs = []  # input columns of each agent's heads, in the joint (obs, action) vector
+        for o, a in zip(obs_slices, action_slices):
+            inputs.append(joint if mode == "ctde" else list(range(o[0], o[1])) + [obs_dim + j for j in range(a[0], a[1])])
+        # SB3 ContinuousCritic's construction order (agent by agent, head by head), so the
+        # initial weights match stock TD3 for the same seed
+        heads = [nn.Sequential(*create_mlp(len(inputs[i]), 1, net_arch, activation_fn)) for i in range(self.n_agents) for _ in range(n_critics)]
+        if not batched:
+            self.heads = nn.ModuleList(heads)
+            self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
+            return
+        width = max(len(cols) for cols in inputs)
+        pad = len(joint)  # index of a constant-zero column appended to the input
+        index = [inputs[h // n_critics] + [pad] * (width - len(inputs[h // n_critics])) for h in range(len(heads))]
+        self.register_buffer("input_index", th.tensor(index), persistent=False)
+        self.weights, self.biases = nn.ParameterList(), nn.ParameterList()
+        linears = [[m for m in head if isinstance(m, nn.Linear)] for head in heads]
+        for layer in range(len(linears[0])):
+            w = th.zeros(len(heads), width if layer == 0 else linears[0][layer].in_features, linears[0][layer].out_features)
+            for h, head in enumerate(linears):
+                w[h, : head[layer].in_features] = head[layer].weight.detach().T
+            self.weights.append(nn.Parameter(w))
+            self.biases.append(nn.Parameter(th.stack([head[layer].bias.detach() for head in linears])[:, None, :]))
+
+    def _joint_input(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        features = self.extract_features(obs, self.features_extractor)
+        return th.cat([features, actions], dim=-1)
+
+    def _batched(self, x: th.Tensor, heads: th.Tensor) -> th.Tensor:
+        """x: (H', B, D) joint inputs of the heads ``heads``; returns (H', B, 1)."""
+        x = th.cat([x, x.new_zeros(x.shape[:-1] + (1,))], dim=-1)
+        h = th.gather(x, 2, self.input_index[heads][:, None, :].expand(-1, x.shape[1], -1))
+        last = len(self.weights) - 1
+        for layer, (w, b) in enumerate(zip(self.weights, self.biases)):
+            h = th.baddbmm(b[heads], h, w[heads])
+            if layer < last:
+                h = self.activation(h)
+        return h
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """Every head on the same joint (obs, actions): (n_agents, n_critics, B, 1)."""
+        x = self._joint_input(obs, actions)
+        if self.batched:
+            n_heads = self.n_agents * self.n_critics
+            q = self._batched(x.expand(n_heads, -1, -1), th.arange(n_heads, device=x.device))
+        else:
+            q = th.stack([head(x[:, cols]) for head, cols in zip(self.heads, self._inputs)])
+        return q.view(self.n_agents, self.n_critics, *q.shape[1:])
+
+    def agent_q1(self, obs: th.Tensor, agent_actions: th.Tensor) -> th.Tensor:
+        """Q_{i,1}(s, a^(i)) for each agent i with its own joint action a^(i) (n_agents, B, A):
+        (n_agents, B, 1). The critic's own parameters get no gradient from this call."""
+        features = self.extract_features(obs, self.features_extractor)
+        x = th.cat([features.expand(self.n_agents, -1, -1), agent_actions], dim=-1)
+        first = th.arange(self.n_agents, device=x.device) * self.n_critics
+        if self.batched:
+            with _frozen(self):
+                return self._batched(x, first)
+        with _frozen(self):
+            return th.stack([self.heads[h](x[i][:, self._inputs[h]]) for i, h in enumerate(first.tolist())])
+
+
+class _frozen:
+    """Disable gradients of a module's parameters (the actor step must not train the critic)."""
+
+    def __init__(self, module: nn.Module) -> None:
+        self.params = [p for p in module.parameters() if p.requires_grad]
+
+    def __enter__(self) -> None:
+        for p in self.params:
+            p.requires_grad_(False)
+
+    def __exit__(self, *exc: Any) -> None:
+        for p in self.params:
+            p.requires_grad_(True)
+
+
+class MATD3Policy(TD3Policy):
+    """TD3 policy with :class:`MultiAgentActor` and :class:`MultiAgentCritic`.
+
+    :param obs_slices: per-agent observation (start, stop); ``None``: one agent sees everything.
+    :param action_slices: per-agent action (start, stop); ``None``: one agent owns everything.
+    :param mode: ``"ctde"`` (centralized critics) or ``"dtde"`` (independent critics).
+    :param actor_net_archs: hidden widths per agent (paper: [[16, 16], [8, 8]]).
+    :param critic_net_arch: hidden widths of every Q-head (paper: [512, 512]).
+    :param batched_critics: evaluate all heads as one batched network (fast path).
+    :param optimizer_class: AdamW, as in the paper; one optimizer per role over all agents.
+    Other arguments as ``TD3Policy``.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Box,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        obs_slices: Slices | None = None,
+        action_slices: Slices | None = None,
+        mode: str = "ctde",
+        actor_net_archs: list[list[int]] | None = None,
+        critic_net_arch: list[int] | None = None,
+        batched_critics: bool = True,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        n_critics: int = 2,
+    ) -> None:
+        self.obs_slices = [tuple(s) for s in obs_slices] if obs_slices else [(0, observation_space.shape[0])]
+        self.action_slices = [tuple(s) for s in action_slices] if action_slices else [(0, get_action_dim(action_space))]
+        if len(self.obs_slices) != len(self.action_slices):
+            raise ValueError(f"got {len(self.obs_slices)} observation slices but {len(self.action_slices)} action slices")
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        default_widths = [[16, 16], [8, 8]] if len(self.obs_slices) == 2 else [[16, 16]] * len(self.obs_slices)
+        self.actor_net_archs = actor_net_archs or default_widths
+        if len(self.actor_net_archs) != len(self.obs_slices):
+            raise ValueError(f"actor_net_archs needs one entry per agent ({len(self.obs_slices)}), got {self.actor_net_archs}")
+        self.critic_net_arch = critic_net_arch or [512, 512]
+        self.mode, self.batched_critics = mode, batched_critics
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch={"pi": self.actor_net_archs[0], "qf": self.critic_net_arch},
+            activation_fn=activation_fn,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            n_critics=n_critics,
+        )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        for key in ("net_arch", "features_extractor_class", "features_extractor_kwargs", "normalize_images", "share_features_extractor"):
+            data.pop(key, None)
+        data.update(
+            obs_slices=self.obs_slices,
+            action_slices=self.action_slices,
+            mode=self.mode,
+            actor_net_archs=self.actor_net_archs,
+            critic_net_arch=self.critic_net_arch,
+            batched_critics=self.batched_critics,
+        )
+        return data
+
+    def make_actor(self, features_extractor=None) -> MultiAgentActor:
+        return MultiAgentActor(self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.actor_net_archs, self.activation_fn).to(self.device)
+
+    def make_critic(self, features_extractor=None) -> MultiAgentCritic:
+        return MultiAgentCritic(
+            self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.critic_net_arch,
+            mode=self.mode, n_critics=self.critic_kwargs["n_critics"], activation_fn=self.activation_fn, batched=self.batched_critics,
+        ).to(self.device)
+
+
+MlpPolicy = MATD3Policy
