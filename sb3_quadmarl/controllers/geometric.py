@@ -23,8 +23,10 @@ from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask, decoupled_moments
 class GeometricGains:
     """Gains (SI units) of the three loops.
 
-    Defaults: position loop at 5 rad/s (damping 0.85), thrust direction at 30 rad/s (0.9),
-    heading at 6 rad/s (0.9), for the nominal m = 2.15 kg, J1 = 0.022, J3 = 0.035 kg m^2.
+    Defaults: position loop at 5 rad/s (damping 0.85), thrust direction at 20 rad/s (1.0),
+    heading at 6 rad/s (0.9), for the nominal m = 2.15 kg, J1 = 0.022, J3 = 0.035 kg m^2. The
+    thrust-direction loop is kept at 20 rad/s so that it tolerates 30 ms of motor lag and
+    10 ms of latency (the PyBullet "realistic" preset); at 30 rad/s it oscillates there.
 
     :param k_x: position gain [N/m]. :param k_v: velocity gain [N s/m].
     :param k_i: gain on the leaky position integral e_Ix [N/(m s)].
@@ -42,8 +44,8 @@ class GeometricGains:
     k_x: float = 54.0
     k_v: float = 18.3
     k_i: float = 1.0
-    k_b: float = 19.8
-    k_w: float = 1.19
+    k_b: float = 8.8
+    k_w: float = 0.88
     k_y: float = 1.26
     k_wy: float = 0.378
     k_yi: float = 0.0

@@ -41,7 +41,8 @@ class QuadrotorCore:
         self.R_goal = np.tile(np.eye(3), (n, 1, 1))
         self.T_min = np.full((n, 1), cfg.nominal.T_min)
         self.T_max = np.full((n, 1), cfg.nominal.T_max)
-        self.err = ErrorState(n)
+        self.err = ErrorState(n)  # from the sensed state: observations, rewards, crashes
+        self.true_err = ErrorState(n) if self.backend.has_sensor_model else self.err  # for metrics
         self._e_x_prev, self._e_b1_prev = np.zeros((n, 3)), np.zeros(n)
         self.thrusts = np.zeros((n, 4))
         self.features = FeatureMatrix(self.task.field_names, n)
@@ -102,7 +103,7 @@ class QuadrotorCore:
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Apply checked actions (N, action_dim); return (obs, reward, agent_rewards, crashed)."""
         err, cfg = self.err, self.cfg
-        commanded = self.task.commanded_thrusts(actions, err, self.backend.state.W)
+        commanded = self.task.commanded_thrusts(actions, err, self.backend.sensed_state.W)
         np.minimum(np.maximum(commanded, self.T_min), self.T_max, out=self.thrusts)  # the motors' true limits
         self.backend.step(self.thrusts)
         self._compute_errors()
@@ -119,8 +120,11 @@ class QuadrotorCore:
         return obs, reward, agent_rewards, crashed
 
     def _compute_errors(self) -> None:
-        s, e = self.backend.state, self.err
-        compute_errors(s.x, s.v, s.R, s.W, self.x_d, self.v_d, self.W_d, self.R_goal, e.e_x, e.e_v, e.e_W, e.R_rel, e.e_w12, e.e_b1, e.e_b3)
+        pairs = [(self.backend.sensed_state, self.err)]
+        if self.true_err is not self.err:
+            pairs.append((self.backend.state, self.true_err))
+        for s, e in pairs:
+            compute_errors(s.x, s.v, s.R, s.W, self.x_d, self.v_d, self.W_d, self.R_goal, e.e_x, e.e_v, e.e_W, e.R_rel, e.e_w12, e.e_b1, e.e_b3)
 
     def _observe(self) -> np.ndarray:
         features = self.features.update(self.err, self.cfg)

@@ -15,12 +15,12 @@ from sb3_quadmarl.physics.base import QuadrotorState
 
 
 def step_info(core: QuadrotorCore, k: int, agent_rewards: np.ndarray | None, crashed: bool) -> dict[str, Any]:
-    """The info dict of env ``k``: applied motor thrusts, errors [m, rad], crash flag and, for
-    more than one agent, ``agent_rewards``."""
+    """The info dict of env ``k``: commanded motor thrusts, true errors [m, rad], crash flag
+    and, for more than one agent, ``agent_rewards``."""
     info = {
         "motor_thrusts": core.thrusts[k].copy(),
-        "e_x": core.err.e_x[k].copy(),
-        "e_b1": float(core.err.e_b1[k]),
+        "e_x": core.true_err.e_x[k].copy(),
+        "e_b1": float(core.true_err.e_b1[k]),
         "crashed": bool(crashed),
     }
     if agent_rewards is not None and agent_rewards.shape[1] > 1:

@@ -103,13 +103,13 @@ def run_protocol(
                 action, _ = policy.predict(obs, deterministic=True)
                 obs, _, dones, infos = env.step(action)
                 flown[t] = alive
-                ex[t], eb1[t], thrusts[t] = np.linalg.norm(core.err.e_x, axis=1), np.abs(core.err.e_b1), core.thrusts
+                ex[t], eb1[t], thrusts[t] = np.linalg.norm(core.true_err.e_x, axis=1), np.abs(core.true_err.e_b1), core.thrusts
                 for k in np.flatnonzero(dones):  # a crash: the env has already been reset
                     ex[t, k], eb1[t, k] = np.linalg.norm(infos[k]["e_x"]), abs(infos[k]["e_b1"])
                 if record_start is not None and alive[record_start] and not dones[record_start]:
                     traj["t"].append((t + 1) * dt)
-                    traj["e_x"].append(core.err.e_x[record_start].tolist())
-                    traj["R"].append(core.err.R_rel[record_start].tolist())
+                    traj["e_x"].append(core.true_err.e_x[record_start].tolist())
+                    traj["R"].append(core.true_err.R_rel[record_start].tolist())
                     traj["thrusts"].append(core.thrusts[record_start].tolist())
                 alive &= ~dones
             scaled = 2.0 * (thrusts - lo) / (hi - lo) - 1.0

@@ -129,13 +129,16 @@ class MultiAgentCritic(BaseModel):
         features = self.extract_features(obs, self.features_extractor)
         return th.cat([features, actions], dim=-1)
 
-    def _batched(self, x: th.Tensor, heads: th.Tensor) -> th.Tensor:
-        """x: (H', B, D) joint inputs of the heads ``heads``; returns (H', B, 1)."""
+    def _batched(self, x: th.Tensor, heads: th.Tensor | None = None) -> th.Tensor:
+        """x: (H', B, D) joint inputs of the heads ``heads`` (all when None); returns (H', B, 1)."""
         x = th.cat([x, x.new_zeros(x.shape[:-1] + (1,))], dim=-1)
-        h = th.gather(x, 2, self.input_index[heads][:, None, :].expand(-1, x.shape[1], -1))
+        index = self.input_index if heads is None else self.input_index[heads]
+        h = th.gather(x, 2, index[:, None, :].expand(-1, x.shape[1], -1))
         last = len(self.weights) - 1
         for layer, (w, b) in enumerate(zip(self.weights, self.biases)):
-            h = th.baddbmm(b[heads], h, w[heads])
+            if heads is not None:  # indexing copies the weights: only for a subset of heads
+                w, b = w[heads], b[heads]
+            h = th.baddbmm(b, h, w)
             if layer < last:
                 h = self.activation(h)
         return h
@@ -144,8 +147,7 @@ class MultiAgentCritic(BaseModel):
         """Every head on the same joint (obs, actions): (n_agents, n_critics, B, 1)."""
         x = self._joint_input(obs, actions)
         if self.batched:
-            n_heads = self.n_agents * self.n_critics
-            q = self._batched(x.expand(n_heads, -1, -1), th.arange(n_heads, device=x.device))
+            q = self._batched(x.expand(self.n_agents * self.n_critics, -1, -1))
         else:
             q = th.stack([head(x[:, cols]) for head, cols in zip(self.heads, self._inputs)])
         return q.view(self.n_agents, self.n_critics, *q.shape[1:])

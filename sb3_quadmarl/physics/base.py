@@ -63,6 +63,16 @@ class PhysicsBackend(ABC):
     def state(self) -> QuadrotorState:
         """Batched state of all vehicles (arrays with a leading env axis; do not modify)."""
 
+    @property
+    def sensed_state(self) -> QuadrotorState:
+        """The state as the vehicle's sensors report it (noise, delay); the true state here."""
+        return self.state
+
+    @property
+    def has_sensor_model(self) -> bool:
+        """Whether :attr:`sensed_state` differs from :attr:`state`."""
+        return False
+
     def close(self) -> None:
         """Release simulator resources."""
 
