@@ -26,7 +26,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--baseline", choices=sorted(BASELINES), default="geometric", help="classical controller to evaluate")
     parser.add_argument("--env", choices=sorted(TASK_OF_ENV), default="QuadrotorSARL-v0", help="env whose observations and actions are used")
-    parser.add_argument("--physics", default="ode", help="physics backend (ode)")
+    parser.add_argument("--physics", choices=["ode", "pybullet"], default="ode", help="physics backend")
+    parser.add_argument("--preset", choices=["realistic", "matched"], default="realistic", help="PyBullet gap preset (with --physics pybullet)")
     parser.add_argument("--yaw0", type=float, nargs="+", default=[30.0, 150.0], help="initial heading errors [deg]")
     parser.add_argument("--n-starts", type=int, default=100, help="starts per initial heading error")
     parser.add_argument("--duration", type=float, default=7.0, help="episode length [s]")
@@ -44,13 +45,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     env_kwargs = {"physics": args.physics}
+    if args.physics == "pybullet":
+        env_kwargs["physics_kwargs"] = {"preset": args.preset, "seed": args.seed}
     policy = BASELINES[args.baseline](gym.make(args.env, **env_kwargs))
     config = ProtocolConfig(n_starts=args.n_starts, yaw0_deg=tuple(args.yaw0), duration_s=args.duration, seed=args.seed)
     rows = run_protocol(policy, TASK_OF_ENV[args.env], config, env_kwargs=env_kwargs)
-    print(format_table(rows, f"{args.baseline} ({args.env}, {args.physics})"))
+    physics = args.physics if args.physics == "ode" else f"pybullet {args.preset}"
+    print(format_table(rows, f"{args.baseline} ({args.env}, {physics})"))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        record = {"method": args.baseline, "env": args.env, "physics": args.physics, "rows": [r.to_dict() for r in rows]}
+        record = {"method": args.baseline, "env": args.env, "physics": physics, "rows": [r.to_dict() for r in rows]}
         args.json.write_text(json.dumps(record, indent=2))
     return 0
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python
-"""Env steps/s: one gymnasium env, and the batched QuadrotorVecEnv, side by side in one run
+"""Env steps/s: one gymnasium env, and the batched QuadrotorVecEnv (ODE and PyBullet physics,
+1 kHz Bullet steps under 200 Hz control), side by side in one run
 with a reference step that integrates the same EOM with scipy's DOP853 per 5 ms step (the
 released gym-rotor env's integrator), so the ratios are fair on a noisy shared machine.
 
@@ -29,8 +30,8 @@ def _actions(nominal: np.ndarray, n: int, seed: int = 0) -> np.ndarray:
     return (nominal + rng.uniform(-0.05, 0.05, (n,) + nominal.shape)).astype(np.float32)
 
 
-def single_env(env_id: str, steps: int) -> float:
-    env = gym.make(env_id)
+def single_env(env_id: str, steps: int, **kwargs) -> float:
+    env = gym.make(env_id, **kwargs)
     env.reset(seed=0)
     actions = _actions(env.unwrapped.nominal_action, steps)
     t0 = time.perf_counter()
@@ -41,8 +42,8 @@ def single_env(env_id: str, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def vec_env(task: str, n_envs: int, steps: int) -> float:
-    env = QuadrotorVecEnv(task, n_envs)
+def vec_env(task: str, n_envs: int, steps: int, **kwargs) -> float:
+    env = QuadrotorVecEnv(task, n_envs, **kwargs)
     env.seed(0)
     env.reset()
     nominal = env.core.task.nominal_action
@@ -82,6 +83,9 @@ def main() -> None:
             ("QuadrotorMARL-v0", lambda: single_env("QuadrotorMARL-v0", args.steps)),
             (f"QuadrotorVecEnv(sarl, {args.n_envs})", lambda: vec_env("sarl", args.n_envs, 200)),
             (f"QuadrotorVecEnv(marl, {args.n_envs})", lambda: vec_env("marl", args.n_envs, 200)),
+            ("QuadrotorSARL-v0, pybullet matched", lambda: single_env("QuadrotorSARL-v0", args.steps // 4, physics="pybullet", physics_kwargs={"preset": "matched"})),
+            ("QuadrotorSARL-v0, pybullet realistic", lambda: single_env("QuadrotorSARL-v0", args.steps // 4, physics="pybullet", physics_kwargs={"preset": "realistic"})),
+            ("QuadrotorVecEnv(sarl, 100), pybullet realistic", lambda: vec_env("sarl", 100, 50, physics="pybullet", physics_kwargs={"preset": "realistic"})),
         ):
             results.setdefault(name, []).append(fn())
     ref = float(np.median(results["scipy_dop853_reference"]))
