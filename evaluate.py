@@ -1,8 +1,15 @@
 #!/usr/bin/env python
-"""Run the evaluation protocol and print the paper-style table.
+"""Fly a trained model (or a classical baseline) through the evaluation protocol.
 
-    python evaluate.py                                   # geometric controller, SARL env
-    python evaluate.py --env QuadrotorMARL-v0 --yaw0 30 150 --n-starts 100 --json out.json
+    python evaluate.py                                            # geometric controller, SARL env
+    python evaluate.py --algo matd3 --env QuadrotorMARL-v0        # latest run in logs/matd3/
+    python evaluate.py --algo matd3 --env QuadrotorMARL-v0 --exp-id 2 --load-best --physics pybullet
+    python evaluate.py --model path/to/model.zip --algo caps_td3 --env QuadrotorSARL-v0 --plot traj.png
+    python evaluate.py --baseline geometric --env QuadrotorMARL-v0 --yaw0 30 150 --n-starts 100 --json out.json
+
+Prints the paper-style table (mean e_x [cm], mean e_b1 [deg], crashes, smoothness) per initial
+heading error, writes it as JSON with --json, and with --plot the e_x(t) / e_R(t) figure of
+start --plot-start.
 """
 
 from __future__ import annotations
@@ -14,9 +21,10 @@ from pathlib import Path
 
 import gymnasium as gym
 
-import sb3_quadmarl  # noqa: F401  (registers the envs)
+from sb3_quadmarl import zoo
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.evaluation import ProtocolConfig, format_table, run_protocol
+from sb3_quadmarl.plots import run_dirs, trajectory_figure
 
 TASK_OF_ENV = {"QuadrotorSARL-v0": "sarl", "QuadrotorMARL-v0": "marl"}
 BASELINES = {"geometric": GeometricController}
@@ -24,8 +32,13 @@ BASELINES = {"geometric": GeometricController}
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--baseline", choices=sorted(BASELINES), default="geometric", help="classical controller to evaluate")
-    parser.add_argument("--env", choices=sorted(TASK_OF_ENV), default="QuadrotorSARL-v0", help="env whose observations and actions are used")
+    parser.add_argument("--env", choices=sorted(TASK_OF_ENV), default="QuadrotorSARL-v0", help="env the policy acts in")
+    parser.add_argument("--algo", choices=zoo.CLI_ALGOS, default=None, help="algorithm of the model to load")
+    parser.add_argument("--model", type=Path, default=None, help="model .zip (default: from the zoo layout)")
+    parser.add_argument("-f", "--log-folder", type=Path, default=Path("logs"), help="zoo log folder")
+    parser.add_argument("--exp-id", type=int, default=0, help="run id in the zoo layout (0: latest)")
+    parser.add_argument("--load-best", action="store_true", help="load best_model.zip instead of the final model")
+    parser.add_argument("--baseline", choices=sorted(BASELINES), default=None, help="evaluate a classical controller instead")
     parser.add_argument("--physics", choices=["ode", "pybullet"], default="ode", help="physics backend")
     parser.add_argument("--preset", choices=["realistic", "matched"], default="realistic", help="PyBullet gap preset (with --physics pybullet)")
     parser.add_argument("--yaw0", type=float, nargs="+", default=[30.0, 150.0], help="initial heading errors [deg]")
@@ -33,29 +46,81 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--duration", type=float, default=7.0, help="episode length [s]")
     parser.add_argument("--seed", type=int, default=0, help="seed of the starts")
     parser.add_argument("--json", type=Path, default=None, help="write the rows to this JSON file")
-    parser.add_argument("--overwrite", action="store_true", help="allow --json to replace an existing file")
+    parser.add_argument("--plot", type=Path, default=None, help="write the e_x(t), e_R(t) figure to this PNG")
+    parser.add_argument("--plot-start", type=int, default=0, help="start whose trajectory --plot shows")
+    parser.add_argument("--overwrite", action="store_true", help="allow --json/--plot to replace existing files")
     args = parser.parse_args(argv)
+    if args.model is not None and args.algo is None:
+        parser.error("--model needs --algo (the class to load it with)")
+    if args.baseline is not None and (args.algo or args.model):
+        parser.error("give either --baseline or a model (--algo/--model), not both")
+    if args.baseline is None and args.algo is None:
+        args.baseline = "geometric"
     if args.n_starts < 1:
         parser.error(f"--n-starts must be >= 1, got {args.n_starts}")
-    if args.json is not None and args.json.exists() and not args.overwrite:
-        parser.error(f"{args.json} exists; pass --overwrite to replace it")
+    if not 0 <= args.plot_start < args.n_starts:
+        parser.error(f"--plot-start must be in [0, {args.n_starts}), got {args.plot_start}")
+    for out in (args.json, args.plot):
+        if out is not None and out.exists() and not args.overwrite:
+            parser.error(f"{out} exists; pass --overwrite to replace it")
     return args
+
+
+def model_path(args: argparse.Namespace) -> Path:
+    """The .zip to load: --model, or the zoo layout logs/<algo>/<env>_<id>/."""
+    if args.model is not None:
+        path = args.model
+    else:
+        runs = run_dirs(args.log_folder, args.algo, args.env)
+        if not runs:
+            raise FileNotFoundError(f"no runs of {args.algo} on {args.env} under {args.log_folder / args.algo}")
+        by_id = {int(r.name.rsplit("_", 1)[1]): r for r in runs}
+        exp_id = max(by_id) if args.exp_id == 0 else args.exp_id
+        if exp_id not in by_id:
+            raise FileNotFoundError(f"no run {args.env}_{exp_id} under {args.log_folder / args.algo}; have ids {sorted(by_id)}")
+        path = by_id[exp_id] / ("best_model.zip" if args.load_best else f"{args.env}.zip")
+    if not path.exists():
+        raise FileNotFoundError(f"model file {path} does not exist")
+    return path
+
+
+def load_policy(args: argparse.Namespace, env: gym.Env):
+    if args.baseline is not None:
+        return BASELINES[args.baseline](env), args.baseline
+    zoo.register()
+    path = model_path(args)
+    import rl_zoo3
+
+    model = rl_zoo3.ALGOS[args.algo].load(path, device="cpu")
+    for what in ("observation_space", "action_space"):
+        mine, theirs = getattr(model, what), getattr(env, what)
+        if mine != theirs:
+            raise ValueError(f"model {path} was trained with {what} {mine}, but {args.env} (these options) has {theirs}")
+    return model, f"{args.algo} ({path})"
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    env_kwargs = {"physics": args.physics}
+    env_kwargs: dict = {"physics": args.physics}
     if args.physics == "pybullet":
         env_kwargs["physics_kwargs"] = {"preset": args.preset, "seed": args.seed}
-    policy = BASELINES[args.baseline](gym.make(args.env, **env_kwargs))
+    env = gym.make(args.env, **env_kwargs)
+    try:
+        policy, name = load_policy(args, env)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"evaluate.py: error: {exc}", file=sys.stderr)
+        return 2
     config = ProtocolConfig(n_starts=args.n_starts, yaw0_deg=tuple(args.yaw0), duration_s=args.duration, seed=args.seed)
-    rows = run_protocol(policy, TASK_OF_ENV[args.env], config, env_kwargs=env_kwargs)
+    rows = run_protocol(policy, TASK_OF_ENV[args.env], config, env_kwargs=env_kwargs, record_start=args.plot_start if args.plot else None)
     physics = args.physics if args.physics == "ode" else f"pybullet {args.preset}"
-    print(format_table(rows, f"{args.baseline} ({args.env}, {physics})"))
+    print(format_table(rows, f"{name} ({args.env}, {physics})"))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        record = {"method": args.baseline, "env": args.env, "physics": physics, "rows": [r.to_dict() for r in rows]}
+        record = {"method": name, "env": args.env, "physics": physics, "rows": [r.to_dict() for r in rows]}
         args.json.write_text(json.dumps(record, indent=2))
+    if args.plot is not None:
+        trajectories = {f"psi0 = {r.yaw0_deg:.0f} deg": r.trajectory for r in rows}
+        trajectory_figure(trajectories, args.plot, f"{name}, {args.env}, {physics}, start {args.plot_start}")
     return 0
 
 

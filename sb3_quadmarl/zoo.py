@@ -1,0 +1,154 @@
+"""rl_zoo3 integration: our algorithms in the zoo's registry, our classes in its config
+namespace, optuna samplers, and a check of hyperparameter files before anything runs."""
+
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import optuna
+import rl_zoo3
+import rl_zoo3.exp_manager
+import rl_zoo3.hyperparams_opt
+import rl_zoo3.train
+import torch as th
+import yaml
+from stable_baselines3 import TD3
+from stable_baselines3.common.noise import NormalActionNoise
+
+import sb3_quadmarl  # noqa: F401  (registers the envs)
+from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy
+from sb3_quadmarl.common.schedules import SGDRSchedule
+from sb3_quadmarl.matd3 import MATD3, MATD3Policy
+
+OUR_ALGOS = {"caps_td3": CAPSTD3, "matd3": MATD3}
+CLI_ALGOS = ("caps_td3", "matd3", "td3")
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "zoo_configs"
+
+# keys the zoo consumes itself (rl_zoo3 2.9 ExperimentManager._preprocess_hyperparams)
+ZOO_KEYS = {
+    "n_timesteps", "policy", "policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs", "noise_type",
+    "noise_std", "n_envs", "normalize", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback",
+    "env_kwargs", "monitor_kwargs",
+}
+# names usable inside a policy_kwargs string, next to the zoo's own nn, th, np
+CONFIG_NAMESPACE = {"CAPSTD3Policy": CAPSTD3Policy, "MATD3Policy": MATD3Policy, "SGDRSchedule": SGDRSchedule, "AdamW": th.optim.AdamW}
+
+
+class ConfigError(ValueError):
+    """A hyperparameter file or override that cannot train."""
+
+
+def sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
+    """Optuna sampler for CAPS-TD3 / MATD3: learning rate, discount, Polyak tau, exploration
+    noise and the three regularizer weights (the net sizes stay the paper's)."""
+    params = {
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
+        "one_minus_gamma": trial.suggest_float("one_minus_gamma", 0.003, 0.03, log=True),
+        "tau": trial.suggest_float("tau", 0.001, 0.02, log=True),
+        "noise_std": trial.suggest_float("noise_std", 0.05, 0.5),
+        "lambda_t": trial.suggest_float("lambda_t", 0.0, 1.0),
+        "lambda_s": trial.suggest_float("lambda_s", 0.0, 1.0),
+        "lambda_m": trial.suggest_float("lambda_m", 0.0, 1.0),
+    }
+    hyperparams = convert_regularized_td3_params(params)
+    hyperparams.pop("noise_type")
+    hyperparams["action_noise"] = NormalActionNoise(np.zeros(n_actions), hyperparams.pop("noise_std") * np.ones(n_actions))
+    return hyperparams
+
+
+def convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
+    """Sampled values -> hyperparameters, as in a config file."""
+    out = dict(params)
+    out["gamma"] = 1.0 - out.pop("one_minus_gamma")
+    out["noise_type"] = "normal"
+    return out
+
+
+def register() -> None:
+    """Make the zoo know our algorithms, config names and samplers (idempotent)."""
+    rl_zoo3.ALGOS.update(OUR_ALGOS)
+    for module in (rl_zoo3.train, rl_zoo3.exp_manager):
+        module.ALGOS = rl_zoo3.ALGOS
+    vars(rl_zoo3.exp_manager).update(CONFIG_NAMESPACE)
+    for name in OUR_ALGOS:
+        rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER[name] = sample_regularized_td3_params
+        rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER[name] = convert_regularized_td3_params
+
+
+def _accepted_kwargs(cls: type) -> set[str]:
+    """Named parameters of ``cls.__init__`` along its MRO, past ``*args``/``**kwargs`` forwarding."""
+    names: set[str] = set()
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        params = inspect.signature(init).parameters.values()
+        names |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"}
+        if not any(p.kind == p.VAR_KEYWORD for p in params):
+            break
+    return names
+
+
+def _looks_numeric(value: str) -> bool:
+    try:
+        float(value)
+    except ValueError:
+        return False
+    return True
+
+
+def load_config(path: Path, env_id: str) -> dict[str, Any]:
+    """The entry for ``env_id`` (or ``default``) of a zoo YAML file, with clear errors."""
+    if not path.exists():
+        raise ConfigError(f"config file {path} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {path} is not valid YAML: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {path} must map env ids to hyperparameters, got {type(data).__name__}")
+    entry = data.get(env_id, data.get("default"))
+    if entry is None:
+        raise ConfigError(f"config file {path} has no entry for {env_id} (nor a 'default' one); it has {sorted(data)}")
+    if not isinstance(entry, dict):
+        raise ConfigError(f"entry {env_id} of {path} must be a mapping, got {type(entry).__name__}")
+    return dict(entry)
+
+
+def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> None:
+    """Refuse unknown keys, numbers PyYAML read as strings, and bad policy_kwargs."""
+    cls = rl_zoo3.ALGOS[algo]
+    accepted = _accepted_kwargs(cls) - {"env", "policy", "_init_setup_model"}
+    unknown = sorted(set(hyperparams) - accepted - ZOO_KEYS)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown} for {algo}; accepted: {sorted(accepted | ZOO_KEYS)}")
+    if "n_timesteps" not in hyperparams:
+        raise ConfigError(f"{where}: 'n_timesteps' is required")
+    for key, value in hyperparams.items():
+        if isinstance(value, str) and _looks_numeric(value):
+            raise ConfigError(f"{where}: {key} = {value!r} is read as a string; write it with a decimal point (e.g. 1.0e-4) so YAML reads a number")
+    lr = hyperparams.get("learning_rate")
+    if isinstance(lr, str) and not (lr.startswith("lin_") and _looks_numeric(lr[4:])):
+        raise ConfigError(f"{where}: learning_rate must be a number or 'lin_<value>', got {lr!r}")
+    kwargs = hyperparams.get("policy_kwargs")
+    if isinstance(kwargs, str):
+        try:
+            kwargs = eval(kwargs, vars(rl_zoo3.exp_manager))  # the zoo evaluates it in this namespace
+        except Exception as exc:  # noqa: BLE001 - report whatever the expression raised
+            raise ConfigError(f"{where}: policy_kwargs {hyperparams['policy_kwargs']!r} does not evaluate: {exc}") from exc
+    if kwargs is not None:
+        if not isinstance(kwargs, dict):
+            raise ConfigError(f"{where}: policy_kwargs must be a dict, got {type(kwargs).__name__}")
+        policy = hyperparams.get("policy", "MlpPolicy")
+        policy_cls = cls.policy_aliases.get(policy) if isinstance(policy, str) else policy
+        if policy_cls is not None:
+            allowed = _accepted_kwargs(policy_cls) - {"observation_space", "action_space", "lr_schedule"}
+            bad = sorted(set(kwargs) - allowed)
+            if bad:
+                raise ConfigError(f"{where}: unknown policy_kwargs {bad} for {policy_cls.__name__}; accepted: {sorted(allowed)}")
+
+
+__all__ = ["CLI_ALGOS", "CONFIG_DIR", "ConfigError", "TD3", "check_hyperparams", "load_config", "register"]
