@@ -216,3 +216,14 @@ def test_learns_a_cooperative_toy_task_quickly():
     after, actions = miss(model)
     assert after < 0.15 and after < before / 3
     assert np.abs(actions).max(axis=0).min() > 0.5  # both agents contribute
+
+
+@pytest.mark.parametrize("batched", [True, False])
+def test_gradient_clipping_is_per_agent(batched):
+    model = _model("ctde", batched=batched, max_grad_norm=1e-3)
+    batch = model.replay_buffer.sample(64)
+    for module, loss_fn in ((model.critic, model._critic_loss), (model.actor, model._actor_loss)):
+        loss, _ = loss_fn(batch)
+        model._optimize(module, 1e3 * loss)  # the optimizer step leaves the (clipped) gradients in place
+        norms = [th.linalg.vector_norm(th.stack([th.linalg.vector_norm(g) for g in grads])).item() for grads in module.agent_grads()]
+        assert norms == pytest.approx([1e-3, 1e-3], rel=1e-3)  # each agent on its own, not jointly

@@ -66,6 +66,10 @@ class MultiAgentActor(BasePolicy):
     def _predict(self, observation: th.Tensor, deterministic: bool = False) -> th.Tensor:
         return self(observation)
 
+    def agent_grads(self) -> list[list[th.Tensor]]:
+        """Each agent's parameter gradients (for per-agent gradient clipping)."""
+        return [[p.grad for p in net.parameters() if p.grad is not None] for net in self.agents]
+
     def agent_network(self, i: int) -> nn.Sequential:
         """Agent i's own MLP, o_i -> a_i in [-1, 1], for decentralized deployment."""
         return self.agents[i]
@@ -124,6 +128,14 @@ class MultiAgentCritic(BaseModel):
                 w[h, : head[layer].in_features] = head[layer].weight.detach().T
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(th.stack([head[layer].bias.detach() for head in linears])[:, None, :]))
+
+    def agent_grads(self) -> list[list[th.Tensor]]:
+        """Each agent's share of the parameter gradients, as views (for per-agent clipping)."""
+        k = self.n_critics
+        if not self.batched:
+            return [[p.grad for head in self.heads[i * k : (i + 1) * k] for p in head.parameters() if p.grad is not None] for i in range(self.n_agents)]
+        params = [*self.weights, *self.biases]
+        return [[p.grad[i * k : (i + 1) * k] for p in params if p.grad is not None] for i in range(self.n_agents)]
 
     def _joint_input(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         features = self.extract_features(obs, self.features_extractor)
