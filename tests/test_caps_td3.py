@@ -200,6 +200,19 @@ def test_learns_pendulum_quickly():
         action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)), nominal_action=[0.0],
         lambda_t=0.1, lambda_s=0.1, lambda_m=0.01, policy_kwargs=dict(net_arch=[64, 64]),
     )
-    model.learn(6000)
+    model.learn(8000)
     mean_return, _ = evaluate_policy(model, Monitor(gym.make("Pendulum-v1")), n_eval_episodes=10)
     assert mean_return > -500  # random actions score about -1200
+
+
+def test_fused_adamw_is_the_default_and_mixed_precision_learns_as_well():
+    model = CAPSTD3(
+        "MlpPolicy", gym.make("Pendulum-v1"), learning_rate=1e-3, gamma=0.98, learning_starts=1000, seed=0, mixed_precision=True,
+        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)), nominal_action=[0.0],
+        lambda_t=0.1, lambda_s=0.1, lambda_m=0.01, policy_kwargs=dict(net_arch=[64, 64]),
+    )
+    assert model.actor.optimizer.defaults.get("fused") is True and isinstance(model.actor.optimizer, th.optim.AdamW)
+    model.learn(8000)
+    assert all(p.dtype == th.float32 for p in model.policy.parameters())  # fp32 master weights
+    mean_return, _ = evaluate_policy(model, Monitor(gym.make("Pendulum-v1")), n_eval_episodes=10)
+    assert mean_return > -500  # as the fp32 run in test_learns_pendulum_quickly

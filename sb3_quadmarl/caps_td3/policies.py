@@ -7,18 +7,34 @@ from typing import Any
 import torch as th
 from stable_baselines3.td3.policies import TD3Policy
 
+from sb3_quadmarl.common.optim import optimizer_defaults
+
 PAPER_NET_ARCH = {"pi": [16, 16], "qf": [512, 512]}
 
 
 class CAPSTD3Policy(TD3Policy):
     """``TD3Policy`` whose defaults are the paper's: actor MLP [16, 16] and twin critics
-    [512, 512], ReLU, tanh output, AdamW (torch defaults, weight decay 0.01).
+    [512, 512], ReLU, tanh output, AdamW (torch defaults, weight decay 0.01; the fused kernel
+    when torch has it and no ``optimizer_kwargs`` are given).
 
     Every ``TD3Policy`` argument is accepted; pass ``net_arch``/``optimizer_class`` to change them.
     """
 
-    def __init__(self, *args: Any, net_arch: list[int] | dict[str, list[int]] | None = None, optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW, **kwargs: Any) -> None:
-        super().__init__(*args, net_arch=PAPER_NET_ARCH if net_arch is None else net_arch, optimizer_class=optimizer_class, **kwargs)
+    def __init__(
+        self,
+        *args: Any,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(
+            *args,
+            net_arch=PAPER_NET_ARCH if net_arch is None else net_arch,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_defaults(optimizer_class, optimizer_kwargs),
+            **kwargs,
+        )
 
 
 MlpPolicy = CAPSTD3Policy

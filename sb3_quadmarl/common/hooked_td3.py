@@ -43,6 +43,8 @@ class HookedTD3(TD3):
     :param sgdr_kwargs: follow SGDR from the initial learning rate instead of ``learning_rate``'s
         own schedule; keys of :class:`~sb3_quadmarl.common.schedules.SGDRSchedule` other than
         ``initial`` (``eta_min``, ``t0_fraction``, ``t_mult``). Plain data, so it fits a YAML file.
+    :param mixed_precision: run the networks' forward passes under bf16 autocast (weights,
+        gradients, losses and the optimizer stay fp32); for CPUs and GPUs with bf16 matrix units.
     """
 
     def __init__(
@@ -74,8 +76,10 @@ class HookedTD3(TD3):
         max_grad_norm: float | None = None,
         final_action_noise: float | None = None,
         sgdr_kwargs: dict[str, Any] | None = None,
+        mixed_precision: bool = False,
         _init_setup_model: bool = True,
     ) -> None:
+        self.mixed_precision = mixed_precision
         self.max_grad_norm = max_grad_norm
         self.final_action_noise = final_action_noise
         self.sgdr_kwargs = sgdr_kwargs
@@ -149,6 +153,9 @@ class HookedTD3(TD3):
 
     # ---- the shared training step ------------------------------------------------------------
 
+    def _autocast(self) -> th.autocast:
+        return th.autocast(device_type=self.device.type, dtype=th.bfloat16, enabled=self.mixed_precision)
+
     def _optimize(self, module: th.nn.Module, loss: th.Tensor) -> None:
         module.optimizer.zero_grad()
         loss.backward()
@@ -170,13 +177,17 @@ class HookedTD3(TD3):
         for _ in range(gradient_steps):
             self._n_updates += 1
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-            critic_loss, critic_logs = self._critic_loss(replay_data)
+            with self._autocast():
+                critic_loss, critic_logs = self._critic_loss(replay_data)
+            critic_loss = critic_loss.float()
             critic_losses.append(critic_loss.item())
             self._optimize(self.critic, critic_loss)
             for key, value in critic_logs.items():
                 self.logger.record_mean(key, value)
             if self._n_updates % self.policy_delay == 0:
-                actor_loss, actor_logs = self._actor_loss(replay_data)
+                with self._autocast():
+                    actor_loss, actor_logs = self._actor_loss(replay_data)
+                actor_loss = actor_loss.float()
                 actor_losses.append(actor_loss.item())
                 self._optimize(self.actor, actor_loss)
                 self._update_targets()

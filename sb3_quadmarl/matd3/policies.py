@@ -14,6 +14,8 @@ from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
+from sb3_quadmarl.common.optim import optimizer_defaults
+
 Slices = list[tuple[int, int]]
 MODES = ("ctde", "dtde")
 
@@ -201,7 +203,8 @@ class MATD3Policy(TD3Policy):
     :param actor_net_archs: hidden widths per agent (paper: [[16, 16], [8, 8]]).
     :param critic_net_arch: hidden widths of every Q-head (paper: [512, 512]).
     :param batched_critics: evaluate all heads as one batched network (fast path).
-    :param optimizer_class: AdamW, as in the paper; one optimizer per role over all agents.
+    :param optimizer_class: AdamW, as in the paper (fused when torch has it and no
+        ``optimizer_kwargs`` are given); one optimizer per role over all agents.
     Other arguments as ``TD3Policy``.
     """
 
@@ -240,7 +243,7 @@ class MATD3Policy(TD3Policy):
             net_arch={"pi": self.actor_net_archs[0], "qf": self.critic_net_arch},
             activation_fn=activation_fn,
             optimizer_class=optimizer_class,
-            optimizer_kwargs=optimizer_kwargs,
+            optimizer_kwargs=optimizer_defaults(optimizer_class, optimizer_kwargs),
             n_critics=n_critics,
         )
 
