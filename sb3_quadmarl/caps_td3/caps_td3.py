@@ -90,7 +90,7 @@ class CAPSTD3(HookedTD3):
     def _actor_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
         obs = replay_data.observations
         actions = self.actor(obs)
-        loss = -self.critic.q1_forward(obs, actions).mean()
+        loss = -self._q1(obs, actions).mean()
         group = CAPSGroup("", slice(None), self.lambda_t, self.lambda_s, self.lambda_m)
         (penalty,), logs = caps_penalty(self.actor, obs, replay_data.next_observations, actions, self._nominal_tensor, self.caps_sigma, [group])
         return loss + penalty, logs

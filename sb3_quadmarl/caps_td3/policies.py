@@ -7,12 +7,12 @@ from typing import Any
 import torch as th
 from stable_baselines3.td3.policies import TD3Policy
 
-from sb3_quadmarl.common.optim import optimizer_defaults
+from sb3_quadmarl.common.optim import CachedTrainingMode, optimizer_defaults
 
 PAPER_NET_ARCH = {"pi": [16, 16], "qf": [512, 512]}
 
 
-class CAPSTD3Policy(TD3Policy):
+class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
     """``TD3Policy`` whose defaults are the paper's: actor MLP [16, 16] and twin critics
     [512, 512], ReLU, tanh output, AdamW (torch defaults, weight decay 0.01; the fused kernel
     when torch has it and no ``optimizer_kwargs`` are given).

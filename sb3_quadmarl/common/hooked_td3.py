@@ -18,6 +18,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayB
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
+from sb3_quadmarl.common.optim import frozen
 from sb3_quadmarl.common.schedules import SGDRSchedule, linear_decay
 
 SelfHookedTD3 = TypeVar("SelfHookedTD3", bound="HookedTD3")
@@ -149,7 +150,12 @@ class HookedTD3(TD3):
 
     def _actor_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
         """Deterministic policy gradient through the first critic: -Q1(s, pi(s))."""
-        return -self.critic.q1_forward(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
+        return -self._q1(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
+
+    def _q1(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """Q1(s, a) for the actor loss, with the critic's own weight gradients skipped."""
+        with frozen(self.critic):
+            return self.critic.q1_forward(observations, actions)
 
     # ---- the shared training step ------------------------------------------------------------
 

@@ -24,3 +24,29 @@ def optimizer_defaults(optimizer_class: type[th.optim.Optimizer], optimizer_kwar
     if optimizer_kwargs is not None or optimizer_class is not th.optim.AdamW:
         return optimizer_kwargs
     return {"fused": True} if _fused_supported(optimizer_class, device) else None
+
+
+class frozen:
+    """Switch off gradients of a module's parameters for a block: the actor update reads the
+    critic but must not train it, so its weight gradients need not be computed at all."""
+
+    def __init__(self, module: th.nn.Module) -> None:
+        self.params = [p for p in module.parameters() if p.requires_grad]
+
+    def __enter__(self) -> None:
+        for p in self.params:
+            p.requires_grad_(False)
+
+    def __exit__(self, *exc: Any) -> None:
+        for p in self.params:
+            p.requires_grad_(True)
+
+
+class CachedTrainingMode:
+    """Mixin for TD3 policies: ``set_training_mode`` walks every submodule twice per env step in
+    SB3's loop; skip the walk when actor and critic are already in the requested mode."""
+
+    def set_training_mode(self, mode: bool) -> None:
+        if self.actor.training != mode or self.critic.training != mode:
+            super().set_training_mode(mode)
+        self.training = mode

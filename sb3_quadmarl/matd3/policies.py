@@ -14,7 +14,7 @@ from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
-from sb3_quadmarl.common.optim import optimizer_defaults
+from sb3_quadmarl.common.optim import CachedTrainingMode, frozen, optimizer_defaults
 
 Slices = list[tuple[int, int]]
 MODES = ("ctde", "dtde")
@@ -173,28 +173,13 @@ class MultiAgentCritic(BaseModel):
         x = th.cat([features.expand(self.n_agents, -1, -1), agent_actions], dim=-1)
         first = th.arange(self.n_agents, device=x.device) * self.n_critics
         if self.batched:
-            with _frozen(self):
+            with frozen(self):
                 return self._batched(x, first)
-        with _frozen(self):
+        with frozen(self):
             return th.stack([self.heads[h](x[i][:, self._inputs[h]]) for i, h in enumerate(first.tolist())])
 
 
-class _frozen:
-    """Disable gradients of a module's parameters (the actor step must not train the critic)."""
-
-    def __init__(self, module: nn.Module) -> None:
-        self.params = [p for p in module.parameters() if p.requires_grad]
-
-    def __enter__(self) -> None:
-        for p in self.params:
-            p.requires_grad_(False)
-
-    def __exit__(self, *exc: Any) -> None:
-        for p in self.params:
-            p.requires_grad_(True)
-
-
-class MATD3Policy(TD3Policy):
+class MATD3Policy(CachedTrainingMode, TD3Policy):
     """TD3 policy with :class:`MultiAgentActor` and :class:`MultiAgentCritic`.
 
     :param obs_slices: per-agent observation (start, stop); ``None``: one agent sees everything.
