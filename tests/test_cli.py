@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 import matplotlib.image as mpimg
-import numpy as np
 import pytest
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 

@@ -173,7 +173,7 @@ def test_predict_save_load_and_agent_actors(tmp_path, ctde):
     loaded = MATD3.load(tmp_path / "m", env=gym.make("QuadrotorMARL-v0"))
     np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], joint)
     assert loaded.mode == "ctde" and loaded.agent_names == ctde.agent_names and loaded.lambda_m == [0.4, 0.1]
-    assert loaded._caps_groups[1].lambda_m == 0.1
+    assert loaded._caps_groups()[1].lambda_m == 0.1
     np.testing.assert_array_equal(loaded.nominal_action_scaled, ctde.nominal_action_scaled)
     loaded.learn(50, reset_num_timesteps=False)
     ctde.lambda_m = 0.4

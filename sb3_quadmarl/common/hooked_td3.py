@@ -138,15 +138,19 @@ class HookedTD3(TD3):
         """Clipped double-Q TD loss with target policy smoothing (TD3)."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
         with th.no_grad():
-            noise = replay_data.actions.clone().data.normal_(0, self.target_policy_noise)
-            noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
-            next_actions = (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
+            next_actions = self._smoothed_next_actions(replay_data)
             next_q_values = th.cat(self.critic_target(replay_data.next_observations, next_actions), dim=1)
             next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
             target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
         current_q_values = self.critic(replay_data.observations, replay_data.actions)
         loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
         return loss, {}
+
+    def _smoothed_next_actions(self, replay_data: ReplayBufferSamples) -> th.Tensor:
+        """Target policy smoothing: pi'(s') + clipped Gaussian noise, within [-1, 1]."""
+        noise = replay_data.actions.clone().data.normal_(0, self.target_policy_noise)
+        noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
+        return (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
 
     def _actor_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
         """Deterministic policy gradient through the first critic: -Q1(s, pi(s))."""

@@ -13,15 +13,15 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 from torch.nn import functional as F
 
-from sb3_quadmarl.common.hooked_td3 import HookedTD3, Logs
-from sb3_quadmarl.common.regularizers import CAPSGroup, caps_penalty
+from sb3_quadmarl.common.hooked_td3 import Logs
+from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
+from sb3_quadmarl.common.regularizers import caps_penalty
 from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from sb3_quadmarl.matd3.policies import MATD3Policy, MlpPolicy
 
-PerAgent = float | list[float]
 
 
-class MATD3(HookedTD3):
+class MATD3(RegularizedTD3):
     """Multi-agent TD3 for an env whose ``agents`` attribute lists each agent's observation and
     action slice and nominal action (``QuadrotorMARL-v0``: translation (f, tau) and yaw M3).
 
@@ -30,16 +30,12 @@ class MATD3(HookedTD3):
     agent); the actor of agent i follows grad_{a_i} Q_{i,1}(s, a) with the other agents'
     actions from the batch, plus its CAPS terms. Execution is decentralized: a_i = pi_i(o_i).
 
-    All arguments of :class:`~sb3_quadmarl.common.hooked_td3.HookedTD3`, plus:
+    All arguments of :class:`~sb3_quadmarl.common.regularized_td3.RegularizedTD3` (CAPS weights
+    shared or one per agent, ``caps_sigma``, ``nominal_action``) and of
+    :class:`~sb3_quadmarl.common.hooked_td3.HookedTD3`, plus:
 
     :param mode: ``"ctde"`` (critics see all observations and actions) or ``"dtde"`` (each
         critic sees only its agent); overrides ``policy_kwargs["mode"]``.
-    :param lambda_t: weight of L_T, one value for all agents or one per agent.
-    :param lambda_s: weight of L_S (observation perturbation ``caps_sigma``), per agent or shared.
-    :param lambda_m: weight of L_M toward each agent's nominal action, per agent or shared.
-    :param caps_sigma: standard deviation of the observation perturbation of L_S.
-    :param nominal_action: joint nominal action in the env's action units; ``None`` takes the
-        agents' nominal actions from the env ((mg, 0, 0, 0) and 0 for the quadrotor), else zeros.
 
     An env without ``agents`` is one agent that sees and does everything: MATD3 is then TD3.
     """
@@ -47,26 +43,9 @@ class MATD3(HookedTD3):
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy, "MATD3Policy": MATD3Policy}
     policy: MATD3Policy
 
-    def __init__(
-        self,
-        policy: str | type[MATD3Policy],
-        env: GymEnv | str,
-        *args: Any,
-        mode: str = "ctde",
-        lambda_t: PerAgent = 0.6,
-        lambda_s: PerAgent = 0.3,
-        lambda_m: PerAgent = 0.4,
-        caps_sigma: float = 0.05,
-        nominal_action: np.ndarray | list[float] | None = None,
-        _init_setup_model: bool = True,
-        **kwargs: Any,
-    ) -> None:
+    def __init__(self, policy: str | type[MATD3Policy], env: GymEnv | str, *args: Any, mode: str = "ctde", _init_setup_model: bool = True, **kwargs: Any) -> None:
         self.mode = mode
-        self.lambda_t, self.lambda_s, self.lambda_m = lambda_t, lambda_s, lambda_m
-        self.caps_sigma = caps_sigma
-        self.nominal_action = None if nominal_action is None else np.asarray(nominal_action, dtype=np.float64)
         self.agent_names: list[str] | None = None
-        self.nominal_action_scaled: np.ndarray | None = None
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:
             self._setup_model()
@@ -78,56 +57,28 @@ class MATD3(HookedTD3):
         agents = self.env.get_attr("agents")[0] if self.env is not None and self.env.has_attr("agents") else None
         if agents is None:
             self.agent_names = ["agent"]
-            obs_slices = [(0, self.observation_space.shape[0])]
-            action_slices = [(0, self.action_space.shape[0])]
-            nominal = np.zeros(self.action_space.shape)
+            obs_slices, action_slices = [(0, self.observation_space.shape[0])], [(0, self.action_space.shape[0])]
         else:
             self.agent_names = [a.name for a in agents]
             obs_slices = [(a.obs_slice.start, a.obs_slice.stop) for a in agents]
             action_slices = [(a.action_slice.start, a.action_slice.stop) for a in agents]
-            nominal = np.zeros(self.action_space.shape)
-            for a in agents:
-                nominal[a.action_slice] = a.nominal_action
         self.policy_kwargs = {**self.policy_kwargs, "obs_slices": obs_slices, "action_slices": action_slices}
-        self._env_nominal = nominal
+
+    def _agent_slices(self) -> list[tuple[str, slice]]:
+        single = len(self.agent_names) == 1
+        return [("" if single else f"{name}/", slice(*bounds)) for name, bounds in zip(self.agent_names, self.policy.action_slices)]
 
     def _setup_model(self) -> None:
         if self.agent_names is None:  # first construction; load() restores these
             self._read_agents()
         self.policy_kwargs = {**self.policy_kwargs, "mode": self.mode}
-        n = len(self.agent_names)
-        for name in ("lambda_t", "lambda_s", "lambda_m"):
-            values = np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (n,)) if np.ndim(getattr(self, name)) == 0 else np.asarray(getattr(self, name), dtype=float)
-            if values.shape != (n,) or not np.all(np.isfinite(values) & (values >= 0)):
-                raise ValueError(f"{name} must be a number >= 0 or one per agent ({n}), got {getattr(self, name)!r}")
         if self.replay_buffer_class is None:
             self.replay_buffer_class = MultiAgentReplayBuffer
-        if issubclass(self.replay_buffer_class, MultiAgentReplayBuffer):
-            self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": n}
-        else:
+        if not issubclass(self.replay_buffer_class, MultiAgentReplayBuffer):
             raise ValueError(f"MATD3 needs a MultiAgentReplayBuffer, got {self.replay_buffer_class.__name__}")
+        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": len(self.agent_names)}
         super()._setup_model()
-        if self.n_steps > 1 or self.optimize_memory_usage:
-            if np.any(np.asarray(self.lambda_t) > 0):
-                raise ValueError("lambda_t > 0 needs the true next observation: disable n-step replay and optimize_memory_usage")
-        if self.nominal_action_scaled is None:
-            if self.nominal_action is not None:
-                if self.nominal_action.shape != self.action_space.shape:
-                    raise ValueError(f"nominal_action must have the action shape {self.action_space.shape}, got {self.nominal_action.shape}")
-                nominal = self.nominal_action
-                if self.env is not None and self.env.has_attr("physical_to_action"):
-                    nominal = np.asarray(self.env.env_method("physical_to_action", nominal, indices=0)[0])
-                self.nominal_action_scaled = self.policy.scale_action(nominal.astype(np.float32)).astype(np.float64)
-            else:
-                self.nominal_action_scaled = self.policy.scale_action(self._env_nominal.astype(np.float32)).astype(np.float64)
-        self._nominal_tensor = th.as_tensor(self.nominal_action_scaled, dtype=th.float32, device=self.device)
-        weights = [np.broadcast_to(np.asarray(getattr(self, k), dtype=float), (n,)) for k in ("lambda_t", "lambda_s", "lambda_m")]
-        prefix = (lambda name: "") if n == 1 else (lambda name: f"{name}/")
-        self._caps_groups = [
-            CAPSGroup(prefix(name), slice(*self.policy.action_slices[i]), float(weights[0][i]), float(weights[1][i]), float(weights[2][i]))
-            for i, name in enumerate(self.agent_names)
-        ]
-        self._episode_agent_returns = np.zeros((self.n_envs, n))
+        self._episode_agent_returns = np.zeros((self.n_envs, len(self.agent_names)))
         self.ep_agent_return_buffer: deque = deque(maxlen=self._stats_window_size)
 
     # ---- the hooks -----------------------------------------------------------------------------
@@ -136,9 +87,7 @@ class MATD3(HookedTD3):
         """sum_i sum_k MSE(Q_{i,k}(s, a), y_i), y_i = r_i + gamma (1 - d) min_k Q'_{i,k}(s', a')."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
         with th.no_grad():
-            noise = replay_data.actions.clone().data.normal_(0, self.target_policy_noise)
-            noise = noise.clamp(-self.target_noise_clip, self.target_noise_clip)
-            next_actions = (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
+            next_actions = self._smoothed_next_actions(replay_data)
             next_q, _ = th.min(self.critic_target(replay_data.next_observations, next_actions), dim=1)  # (N, B, 1)
             rewards = replay_data.agent_rewards.T.unsqueeze(-1)
             target_q = rewards + (1 - replay_data.dones) * discounts * next_q
@@ -151,15 +100,15 @@ class MATD3(HookedTD3):
         """Per agent i: -Q_{i,1}(s, a_1, .., pi_i(o_i), .., a_N) + CAPS_i. Agent i's own action
         comes from its actor and the others' from the batch, so no agent's loss reaches another
         agent's actor."""
-        obs = replay_data.observations
+        obs, groups = replay_data.observations, self._caps_groups()
         actions = self.actor(obs)
         joint = []
-        for group in self._caps_groups:
+        for group in groups:
             a = replay_data.actions.clone()
             a[:, group.actions] = actions[:, group.actions]
             joint.append(a)
         q = self.critic.agent_q1(obs, th.stack(joint))  # (N, B, 1)
-        penalties, logs = caps_penalty(self.actor, obs, replay_data.next_observations, actions, self._nominal_tensor, self.caps_sigma, self._caps_groups)
+        penalties, logs = caps_penalty(self.actor, obs, replay_data.next_observations, actions, self._nominal_tensor, self.caps_sigma, groups)
         losses = [-q[i].mean() + penalties[i] for i in range(len(joint))]
         if len(losses) > 1:
             logs.update({f"train/{name}/actor_loss": loss.item() for name, loss in zip(self.agent_names, losses)})
@@ -207,4 +156,4 @@ class MATD3(HookedTD3):
         return copy.deepcopy(self.actor.agent_network(i)).eval()
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_nominal_tensor", "_caps_groups", "_episode_agent_returns", "ep_agent_return_buffer", "_env_nominal"]
+        return [*super()._excluded_save_params(), "_episode_agent_returns", "ep_agent_return_buffer"]

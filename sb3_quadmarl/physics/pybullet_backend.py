@@ -8,7 +8,7 @@ own inverse): x_p = F (x_b - origin), v_p = F v_b, R_p = F R_b F, Omega_p = F R_
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
