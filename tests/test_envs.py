@@ -329,3 +329,18 @@ def test_subproc_vec_env_runs():
         assert all("agent_rewards" in i for i in infos)
     finally:
         env.close()
+
+
+def test_vec_env_options_apply_to_explicit_resets_only():
+    env = QuadrotorVecEnv("sarl", 2, max_episode_steps=3, domain_randomization=False)
+    start = {"state": {"x": [0.5, 0.0, 0.0]}}
+    env.set_options(start)
+    env.reset()
+    np.testing.assert_allclose(env.core.state(0).x, [0.5, 0.0, 0.0])
+    hover = np.tile(env.core.task.nominal_action, (2, 1)).astype(np.float32)
+    env.set_options(start)  # pending for the next explicit reset
+    for _ in range(3):
+        env.step(hover)  # the time limit auto-resets both envs: random starts, options kept
+    assert not np.allclose(env.core.state(0).x, [0.5, 0.0, 0.0])
+    env.reset()
+    np.testing.assert_allclose(env.core.state(1).x, [0.5, 0.0, 0.0])

@@ -52,15 +52,17 @@ class QuadrotorVecEnv(VecEnv):
     def agents(self):
         return self._core.task.agents
 
-    def _reset_env(self, k: int) -> None:
-        if self._seeds[k] is not None:
+    def _reset_env(self, k: int, explicit: bool = False) -> None:
+        """Reset env ``k``; seeds and options given to ``seed``/``set_options`` apply only to an
+        explicit :meth:`reset`, never to an auto-reset (as in SB3's DummyVecEnv)."""
+        if explicit and self._seeds[k] is not None:
             self._rngs[k] = seeding.np_random(self._seeds[k])[0]
-        self._core.reset_env(k, self._rngs[k], self._options[k] or None)
+        self._core.reset_env(k, self._rngs[k], (self._options[k] or None) if explicit else None)
         self._steps[k] = 0
 
     def reset(self) -> np.ndarray:
         for k in range(self.num_envs):
-            self._reset_env(k)
+            self._reset_env(k, explicit=True)
         self._reset_seeds()
         self._reset_options()
         obs = self._core.refresh()
@@ -82,7 +84,6 @@ class QuadrotorVecEnv(VecEnv):
                 infos[k]["TimeLimit.truncated"] = bool(truncated[k] and not crashed[k])
                 infos[k]["terminal_observation"] = obs[k].copy()
                 self._reset_env(k)
-            self._reset_options()
             obs = self._core.refresh().astype(np.float32)
         return obs, reward.astype(np.float32), dones, infos
 
