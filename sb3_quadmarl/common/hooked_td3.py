@@ -170,8 +170,12 @@ class HookedTD3(TD3):
         module.optimizer.zero_grad()
         loss.backward()
         if self.max_grad_norm is not None:
-            th.nn.utils.clip_grad_norm_(module.parameters(), self.max_grad_norm)
+            self._clip_gradients(module)
         module.optimizer.step()
+
+    def _clip_gradients(self, module: th.nn.Module) -> None:
+        """Scale the module's gradients to global norm ``max_grad_norm`` at most."""
+        th.nn.utils.clip_grad_norm_(module.parameters(), self.max_grad_norm)
 
     def _update_targets(self) -> None:
         polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)

@@ -118,19 +118,15 @@ class MATD3(RegularizedTD3):
         losses, logs = self._agent_actor_losses(replay_data)
         return sum(losses), logs
 
-    def _optimize(self, module: th.nn.Module, loss: th.Tensor) -> None:
-        """As TD3's step, but each agent's networks are clipped to ``max_grad_norm`` on their own
-        (the paper trains one network per agent)."""
-        module.optimizer.zero_grad()
-        loss.backward()
-        if self.max_grad_norm is not None:
-            for grads in module.agent_grads():
-                if grads:
-                    total = th.linalg.vector_norm(th.stack([th.linalg.vector_norm(g) for g in grads]))
-                    scale = th.clamp(self.max_grad_norm / (total + 1e-6), max=1.0)
-                    for g in grads:
-                        g.mul_(scale)
-        module.optimizer.step()
+    def _clip_gradients(self, module: th.nn.Module) -> None:
+        """Each agent's networks are clipped to ``max_grad_norm`` on their own (the paper trains
+        one network per agent), with ``clip_grad_norm_``'s formula."""
+        for grads in module.agent_grads():
+            if grads:
+                total = th.linalg.vector_norm(th.stack([th.linalg.vector_norm(g) for g in grads]))
+                scale = th.clamp(self.max_grad_norm / (total + 1e-6), max=1.0)
+                for g in grads:
+                    g.mul_(scale)
 
     # ---- per-agent episode returns, deployment ---------------------------------------------------
 
