@@ -146,3 +146,11 @@ def test_geometric_controller_holds_in_the_realistic_preset():
     rows = run_protocol(GeometricController(QuadrotorVecEnv("sarl", 1)), "sarl", ProtocolConfig(n_starts=20), env_kwargs=kw)
     assert all(r.crashes == 0 for r in rows)
     assert rows[0].ex_cm < 4.0 and rows[0].eb1_deg < 4.0 and rows[1].eb1_deg < 30.0
+
+
+def test_closing_the_env_releases_its_bullet_client():
+    env = gym.make("QuadrotorSARL-v0", physics="pybullet", physics_kwargs={"preset": "matched"})
+    client = env.unwrapped._core.backend.client
+    assert pb.isConnected(client)
+    env.close()
+    assert not pb.isConnected(client)

@@ -84,6 +84,9 @@ class QuadrotorEnv(gym.Env):
         self._core.set_goal(0, **goal)
         return self._core.obs[0].astype(np.float32)
 
+    def close(self) -> None:
+        self._core.backend.close()
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self._core.reset_env(0, self.np_random, options)

@@ -16,6 +16,7 @@ import numpy as np
 import pybullet as pb
 
 from sb3_quadmarl.dynamics.params import QuadrotorParams
+from sb3_quadmarl.dynamics.so3 import hat
 from sb3_quadmarl.physics.base import PhysicsBackend, QuadrotorState
 
 URDF_PATH = Path(__file__).parent / "assets" / "quadrotor.urdf"
@@ -120,8 +121,7 @@ def _quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def _small_rotation(rng: np.random.Generator, std: float) -> np.ndarray:
-    from sb3_quadmarl.dynamics.so3 import hat
-
+    """A random rotation by an angle of about ``std`` rad (Rodrigues' formula)."""
     w = rng.normal(0.0, std, 3)
     angle = np.linalg.norm(w)
     if angle < 1e-12:
