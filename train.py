@@ -56,7 +56,9 @@ def prepare(argv: list[str]) -> list[str]:
         argv += ["--conf-file", args.conf_file]
     hyperparams = zoo.load_config(Path(args.conf_file), args.env)
     hyperparams.update(args.hyperparams or {})
-    zoo.check_hyperparams(args.algo, hyperparams, f"{args.conf_file} [{args.env}]")
+    where = f"{args.conf_file} [{args.env}]"
+    zoo.check_hyperparams(args.algo, hyperparams, where)
+    zoo.check_env_kwargs(args.env, hyperparams.get("env_kwargs"), where)
     if args.eval_env_kwargs is None:  # evaluate the nominal vehicle
         argv += ["--eval-env-kwargs", "domain_randomization:False"]
     return argv

@@ -21,10 +21,12 @@ from stable_baselines3.common.noise import NormalActionNoise
 import sb3_quadmarl  # noqa: F401  (registers the envs)
 from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy
 from sb3_quadmarl.common.schedules import SGDRSchedule
+from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.matd3 import MATD3, MATD3Policy
 
 OUR_ALGOS = {"caps_td3": CAPSTD3, "matd3": MATD3}
 CLI_ALGOS = ("caps_td3", "matd3", "td3")
+QUADROTOR_ENVS = ("QuadrotorSARL-v0", "QuadrotorMARL-v0")
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "zoo_configs"
 
 # keys the zoo consumes itself (rl_zoo3 2.9 ExperimentManager._preprocess_hyperparams)
@@ -118,6 +120,15 @@ def load_config(path: Path, env_id: str) -> dict[str, Any]:
     return dict(entry)
 
 
+def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str) -> None:
+    """Build the env's configuration from ``env_kwargs`` (our envs only), naming bad options."""
+    if env_id in QUADROTOR_ENVS and env_kwargs:
+        try:
+            QuadrotorEnvConfig.from_kwargs(**env_kwargs)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"{where}: env_kwargs: {exc}") from exc
+
+
 def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> None:
     """Refuse unknown keys, numbers PyYAML read as strings, and bad policy_kwargs."""
     cls = rl_zoo3.ALGOS[algo]
@@ -151,4 +162,4 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
                 raise ConfigError(f"{where}: unknown policy_kwargs {bad} for {policy_cls.__name__}; accepted: {sorted(allowed)}")
 
 
-__all__ = ["CLI_ALGOS", "CONFIG_DIR", "ConfigError", "TD3", "check_hyperparams", "load_config", "register"]
+__all__ = ["CLI_ALGOS", "CONFIG_DIR", "ConfigError", "TD3", "check_env_kwargs", "check_hyperparams", "load_config", "register"]

@@ -121,6 +121,7 @@ def _write(path: Path, text: str) -> Path:
         ("QuadrotorSARL-v0: [1, 2\n", "not valid YAML"),
         ("CartPole-v1:\n  n_timesteps: 100\n", "no entry for QuadrotorSARL-v0"),
         ("QuadrotorSARL-v0:\n  policy: MlpPolicy\n", "n_timesteps"),
+        ("QuadrotorSARL-v0:\n  n_timesteps: 100\n  env_kwargs: {k_xx: 1.0}\n", "k_xx"),
     ],
 )
 def test_bad_configs_fail_fast_and_leave_no_run(tmp_path, config, message):
