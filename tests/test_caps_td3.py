@@ -12,7 +12,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import NormalActionNoise
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from sb3_quadmarl import CAPSTD3
+from sb3_quadmarl import CAPSTD3, MATD3
 from sb3_quadmarl.common import SGDRSchedule, perturb
 
 SMALL = dict(net_arch=[32, 32], optimizer_class=th.optim.Adam)
@@ -216,3 +216,13 @@ def test_fused_adamw_is_the_default_and_mixed_precision_learns_as_well():
     assert all(p.dtype == th.float32 for p in model.policy.parameters())  # fp32 master weights
     mean_return, _ = evaluate_policy(model, Monitor(gym.make("Pendulum-v1")), n_eval_episodes=10)
     assert mean_return > -500  # as the fp32 run in test_learns_pendulum_quickly
+
+
+@pytest.mark.parametrize("algo, task, env_id", [(CAPSTD3, "sarl", "QuadrotorSARL-v0"), (MATD3, "marl", "QuadrotorMARL-v0")])
+def test_nominal_action_is_the_same_on_the_batched_vec_env(algo, task, env_id):
+    from sb3_quadmarl.envs import QuadrotorVecEnv
+
+    on_gym = algo("MlpPolicy", gym.make(env_id), seed=0).nominal_action_scaled
+    on_vec = algo("MlpPolicy", QuadrotorVecEnv(task, 2), seed=0).nominal_action_scaled
+    np.testing.assert_allclose(on_vec, on_gym)
+    assert on_vec[0] < -0.1  # hover thrust, not the centre of the action box

@@ -52,6 +52,17 @@ class QuadrotorVecEnv(VecEnv):
     def agents(self):
         return self._core.task.agents
 
+    @property
+    def nominal_action(self) -> np.ndarray:
+        """The joint nominal action a_bar in action scale (as on the gymnasium env)."""
+        return self._core.task.nominal_action
+
+    def action_to_physical(self, action: np.ndarray) -> np.ndarray:
+        return self._core.task.action_to_physical(action)
+
+    def physical_to_action(self, physical: np.ndarray) -> np.ndarray:
+        return self._core.task.physical_to_action(physical)
+
     def _reset_env(self, k: int, explicit: bool = False) -> None:
         """Reset env ``k``; seeds and options given to ``seed``/``set_options`` apply only to an
         explicit :meth:`reset`, never to an auto-reset (as in SB3's DummyVecEnv)."""
