@@ -226,3 +226,14 @@ def test_nominal_action_is_the_same_on_the_batched_vec_env(algo, task, env_id):
     on_vec = algo("MlpPolicy", QuadrotorVecEnv(task, 2), seed=0).nominal_action_scaled
     np.testing.assert_allclose(on_vec, on_gym)
     assert on_vec[0] < -0.1  # hover thrust, not the centre of the action box
+
+
+def test_protocol_callback_evaluates_with_the_training_env_configuration(tmp_path):
+    from sb3_quadmarl.callbacks import ProtocolEvalCallback
+
+    env = gym.make("QuadrotorSARL-v0", heading_error_obs=False)  # 21-dim observations
+    model = CAPSTD3("MlpPolicy", env, learning_starts=20, seed=0, tensorboard_log=str(tmp_path))
+    model.learn(40, callback=ProtocolEvalCallback(eval_freq=30, n_starts=2, duration_s=0.1))
+    acc = EventAccumulator(str(next(tmp_path.iterdir())))
+    acc.Reload()
+    assert {"eval/ex_cm_30deg", "eval/eb1_deg_150deg"} <= set(acc.Tags()["scalars"])
