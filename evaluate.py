@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 import gymnasium as gym
+from rl_zoo3.utils import StoreDict
 
 from sb3_quadmarl import zoo
 from sb3_quadmarl.controllers import GeometricController
@@ -41,6 +42,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--baseline", choices=sorted(BASELINES), default=None, help="evaluate a classical controller instead")
     parser.add_argument("--physics", choices=["ode", "pybullet"], default="ode", help="physics backend")
     parser.add_argument("--preset", choices=["realistic", "matched"], default="realistic", help="PyBullet gap preset (with --physics pybullet)")
+    parser.add_argument("--env-kwargs", nargs="+", action=StoreDict, default={}, help="env options the model was trained with, k:v (as rl_zoo3)")
     parser.add_argument("--yaw0", type=float, nargs="+", default=[30.0, 150.0], help="initial heading errors [deg]")
     parser.add_argument("--n-starts", type=int, default=100, help="starts per initial heading error")
     parser.add_argument("--duration", type=float, default=7.0, help="episode length [s]")
@@ -101,13 +103,13 @@ def load_policy(args: argparse.Namespace, env: gym.Env):
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    env_kwargs: dict = {"physics": args.physics}
+    env_kwargs: dict = {**args.env_kwargs, "physics": args.physics}
     if args.physics == "pybullet":
         env_kwargs["physics_kwargs"] = {"preset": args.preset, "seed": args.seed}
-    env = gym.make(args.env, **env_kwargs)
     try:
+        env = gym.make(args.env, **env_kwargs)
         policy, name = load_policy(args, env)
-    except (FileNotFoundError, ValueError) as exc:
+    except (FileNotFoundError, TypeError, ValueError) as exc:
         print(f"evaluate.py: error: {exc}", file=sys.stderr)
         return 2
     config = ProtocolConfig(n_starts=args.n_starts, yaw0_deg=tuple(args.yaw0), duration_s=args.duration, seed=args.seed)

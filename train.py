@@ -38,6 +38,7 @@ def _peek(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("-conf", "--conf-file", default=None)
     parser.add_argument("-params", "--hyperparams", nargs="+", action=StoreDict, default=None)
     parser.add_argument("-f", "--log-folder", default="logs")
+    parser.add_argument("--env-kwargs", nargs="+", action=StoreDict, default=None)
     parser.add_argument("--eval-env-kwargs", nargs="+", default=None)
     parser.add_argument("-h", "--help", action="store_true")
     return parser.parse_known_args(argv)[0]
@@ -58,9 +59,11 @@ def prepare(argv: list[str]) -> list[str]:
     hyperparams.update(args.hyperparams or {})
     where = f"{args.conf_file} [{args.env}]"
     zoo.check_hyperparams(args.algo, hyperparams, where)
-    zoo.check_env_kwargs(args.env, hyperparams.get("env_kwargs"), where)
-    if args.eval_env_kwargs is None:  # evaluate the nominal vehicle
-        argv += ["--eval-env-kwargs", "domain_randomization:False"]
+    env_kwargs = args.env_kwargs if args.env_kwargs is not None else hyperparams.get("env_kwargs") or {}  # the zoo's precedence
+    zoo.check_env_kwargs(args.env, env_kwargs, where)
+    if args.eval_env_kwargs is None:  # evaluate in the training env's options, on the nominal vehicle
+        eval_kwargs = {**env_kwargs, "domain_randomization": False}
+        argv += ["--eval-env-kwargs", *(f"{k}:{v!r}" for k, v in eval_kwargs.items())]
     return argv
 
 

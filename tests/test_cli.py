@@ -90,8 +90,18 @@ def test_evaluate_refuses_a_model_for_another_env(ctde_run):
     model = ctde_run / "logs" / "matd3" / "QuadrotorMARL-v0_1" / "QuadrotorMARL-v0.zip"
     proc = run("evaluate.py", "--model", str(model), "--algo", "matd3", "--env", "QuadrotorSARL-v0", cwd=ctde_run, check=False)
     assert proc.returncode == 2 and "observation_space" in proc.stderr
+    bad_option = run("evaluate.py", "--env", "QuadrotorSARL-v0", "--env-kwargs", "k_typo:1.0", cwd=ctde_run, check=False)
+    assert bad_option.returncode == 2 and "k_typo" in bad_option.stderr
     missing = run("evaluate.py", "--model", "nope.zip", "--algo", "matd3", "--env", "QuadrotorMARL-v0", cwd=ctde_run, check=False)
     assert missing.returncode == 2 and "does not exist" in missing.stderr
+
+
+def test_evaluate_with_the_env_options_the_model_was_trained_with(tmp_path):
+    run("train.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", "--env-kwargs", "heading_error_obs:False", *TINY, cwd=tmp_path)
+    refused = run("evaluate.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", "--n-starts", "2", cwd=tmp_path, check=False)
+    assert refused.returncode == 2 and "observation_space" in refused.stderr
+    ok = run("evaluate.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", "--n-starts", "2", "--env-kwargs", "heading_error_obs:False", cwd=tmp_path)
+    assert "| 150 |" in ok.stdout
 
 
 def test_learning_curve_plot_over_seeds(tmp_path):
