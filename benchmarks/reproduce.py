@@ -1,0 +1,117 @@
+#!/usr/bin/env python
+"""Reproduce Yu & Lee: train SARL, DTDE and CTDE over seeds, evaluate, publish the table and figures.
+
+    python benchmarks/reproduce.py --budget quick                 # 3 seeds x 300k steps, local pool
+    python benchmarks/reproduce.py --budget quick --hours 2.5     # one sitting: checkpoint and stop after 2.5 h
+    python benchmarks/reproduce.py --budget paper --jobs 5 --threads 4
+    python benchmarks/reproduce.py --budget quick --list          # the runs, by index, and their state
+    python benchmarks/reproduce.py --budget quick --run-index 4   # one run (a cluster array task)
+    python benchmarks/reproduce.py --budget quick --report        # outputs from the runs done so far
+
+Resumable: every run checkpoints (model + replay buffer) every `checkpoint_freq` steps and writes
+`result.json` when evaluated; re-running skips finished runs and resumes the others. Runs go to
+`--runs-dir` (default logs/reproduce/<budget>), outputs to `--out` (default docs/results for
+quick, docs/results/<budget> otherwise). The plan (methods, budgets, evaluation) is
+zoo_configs/reproduce.yml; each method's hyperparameters are its zoo config.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from rl_zoo3.utils import StoreDict
+
+from sb3_quadmarl.experiments.plan import PLAN_FILE, Plan, RunSpec, load_plan
+from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, run_job
+from sb3_quadmarl.zoo import ConfigError
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--budget", default="quick", help="a budget of the plan file (quick, paper)")
+    p.add_argument("--plan", type=Path, default=PLAN_FILE, help="plan file")
+    p.add_argument("--methods", nargs="+", default=None, help="subset of methods (sarl dtde ctde)")
+    p.add_argument("--seeds", nargs="+", type=int, default=None, help="override the budget's seeds")
+    p.add_argument("--steps", type=int, default=None, help="override the budget's steps per run")
+    p.add_argument("-params", "--hyperparams", nargs="+", action=StoreDict, default=None, help="hyperparameter overrides, key:value")
+    p.add_argument("--eval", nargs="+", action=StoreDict, default=None, help="evaluation overrides, key:value")
+    p.add_argument("--runs-dir", type=Path, default=None)
+    p.add_argument("--out", type=Path, default=None)
+    p.add_argument("--jobs", type=int, default=2, help="runs trained at once (local process pool)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads per run")
+    p.add_argument("--hours", type=float, default=None, help="checkpoint and stop every run after this long")
+    p.add_argument("--run-index", type=int, default=None, help="do only this run (e.g. $SLURM_ARRAY_TASK_ID); no report")
+    p.add_argument("--list", action="store_true", help="list the runs and their state, then exit")
+    p.add_argument("--report", action="store_true", help="write the outputs from the finished runs (no training)")
+    return p.parse_args(argv)
+
+
+def state_of(run_dir: Path) -> str:
+    if (run_dir / RESULT).exists():
+        return "done"
+    state = run_dir / CHECKPOINT / "state.json"
+    if state.exists():
+        return f"checkpoint at {json.loads(state.read_text())['num_timesteps']} steps"
+    return "not started"
+
+
+def _job(spec: RunSpec, root: Path, plan: Plan, deadline: float | None, threads: int) -> tuple[str, bool]:
+    if deadline is not None and time.time() >= deadline:
+        return spec.name, False
+    return spec.name, run_job(spec, root, plan.evaluation, deadline, threads) is not None
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        plan = load_plan(args.budget, args.plan, args.methods, args.seeds, args.steps, args.hyperparams, args.eval)
+    except ConfigError as exc:
+        print(f"reproduce.py: error: {exc}", file=sys.stderr)
+        return 2
+    root = args.runs_dir or Path("logs/reproduce") / args.budget
+    out = args.out or (Path("docs/results") if args.budget == "quick" else Path("docs/results") / args.budget)
+    if args.list:
+        for i, spec in enumerate(plan.runs):
+            print(f"{i:3d}  {spec.name:14s} {spec.n_timesteps:>8d} steps  {state_of(root / spec.name)}")
+        return 0
+    deadline = None if args.hours is None else time.time() + 3600.0 * args.hours
+    if args.run_index is not None:
+        if not 0 <= args.run_index < len(plan.runs):
+            print(f"reproduce.py: error: --run-index {args.run_index} out of range 0..{len(plan.runs) - 1}", file=sys.stderr)
+            return 2
+        _job(plan.runs[args.run_index], root, plan, deadline, args.threads)
+        return 0
+    if not args.report:
+        todo = [s for s in plan.runs if not (root / s.name / RESULT).exists()]
+        print(f"{len(plan.runs) - len(todo)} of {len(plan.runs)} runs done; training {len(todo)} with {args.jobs} job(s) x {args.threads} thread(s) -> {root}")
+        if args.jobs <= 1:
+            for spec in todo:
+                print(*_job(spec, root, plan, deadline, args.threads), flush=True)
+        elif todo:
+            with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+                futures = [pool.submit(_job, spec, root, plan, deadline, args.threads) for spec in todo]
+                for f in futures:
+                    print(*f.result(), flush=True)
+    from sb3_quadmarl.experiments.report import write_outputs
+
+    results = [json.loads((root / s.name / RESULT).read_text()) for s in plan.runs if (root / s.name / RESULT).exists()]
+    if len(results) < len(plan.runs) and not args.report:
+        print(f"{len(results)} of {len(plan.runs)} runs done: run again to resume (or --report for partial outputs)")
+        return 0
+    if not results:
+        print("reproduce.py: error: no finished runs to report", file=sys.stderr)
+        return 2
+    for name, path in write_outputs(results, root, out, plan.evaluation).items():
+        print(f"wrote {path}")
+    print((out / "table.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""The reproduction's outputs from finished runs: the table (paper layout, ``table.json``), the
+learning-curve figure, the trajectory figures and the raw per-run JSON."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from sb3_quadmarl.controllers import GeometricController
+from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+from sb3_quadmarl.experiments.plan import Evaluation
+from sb3_quadmarl.experiments.runs import TRAJECTORIES, evaluate_policy_protocol
+from sb3_quadmarl.plots import learning_curves, trajectory_figure
+
+METHOD_ORDER = ("sarl", "dtde", "ctde", "geometric")
+# Table II of the paper (1.5M steps, 5 seeds): (physics, psi0) -> (e_x cm, e_b1 deg); None = crashed
+PAPER_TABLE = {
+    "sarl": {("ode", 30): (35.0, 12.2), ("ode", 150): (40.4, 136.7), ("pybullet", 30): (34.3, 12.5), ("pybullet", 150): None},
+    "dtde": {("ode", 30): (12.0, 2.10), ("ode", 150): (12.0, 13.8), ("pybullet", 30): (12.2, 2.19), ("pybullet", 150): (14.4, 16.9)},
+    "ctde": {("ode", 30): (5.81, 1.81), ("ode", 150): (5.81, 13.6), ("pybullet", 30): (5.90, 1.89), ("pybullet", 150): (10.1, 16.0)},
+}
+
+
+def table_rows(results: list[dict], model: str = "final") -> list[dict]:
+    """One row per (method, physics, psi0): errors averaged over seeds, crashes summed, with
+    the per-seed values alongside."""
+    grouped: dict[tuple, list[tuple[int, dict, int]]] = {}
+    for res in results:
+        for physics, rows in res["protocol"].get(model, {}).items():
+            for row in rows:
+                key = (res["method"], physics, int(row["yaw0_deg"]))
+                grouped.setdefault(key, []).append((res["seed"], row, res["train_steps"]))
+    out = []
+    for (method, physics, yaw0), items in sorted(grouped.items(), key=lambda kv: (METHOD_ORDER.index(kv[0][0]), kv[0][1], kv[0][2])):
+        items.sort(key=lambda it: it[0])
+        rows = [r for _, r, _ in items]
+        out.append({
+            "method": method, "physics": physics, "yaw0_deg": yaw0,
+            "ex_cm": float(np.mean([r["ex_cm"] for r in rows])),
+            "eb1_deg": float(np.mean([r["eb1_deg"] for r in rows])),
+            "crashes": int(sum(r["crashes"] for r in rows)),
+            "n_starts": int(sum(r["n_starts"] for r in rows)),
+            "train_steps": int(items[0][2]),
+            "seeds": len(rows),
+            "seed_ids": [s for s, _, _ in items],
+            "ex_cm_per_seed": [r["ex_cm"] for r in rows],
+            "eb1_deg_per_seed": [r["eb1_deg"] for r in rows],
+            "crashes_per_seed": [r["crashes"] for r in rows],
+            "smoothness": float(np.mean([r["smoothness"] for r in rows])),
+        })
+    return out
+
+
+def geometric_result(ev: Evaluation) -> tuple[dict, dict]:
+    """The geometric controller through the same protocol, as a result record, and its
+    trajectories (SARL env: motor thrusts)."""
+    env = QuadrotorVecEnv("sarl", 1)
+    try:
+        controller = GeometricController(env)
+    finally:
+        env.close()
+    rows, trajectories = evaluate_policy_protocol(controller, "sarl", ev, record=True)
+    return {"method": "geometric", "seed": 0, "train_steps": 0, "protocol": {"final": rows, "best": rows}}, trajectories
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """Our table next to the paper's, one line per (method, physics, psi0)."""
+    lines = [
+        "| method | physics | ψ0 [deg] | ē_x [cm] | ē_b1 [deg] | crashes | seeds | paper ē_x [cm] | paper ē_b1 [deg] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        paper = PAPER_TABLE.get(r["method"], {}).get((r["physics"], r["yaw0_deg"]), "n/a")
+        px, pb = ("crashed", "crashed") if paper is None else (("–", "–") if paper == "n/a" else (f"{paper[0]:.2f}", f"{paper[1]:.2f}"))
+        lines.append(
+            f"| {r['method']} | {r['physics']} | {r['yaw0_deg']} | {r['ex_cm']:.2f} | {r['eb1_deg']:.2f} | "
+            f"{r['crashes']}/{r['n_starts']} | {r['seeds']} | {px} | {pb} |"
+        )
+    return "\n".join(lines)
+
+
+def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation) -> dict[str, Path]:
+    """Everything the reproduction publishes, from the finished runs in ``results``."""
+    out.mkdir(parents=True, exist_ok=True)
+    geometric, geo_traj = geometric_result(ev)
+    written: dict[str, Path] = {}
+    for model, fname in (("final", "table.json"), ("best", "table_best.json")):
+        rows = table_rows([*results, geometric], model)
+        written[fname] = out / fname
+        written[fname].write_text(json.dumps(rows, indent=1))
+        md = out / fname.replace(".json", ".md")
+        md.write_text(markdown_table(rows) + "\n")
+        written[md.name] = md
+    raw = [{k: v for k, v in r.items()} for r in results]
+    written["runs.json"] = out / "runs.json"
+    written["runs.json"].write_text(json.dumps(raw, indent=1))
+    by_method: dict[str, list[Path]] = {}
+    for r in sorted(results, key=lambda r: (METHOD_ORDER.index(r["method"]), r["seed"])):
+        by_method.setdefault(r["method"].upper(), []).append(run_root / f"{r['method']}_seed{r['seed']}")
+    if by_method:
+        written["learning_curves.png"] = learning_curves(by_method, out / "learning_curves.png")
+    for physics in ev.physics:  # the lowest seed of each method, the same start, psi0 = max
+        trajectories = {}
+        for method in METHOD_ORDER[:-1]:
+            seeds = sorted(r["seed"] for r in results if r["method"] == method)
+            if seeds:
+                traj = json.loads((run_root / f"{method}_seed{seeds[0]}" / TRAJECTORIES).read_text())
+                if traj.get(physics) and traj[physics]["t"]:
+                    trajectories[f"{method.upper()} (seed {seeds[0]})"] = traj[physics]
+        trajectories["geometric"] = geo_traj[physics]
+        name = f"trajectories_{physics}.png"
+        written[name] = trajectory_figure(
+            trajectories, out / name, f"start {ev.trajectory_start}, ψ0 = {max(ev.yaw0_deg):.0f}°, {physics}")
+    return written

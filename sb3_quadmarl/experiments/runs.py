@@ -1,0 +1,221 @@
+"""One resumable run: train with rl_zoo3's experiment manager, checkpoint, evaluate.
+
+A run folder is the zoo's layout (``<run>/<env>.zip``, ``best_model.zip``, ``evaluations.npz``,
+``<env>/config.yml``) plus ``checkpoint/`` while training and ``result.json`` once done:
+
+- ``result.json`` present: the run is done and is skipped.
+- ``checkpoint/`` present: training resumes from it (model, replay buffer, eval history),
+  continuing the same schedules (``reset_num_timesteps=False``).
+- neither: the run starts from scratch.
+
+Resuming is exact in what is learned from (buffer, weights, optimizer state, step count, learning
+rate and noise schedules); the random streams restart from the seed, so a resumed run is not
+bit-identical to an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+from sb3_quadmarl import zoo
+from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
+from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
+
+CHECKPOINT = "checkpoint"
+RESULT = "result.json"
+TRAJECTORIES = "trajectories.json"
+
+
+class ResumableCheckpoint(BaseCallback):
+    """Every ``save_freq`` steps, write model and replay buffer to ``<run>/checkpoint`` (each file
+    replaced atomically); stop training cleanly, after a checkpoint, once ``deadline`` (a
+    ``time.time()`` value) or ``stop_at_step`` is reached.
+
+    :param run_dir: the run folder. :param save_freq: env steps between checkpoints.
+    :param deadline: wall-clock time after which the run checkpoints and stops.
+    :param stop_at_step: step count at which the run checkpoints and stops (for sittings of a
+        fixed length, and for tests of resuming).
+    """
+
+    def __init__(self, run_dir: Path, save_freq: int, deadline: float | None = None, stop_at_step: int | None = None) -> None:
+        super().__init__(verbose=0)
+        self.dir = Path(run_dir) / CHECKPOINT
+        self.save_freq, self.deadline, self.stop_at_step = save_freq, deadline, stop_at_step
+        self.stopped_early = False
+
+    def save(self) -> None:
+        self.dir.mkdir(parents=True, exist_ok=True)
+        for name, write in (("model.zip", self.model.save), ("replay_buffer.pkl", self.model.save_replay_buffer)):
+            tmp = self.dir / f"tmp_{name}"
+            write(tmp)
+            os.replace(tmp, self.dir / name)
+        (self.dir / "state.json").write_text(json.dumps({"num_timesteps": self.model.num_timesteps, "time": time.time()}))
+
+    def _on_step(self) -> bool:
+        n = self.model.num_timesteps
+        out_of_time = self.deadline is not None and time.time() >= self.deadline
+        at_stop = self.stop_at_step is not None and n >= self.stop_at_step
+        if n % self.save_freq == 0 or out_of_time or at_stop:
+            self.save()
+        if out_of_time or at_stop:
+            self.stopped_early = True
+            return False
+        return True
+
+
+def _restore_eval_history(callback: EvalCallback, run_dir: Path, up_to: int) -> None:
+    """Put the evaluations made before the checkpoint back into the zoo's EvalCallback, so
+    ``evaluations.npz`` keeps the whole curve (later ones are redone)."""
+    path = run_dir / "evaluations.npz"
+    if not path.exists():
+        return
+    data = np.load(path)
+    keep = data["timesteps"] <= up_to
+    callback.evaluations_timesteps = data["timesteps"][keep].tolist()
+    callback.evaluations_results = data["results"][keep].tolist()
+    callback.evaluations_length = data["ep_lengths"][keep].tolist()
+    if keep.any():
+        callback.best_mean_reward = float(np.max(np.mean(data["results"][keep], axis=1)))
+
+
+def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str):
+    """rl_zoo3's experiment manager for this run, writing into ``run_dir``."""
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    zoo.register()
+    hyperparams = zoo.load_config(spec.method.conf_path, spec.method.env)
+    hyperparams.update(spec.hyperparams)
+    where = f"{spec.method.conf_path} [{spec.method.env}] + budget overrides"
+    zoo.check_hyperparams(spec.method.algo, hyperparams, where)
+    env_kwargs = hyperparams.get("env_kwargs") or {}
+    zoo.check_env_kwargs(spec.method.env, env_kwargs, where)
+    args = argparse.Namespace(method=spec.method.name, algo=spec.method.algo, env=spec.method.env, seed=spec.seed,
+                              n_timesteps=spec.n_timesteps, conf_file=str(spec.method.conf_path), hyperparams=spec.hyperparams)
+    exp = ExperimentManager(
+        args, spec.method.algo, spec.method.env, str(run_dir.parent), tensorboard_log=str(run_dir / "tb"),
+        n_timesteps=spec.n_timesteps, eval_freq=ev.eval_freq, n_eval_episodes=ev.n_eval_episodes,
+        hyperparams=spec.hyperparams, eval_env_kwargs={**env_kwargs, "domain_randomization": False},
+        trained_agent=trained_agent, seed=spec.seed, verbose=0, config=str(spec.method.conf_path),
+    )
+    exp.save_path, exp.params_path = str(run_dir), str(run_dir / spec.method.env)  # one fixed folder per run
+    return exp
+
+
+def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | None = None, stop_at_step: int | None = None) -> bool:
+    """Train (or resume) one run to ``spec.n_timesteps``; True when the final model is saved."""
+    run_dir = Path(run_dir)
+    final = run_dir / f"{spec.method.env}.zip"
+    if final.exists():
+        return True
+    ckpt = run_dir / CHECKPOINT / "model.zip"
+    resumed = ckpt.exists()
+    if resumed:  # the zoo loads replay_buffer.pkl from the model's folder
+        exp = _experiment(spec, run_dir, ev, str(ckpt))
+    else:
+        if run_dir.exists():  # a run that died before its first checkpoint: start over
+            shutil.rmtree(run_dir)
+        exp = _experiment(spec, run_dir, ev, "")
+    model, _ = exp.setup_experiment()
+    callbacks = list(exp.callbacks)
+    if resumed:
+        for cb in callbacks:
+            cb.n_calls = model.num_timesteps  # keep evaluating at multiples of eval_freq (one training env)
+            if isinstance(cb, EvalCallback):
+                _restore_eval_history(cb, run_dir, model.num_timesteps)
+    saver = ResumableCheckpoint(run_dir, max(ev.checkpoint_freq, 1), deadline, stop_at_step)
+    remaining = spec.n_timesteps - model.num_timesteps
+    if remaining > 0:
+        try:
+            model.learn(remaining, callback=[*callbacks, saver], reset_num_timesteps=not resumed, tb_log_name=spec.method.name)
+        finally:
+            model.env.close()
+    if saver.stopped_early and model.num_timesteps < spec.n_timesteps:
+        return False
+    model.save(final)
+    shutil.rmtree(run_dir / CHECKPOINT, ignore_errors=True)  # the replay buffer is the bulk of it
+    return True
+
+
+def _protocol_kwargs(physics: str, env_kwargs: dict) -> dict:
+    kwargs = {**env_kwargs, "physics": physics}
+    if physics == "pybullet":
+        kwargs["physics_kwargs"] = {"preset": "realistic", "seed": 0}
+    return kwargs
+
+
+def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs: dict | None = None, record: bool = False) -> tuple[dict, dict]:
+    """The final protocol of ``policy`` in every physics of ``ev``: rows per physics (dicts) and,
+    with ``record``, the trajectory of ``ev.trajectory_start`` at the largest psi0 per physics."""
+    config = ProtocolConfig(n_starts=ev.protocol_starts, yaw0_deg=tuple(ev.yaw0_deg))
+    rows, trajectories = {}, {}
+    for physics in ev.physics:
+        result = run_protocol(policy, task, config, env_kwargs=_protocol_kwargs(physics, env_kwargs or {}),
+                              record_start=ev.trajectory_start if record else None)
+        rows[physics] = [r.to_dict() for r in result]
+        if record:
+            trajectories[physics] = max(result, key=lambda r: r.yaw0_deg).trajectory
+    return rows, trajectories
+
+
+def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) -> dict:
+    """Protocol of the final and best models in every physics; writes ``result.json``."""
+    import rl_zoo3
+
+    zoo.register()
+    env_kwargs = zoo.load_config(spec.method.conf_path, spec.method.env).get("env_kwargs") or {}
+    env_kwargs = {**env_kwargs, **(spec.hyperparams.get("env_kwargs") or {})}
+    cls = rl_zoo3.ALGOS[spec.method.algo]
+    protocol, trajectories = {}, {}
+    for which, fname in (("final", f"{spec.method.env}.zip"), ("best", "best_model.zip")):
+        path = run_dir / fname
+        if not path.exists():
+            continue
+        model: BaseAlgorithm = cls.load(path, device="cpu")
+        protocol[which], traj = evaluate_policy_protocol(model, spec.method.task, ev, env_kwargs, record=which == "final")
+        trajectories.update(traj)
+    evals = np.load(run_dir / "evaluations.npz")
+    result = {
+        "method": spec.method.name, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
+        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s,
+        "evaluation": asdict(ev),
+        "eval_curve": {"timesteps": evals["timesteps"].tolist(), "mean_return": evals["results"].mean(axis=1).tolist()},
+        "protocol": protocol,
+    }
+    (run_dir / TRAJECTORIES).write_text(json.dumps(trajectories))
+    tmp = run_dir / f"tmp_{RESULT}"
+    tmp.write_text(json.dumps(result, indent=1))
+    os.replace(tmp, run_dir / RESULT)
+    return json.loads(tmp.with_name(RESULT).read_text())  # as a later sitting reads it
+
+
+def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = None, threads: int | None = None,
+            stop_at_step: int | None = None) -> dict | None:
+    """Do whatever is left of one run (train or resume, then evaluate); its result, or None when
+    it stopped at the deadline and must be resumed later."""
+    run_dir = Path(root) / spec.name
+    if (run_dir / RESULT).exists():
+        return json.loads((run_dir / RESULT).read_text())
+    if threads:
+        th.set_num_threads(threads)
+    wall_file = run_dir / "wall_s.json"  # training time summed over sittings
+    wall = json.loads(wall_file.read_text())["wall_s"] if wall_file.exists() else 0.0
+    start = time.time()
+    done = train_run(spec, run_dir, ev, deadline, stop_at_step)
+    wall += time.time() - start
+    run_dir.mkdir(parents=True, exist_ok=True)
+    wall_file.write_text(json.dumps({"wall_s": wall}))
+    if not done:
+        return None
+    return evaluate_run(spec, run_dir, ev, wall)

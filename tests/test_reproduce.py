@@ -1,0 +1,118 @@
+"""The reproduction pipeline at a tiny budget: resumable runs, the table's schema, the figures,
+a second invocation that skips what is done, and clear errors on a bad plan."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib.image as mpimg
+import pytest
+import rl_zoo3
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from sb3_quadmarl.experiments.plan import load_plan
+from sb3_quadmarl.experiments.report import table_rows
+from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, run_job
+from sb3_quadmarl.zoo import ConfigError
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY_EVAL = {"eval_freq": 200, "checkpoint_freq": 400, "protocol_starts": 2, "n_eval_episodes": 1}
+
+
+def reproduce(*args, cwd):
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "reproduce.py"), *args]
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    return proc.stdout
+
+
+def test_a_stopped_run_resumes_where_its_checkpoint_is(tmp_path):
+    plan = load_plan("quick", methods=["ctde"], seeds=[0], n_timesteps=1200, hyperparams={"learning_starts": 200},
+                     evaluation={**TINY_EVAL, "physics": ["ode"]})
+    spec, ev = plan.runs[0], plan.evaluation
+    run_dir = tmp_path / spec.name
+    assert run_job(spec, tmp_path, ev, threads=1, stop_at_step=700) is None  # a sitting ends mid-run
+    state = json.loads((run_dir / CHECKPOINT / "state.json").read_text())
+    assert state["num_timesteps"] == 700 and not (run_dir / RESULT).exists()
+    algo = rl_zoo3.ALGOS["matd3"]
+    assert algo.load(run_dir / CHECKPOINT / "model.zip").num_timesteps == 700
+
+    result = run_job(spec, tmp_path, ev, threads=1)
+    final = algo.load(run_dir / "QuadrotorMARL-v0.zip")
+    assert final.num_timesteps == 1200  # continued, not restarted from 0
+    assert result["eval_curve"]["timesteps"] == [200, 400, 600, 800, 1000, 1200]  # one curve across sittings
+    assert not (run_dir / CHECKPOINT).exists()
+    rows = result["protocol"]["final"]["ode"]
+    assert [r["yaw0_deg"] for r in rows] == [30.0, 150.0] and all(r["n_starts"] == 2 for r in rows)
+    acc = EventAccumulator(str(run_dir / "tb" / "QuadrotorMARL-v0" / "ctde_1"))  # one TensorBoard run across sittings
+    acc.Reload()
+    steps = [e.step for e in acc.Scalars("eval/mean_reward")]
+    assert steps[0] == 200 and steps[-1] == 1200
+    # a finished run is not trained again
+    assert run_job(spec, tmp_path, ev, threads=1) == result
+
+
+def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):
+    args = ["--budget", "quick", "--methods", "ctde", "sarl", "--seeds", "0", "--steps", "600", "--jobs", "2",
+            "--runs-dir", "runs", "--out", "out", "-params", "learning_starts:200",
+            "--eval", *(f"{k}:{v}" for k, v in TINY_EVAL.items())]
+    reproduce(*args, cwd=tmp_path)
+    out = tmp_path / "out"
+    rows = json.loads((out / "table.json").read_text())
+    keys = {"method": str, "physics": str, "yaw0_deg": int, "ex_cm": float, "eb1_deg": float, "crashes": int,
+            "n_starts": int, "train_steps": int, "seeds": int}
+    for row in rows:
+        for key, kind in keys.items():
+            assert isinstance(row[key], kind), (key, row)
+    cells = {(r["method"], r["physics"], r["yaw0_deg"]) for r in rows}
+    assert cells == {(m, p, y) for m in ("sarl", "ctde", "geometric") for p in ("ode", "pybullet") for y in (30, 150)}
+    geo = [r for r in rows if r["method"] == "geometric"]
+    assert all(r["crashes"] == 0 and r["ex_cm"] < 3.0 for r in geo)  # the reference row is a real controller
+    learned = [r for r in rows if r["method"] == "ctde"]
+    assert all(r["train_steps"] == 600 and r["seeds"] == 1 and r["n_starts"] == 2 for r in learned)
+    runs = json.loads((out / "runs.json").read_text())
+    assert {r["method"] for r in runs} == {"ctde", "sarl"}
+    assert "| ctde | ode | 30 |" in (out / "table.md").read_text() and "5.81" in (out / "table.md").read_text()
+    for fig in ("learning_curves.png", "trajectories_ode.png", "trajectories_pybullet.png"):
+        assert mpimg.imread(out / fig).shape[0] > 100
+    stamp = (tmp_path / "runs" / "ctde_seed0" / "QuadrotorMARL-v0.zip").stat().st_mtime
+    again = reproduce(*args, cwd=tmp_path)
+    assert "2 of 2 runs done; training 0" in again
+    assert (tmp_path / "runs" / "ctde_seed0" / "QuadrotorMARL-v0.zip").stat().st_mtime == stamp
+    listing = reproduce("--list", *args, cwd=tmp_path)
+    assert listing.count("done") == 2
+
+
+def test_table_averages_over_seeds_and_sums_crashes():
+    def result(seed, ex, crashes):
+        row = {"yaw0_deg": 30.0, "ex_cm": ex, "eb1_deg": 2.0 * ex, "crashes": crashes, "n_starts": 10, "smoothness": 0.0}
+        return {"method": "ctde", "seed": seed, "train_steps": 5, "protocol": {"final": {"ode": [row]}}}
+
+    (row,) = table_rows([result(1, 4.0, 1), result(0, 2.0, 0)])
+    assert row["ex_cm"] == pytest.approx(3.0) and row["eb1_deg"] == pytest.approx(6.0)
+    assert row["crashes"] == 1 and row["n_starts"] == 20 and row["seeds"] == 2
+    assert row["seed_ids"] == [0, 1] and row["ex_cm_per_seed"] == [2.0, 4.0]
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"budget": "huge"}, "unknown budget 'huge'"),
+        ({"budget": "quick", "methods": ["marl"]}, "unknown method 'marl'"),
+        ({"budget": "quick", "evaluation": {"eval_every": 5}}, "unknown key(s) ['eval_every']"),
+    ],
+)
+def test_bad_plans_are_refused(kwargs, message):
+    with pytest.raises(ConfigError) as info:
+        load_plan(**kwargs)
+    assert message in str(info.value)
+
+
+def test_quick_budget_is_the_issue_budget():
+    plan = load_plan("quick")
+    assert {r.method.name for r in plan.runs} == {"sarl", "dtde", "ctde"}
+    assert all(r.n_timesteps <= 300_000 for r in plan.runs)
+    assert len({r.seed for r in plan.runs}) >= 3 and plan.evaluation.eval_freq == 10_000
+    paper = load_plan("paper")
+    assert paper.runs[0].n_timesteps == 1_500_000 and len({r.seed for r in paper.runs}) == 5

@@ -1,0 +1,27 @@
+# The reproduction of Yu & Lee (benchmarks/reproduce.py): which runs, how long, how evaluated.
+# Each method trains from its own zoo config (the paper's recipe); a budget may override
+# hyperparameters for every method. Unknown keys are refused.
+methods:
+  ctde: {algo: matd3, env: QuadrotorMARL-v0, conf: matd3.yml}
+  dtde: {algo: matd3, env: QuadrotorMARL-v0, conf: matd3_dtde.yml}
+  sarl: {algo: caps_td3, env: QuadrotorSARL-v0, conf: caps_td3.yml}
+budgets:
+  paper:                           # the paper: 1.5M steps, 5 seeds (a bigger machine or a GPU)
+    n_timesteps: 1500000
+    seeds: [0, 1, 2, 3, 4]
+    hyperparams: {}
+  quick:                           # a fifth of the paper's steps, 3 seeds: hours on 2 CPU cores
+    n_timesteps: 300000
+    seeds: [0, 1, 2]
+    hyperparams:
+      learning_rate: 3.0e-4        # a fifth of the steps: 3x the paper's first step size, still -> 1e-6 by SGDR
+      mixed_precision: true        # bf16 autocast: 1.4-1.7x the fp32 speed, learns as fp32 does (docs/benchmarks.md)
+      buffer_size: 300000          # never wraps in 300k steps: the same algorithm, a smaller file to checkpoint
+evaluation:
+  eval_freq: 10000                 # eval return without noise, as the paper's learning curves
+  n_eval_episodes: 5
+  checkpoint_freq: 20000           # model + replay buffer, for resuming
+  protocol_starts: 100
+  yaw0_deg: [30, 150]
+  physics: [ode, pybullet]         # pybullet: the `realistic` preset
+  trajectory_start: 0              # the start of the trajectory figure (psi0 = 150 deg)
