@@ -18,7 +18,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayB
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
-from sb3_quadmarl.common.optim import frozen
+from sb3_quadmarl.common.optim import clip_grad_norm, frozen
 from sb3_quadmarl.common.schedules import SGDRSchedule, linear_decay
 
 SelfHookedTD3 = TypeVar("SelfHookedTD3", bound="HookedTD3")
@@ -175,7 +175,7 @@ class HookedTD3(TD3):
 
     def _clip_gradients(self, module: th.nn.Module) -> None:
         """Scale the module's gradients to global norm ``max_grad_norm`` at most."""
-        th.nn.utils.clip_grad_norm_(module.parameters(), self.max_grad_norm)
+        clip_grad_norm([p.grad for p in module.parameters() if p.grad is not None], self.max_grad_norm)
 
     def _update_targets(self) -> None:
         polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)

@@ -43,10 +43,31 @@ class frozen:
 
 
 class CachedTrainingMode:
-    """Mixin for TD3 policies: ``set_training_mode`` walks every submodule twice per env step in
-    SB3's loop; skip the walk when actor and critic are already in the requested mode."""
+    """Mixin for TD3 policies: SB3's loop calls ``set_training_mode`` twice per env step (eval for
+    the rollout, train for the update), and each call walks every submodule recursively. Set
+    the same ``training`` flags from a flat list instead (none of our modules overrides
+    ``train()``, so the result is identical)."""
 
     def set_training_mode(self, mode: bool) -> None:
-        if self.actor.training != mode or self.critic.training != mode:
-            super().set_training_mode(mode)
+        modules = self.__dict__.get("_mode_modules")
+        if modules is None:
+            modules = [*self.actor.modules(), *self.critic.modules()]
+            overriding = [m for m in modules if type(m).train is not th.nn.Module.train]
+            if overriding:  # a module with its own train(): take SB3's walk
+                return super().set_training_mode(mode)
+            self.__dict__["_mode_modules"] = modules
+        for m in modules:
+            m.training = mode
         self.training = mode
+
+
+def clip_grad_norm(grads: list[th.Tensor], max_norm: float) -> None:
+    """``torch.nn.utils.clip_grad_norm_`` on these gradients, skipping the scaling pass when its
+    factor would be 1 (the usual case with the paper's bound of 100): the same result."""
+    if not grads:
+        return
+    total = th.nn.utils.get_total_norm(grads)
+    coef = max_norm / (total + 1e-6)
+    if coef.item() < 1.0:
+        for g in grads:
+            g.mul_(coef)

@@ -14,6 +14,7 @@ from stable_baselines3.common.type_aliases import GymEnv
 from torch.nn import functional as F
 
 from sb3_quadmarl.common.hooked_td3 import Logs
+from sb3_quadmarl.common.optim import clip_grad_norm
 from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
 from sb3_quadmarl.common.regularizers import caps_penalty
 from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
@@ -122,11 +123,7 @@ class MATD3(RegularizedTD3):
         """Each agent's networks are clipped to ``max_grad_norm`` on their own (the paper trains
         one network per agent), with ``clip_grad_norm_``'s formula."""
         for grads in module.agent_grads():
-            if grads:
-                total = th.linalg.vector_norm(th.stack([th.linalg.vector_norm(g) for g in grads]))
-                scale = th.clamp(self.max_grad_norm / (total + 1e-6), max=1.0)
-                for g in grads:
-                    g.mul_(scale)
+            clip_grad_norm(grads, self.max_grad_norm)
 
     # ---- per-agent episode returns, deployment ---------------------------------------------------
 
