@@ -28,7 +28,7 @@ from pathlib import Path
 from rl_zoo3.utils import StoreDict
 
 from sb3_quadmarl.experiments.plan import PLAN_FILE, Plan, RunSpec, load_plan
-from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, run_job
+from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, run_hyperparams, run_job
 from sb3_quadmarl.zoo import ConfigError
 
 
@@ -71,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         plan = load_plan(args.budget, args.plan, args.methods, args.seeds, args.steps, args.hyperparams, args.eval)
+        for method in {spec.method.name: spec for spec in plan.runs}.values():  # before any training
+            run_hyperparams(method)
     except ConfigError as exc:
         print(f"reproduce.py: error: {exc}", file=sys.stderr)
         return 2

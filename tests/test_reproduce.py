@@ -109,6 +109,13 @@ def test_bad_plans_are_refused(kwargs, message):
     assert message in str(info.value)
 
 
+def test_a_bad_override_fails_before_any_run(tmp_path):
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "reproduce.py"), "--budget", "quick", "--runs-dir", "runs", "-params", "lerning_rate:0.1"]
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 2 and "unknown key(s) ['lerning_rate']" in proc.stderr
+    assert not (tmp_path / "runs").exists()
+
+
 def test_quick_budget_is_the_issue_budget():
     plan = load_plan("quick")
     assert {r.method.name for r in plan.runs} == {"sarl", "dtde", "ctde"}

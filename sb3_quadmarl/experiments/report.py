@@ -93,9 +93,8 @@ def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation
         md = out / fname.replace(".json", ".md")
         md.write_text(markdown_table(rows) + "\n")
         written[md.name] = md
-    raw = [{k: v for k, v in r.items()} for r in results]
     written["runs.json"] = out / "runs.json"
-    written["runs.json"].write_text(json.dumps(raw, indent=1))
+    written["runs.json"].write_text(json.dumps(results, indent=1))
     by_method: dict[str, list[Path]] = {}
     for r in sorted(results, key=lambda r: (METHOD_ORDER.index(r["method"]), r["seed"])):
         by_method.setdefault(r["method"].upper(), []).append(run_root / f"{r['method']}_seed{r['seed']}")

@@ -90,17 +90,21 @@ def _restore_eval_history(callback: EvalCallback, run_dir: Path, up_to: int) -> 
         callback.best_mean_reward = float(np.max(np.mean(data["results"][keep], axis=1)))
 
 
+def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
+    """The method's zoo config with the budget's overrides, as the zoo merges them (checked)."""
+    zoo.register()
+    hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **spec.hyperparams}
+    where = f"{spec.method.conf_path} [{spec.method.env}] + budget overrides"
+    zoo.check_hyperparams(spec.method.algo, hyperparams, where)
+    zoo.check_env_kwargs(spec.method.env, hyperparams.get("env_kwargs"), where)
+    return hyperparams
+
+
 def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str):
     """rl_zoo3's experiment manager for this run, writing into ``run_dir``."""
     from rl_zoo3.exp_manager import ExperimentManager
 
-    zoo.register()
-    hyperparams = zoo.load_config(spec.method.conf_path, spec.method.env)
-    hyperparams.update(spec.hyperparams)
-    where = f"{spec.method.conf_path} [{spec.method.env}] + budget overrides"
-    zoo.check_hyperparams(spec.method.algo, hyperparams, where)
-    env_kwargs = hyperparams.get("env_kwargs") or {}
-    zoo.check_env_kwargs(spec.method.env, env_kwargs, where)
+    env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
     args = argparse.Namespace(method=spec.method.name, algo=spec.method.algo, env=spec.method.env, seed=spec.seed,
                               n_timesteps=spec.n_timesteps, conf_file=str(spec.method.conf_path), hyperparams=spec.hyperparams)
     exp = ExperimentManager(
@@ -173,9 +177,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) ->
     """Protocol of the final and best models in every physics; writes ``result.json``."""
     import rl_zoo3
 
-    zoo.register()
-    env_kwargs = zoo.load_config(spec.method.conf_path, spec.method.env).get("env_kwargs") or {}
-    env_kwargs = {**env_kwargs, **(spec.hyperparams.get("env_kwargs") or {})}
+    env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
     cls = rl_zoo3.ALGOS[spec.method.algo]
     protocol, trajectories = {}, {}
     for which, fname in (("final", f"{spec.method.env}.zip"), ("best", "best_model.zip")):
