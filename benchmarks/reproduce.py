@@ -25,6 +25,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
 from rl_zoo3.utils import StoreDict
 
 from sb3_quadmarl.experiments.plan import PLAN_FILE, Plan, RunSpec, load_plan
@@ -53,12 +54,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def state_of(run_dir: Path) -> str:
+    """done / checkpoint at N steps / not started, with the latest eval return."""
     if (run_dir / RESULT).exists():
-        return "done"
-    state = run_dir / CHECKPOINT / "state.json"
-    if state.exists():
-        return f"checkpoint at {json.loads(state.read_text())['num_timesteps']} steps"
-    return "not started"
+        state = "done"
+    elif (run_dir / CHECKPOINT / "state.json").exists():
+        state = f"checkpoint at {json.loads((run_dir / CHECKPOINT / 'state.json').read_text())['num_timesteps']} steps"
+    else:
+        state = "not started"
+    if (run_dir / "evaluations.npz").exists():
+        evals = np.load(run_dir / "evaluations.npz")
+        if len(evals["timesteps"]):
+            state += f" (eval return {evals['results'][-1].mean():.0f} at {evals['timesteps'][-1]} steps)"
+    return state
 
 
 def _job(spec: RunSpec, root: Path, plan: Plan, deadline: float | None, threads: int) -> tuple[str, bool]:
