@@ -114,6 +114,19 @@ def test_sgdr_schedule_follows_torch_cosine_warm_restarts():
         SGDRSchedule(1e-6, 1e-4)
 
 
+def test_learning_flushes_denormals_to_zero_unless_told_not_to():
+    denormal = th.tensor([1e-40])
+    th.set_flush_denormal(False)
+    try:
+        assert (denormal * 0.5).item() != 0.0
+        CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=10, batch_size=16, flush_denormal=False).learn(20)
+        assert (denormal * 0.5).item() != 0.0
+        CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=10, batch_size=16).learn(20)
+        assert (denormal * 0.5).item() == 0.0
+    finally:
+        th.set_flush_denormal(False)
+
+
 def test_gradient_clipping_bounds_the_global_norm(warm_model):
     model, batch = warm_model
     model.max_grad_norm = 1e-3

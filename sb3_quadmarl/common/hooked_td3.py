@@ -46,6 +46,12 @@ class HookedTD3(TD3):
         ``initial`` (``eta_min``, ``t0_fraction``, ``t_mult``). Plain data, so it fits a YAML file.
     :param mixed_precision: run the networks' forward passes under bf16 autocast (weights,
         gradients, losses and the optimizer stay fp32); for CPUs and GPUs with bf16 matrix units.
+    :param flush_denormal: make ``learn()`` switch on flush-to-zero for this process
+        (``torch.set_flush_denormal``, x86 CPUs). Over long runs Adam's moment estimates of
+        weights that stop receiving gradient decay into the denormal range (below 1.2e-38), where
+        every CPU operation on them is many times slower: 4 % of CTDE's critic optimizer state
+        after 60k steps, which cost a third of the training speed (docs/benchmarks.md). Those
+        values become 0; nothing else changes.
     """
 
     def __init__(
@@ -78,9 +84,11 @@ class HookedTD3(TD3):
         final_action_noise: float | None = None,
         sgdr_kwargs: dict[str, Any] | None = None,
         mixed_precision: bool = False,
+        flush_denormal: bool = True,
         _init_setup_model: bool = True,
     ) -> None:
         self.mixed_precision = mixed_precision
+        self.flush_denormal = flush_denormal
         self.max_grad_norm = max_grad_norm
         self.final_action_noise = final_action_noise
         self.sgdr_kwargs = sgdr_kwargs
@@ -231,6 +239,8 @@ class HookedTD3(TD3):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfHookedTD3:
+        if getattr(self, "flush_denormal", True):  # models saved before the option default to it
+            th.set_flush_denormal(True)
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
