@@ -115,8 +115,8 @@ def test_sgdr_schedule_follows_torch_cosine_warm_restarts():
 
 
 def test_learning_flushes_denormals_to_zero_unless_told_not_to():
+    th.set_flush_denormal(False)  # (earlier tests' learn() switched it on)
     denormal = th.tensor([1e-40])
-    th.set_flush_denormal(False)
     try:
         assert (denormal * 0.5).item() != 0.0
         CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=10, batch_size=16, flush_denormal=False).learn(20)
