@@ -73,7 +73,9 @@ def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):
     assert all(r["train_steps"] == 600 and r["seeds"] == 1 and r["n_starts"] == 2 for r in learned)
     runs = json.loads((out / "runs.json").read_text())
     assert {r["method"] for r in runs} == {"ctde", "sarl"}
-    assert "| ctde | ode | 30 |" in (out / "table.md").read_text() and "5.81" in (out / "table.md").read_text()
+    md = (out / "table.md").read_text()
+    assert "| CTDE | ours |" in md and "| | paper | 5.81 | 1.81 | 5.81 | 13.60 | 5.90 | 1.89 | 10.10 | 16.00 |" in md
+    assert "| geometric | ours |" in md and "DTDE" not in md  # only what was run
     for fig in ("learning_curves.png", "trajectories_ode.png", "trajectories_pybullet.png"):
         assert mpimg.imread(out / fig).shape[0] > 100
     stamp = (tmp_path / "runs" / "ctde_seed0" / "QuadrotorMARL-v0.zip").stat().st_mtime

@@ -65,19 +65,27 @@ def geometric_result(ev: Evaluation) -> tuple[dict, dict]:
     return {"method": "geometric", "seed": 0, "train_steps": 0, "protocol": {"final": rows, "best": rows}}, trajectories
 
 
+CONDITIONS = (("ode", 30), ("ode", 150), ("pybullet", 30), ("pybullet", 150))
+
+
 def markdown_table(rows: list[dict]) -> str:
-    """Our table next to the paper's, one line per (method, physics, psi0)."""
-    lines = [
-        "| method | physics | ψ0 [deg] | ē_x [cm] | ē_b1 [deg] | crashes | seeds | paper ē_x [cm] | paper ē_b1 [deg] |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        paper = PAPER_TABLE.get(r["method"], {}).get((r["physics"], r["yaw0_deg"]), "n/a")
-        px, pb = ("crashed", "crashed") if paper is None else (("–", "–") if paper == "n/a" else (f"{paper[0]:.2f}", f"{paper[1]:.2f}"))
-        lines.append(
-            f"| {r['method']} | {r['physics']} | {r['yaw0_deg']} | {r['ex_cm']:.2f} | {r['eb1_deg']:.2f} | "
-            f"{r['crashes']}/{r['n_starts']} | {r['seeds']} | {px} | {pb} |"
-        )
+    """The paper's Table II layout: a line per method (ours, then the paper's), ē_x [cm] and
+    ē_b1 [deg] for each physics and psi0, and our crash counts per condition."""
+    cells = {(r["method"], r["physics"], r["yaw0_deg"]): r for r in rows}
+    head = " | ".join(f"{'training env' if p == 'ode' else 'PyBullet'} {y}°: ē_x | ē_b1" for p, y in CONDITIONS)
+    lines = [f"| method | | {head} | crashes (per condition) | seeds |", "|---|---|" + "---|---|" * len(CONDITIONS) + "---|---|"]
+    for method in METHOD_ORDER:
+        ours = [cells.get((method, p, y)) for p, y in CONDITIONS]
+        if not any(ours):
+            continue
+        values = " | ".join("– | –" if r is None else f"{r['ex_cm']:.2f} | {r['eb1_deg']:.2f}" for r in ours)
+        crashes = ", ".join("–" if r is None else f"{r['crashes']}/{r['n_starts']}" for r in ours)
+        seeds = max(r["seeds"] for r in ours if r)
+        lines.append(f"| {method.upper() if method != 'geometric' else 'geometric'} | ours | {values} | {crashes} | {seeds} |")
+        if method in PAPER_TABLE:
+            paper = [PAPER_TABLE[method][c] for c in CONDITIONS]
+            values = " | ".join("crashed | crashed" if v is None else f"{v[0]:.2f} | {v[1]:.2f}" for v in paper)
+            lines.append(f"| | paper | {values} | | 5 |")
     return "\n".join(lines)
 
 
