@@ -17,10 +17,11 @@ PerAgent = float | list[float]
 class RegularizedTD3(HookedTD3):
     """:class:`HookedTD3` plus the regularizer settings of every agent.
 
-    :param lambda_t: weight of the temporal smoothness L_T = ||pi(s_t) - pi(s_{t+1})||; one value
-        for every agent or one per agent (0 disables it).
-    :param lambda_s: weight of the spatial smoothness L_S = ||pi(s) - pi(s + N(0, caps_sigma))||.
-    :param lambda_m: weight of the magnitude term L_M = ||pi(s) - a_bar||.
+    :param lambda_t: weight of the temporal smoothness L_T = D(pi(s_t), pi(s_{t+1})); one value
+        for every agent or one per agent (0 disables it). D is the mean squared difference
+        (``sb3_quadmarl.common.regularizers``).
+    :param lambda_s: weight of the spatial smoothness L_S = D(pi(s), pi(s + N(0, caps_sigma))).
+    :param lambda_m: weight of the magnitude term L_M = D(pi(s), a_bar).
     :param caps_sigma: standard deviation of the observation perturbation of L_S, in the units
         the buffer returns (normalized observations for the quadrotor envs).
     :param nominal_action: a_bar for the joint action in the env's physical units (motor thrusts

@@ -1,6 +1,12 @@
 """Policy regularization: CAPS temporal L_T and spatial L_S (Mysore et al. 2021) and the
-paper's magnitude term L_M (eq. L_M). D is the Euclidean distance per sample, then the mean
-over the batch. :func:`caps_penalty` applies them per agent (one agent for SARL)."""
+paper's magnitude term L_M (eq. L_M). :func:`caps_penalty` applies them per agent.
+
+The paper leaves the distance D open; it is the mean squared difference (over the batch and the
+agent's action components), as in the authors' released code. The Euclidean distance of the
+CAPS paper has a gradient of constant size however small the difference, so where the Q
+gradient is weak it pins the action to a constant: with it, the yaw agent's policy collapsed to
+M3 = 0 in every state (output std 0.002 over its replay buffer after 160k CTDE steps), while the
+same agent trained with TD3 alone learned to turn (docs/algorithms.md)."""
 
 from __future__ import annotations
 
@@ -8,10 +14,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 import torch as th
+from torch.nn import functional as F
 
 
 def _distance(a: th.Tensor, b: th.Tensor) -> th.Tensor:
-    return th.linalg.vector_norm(a - b, dim=-1).mean()
+    return F.mse_loss(a, b.expand_as(a))
 
 
 def temporal_smoothness(actions: th.Tensor, next_actions: th.Tensor) -> th.Tensor:
