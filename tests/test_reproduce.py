@@ -71,6 +71,7 @@ def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):
     assert all(r["crashes"] == 0 and r["ex_cm"] < 3.0 for r in geo)  # the reference row is a real controller
     learned = [r for r in rows if r["method"] == "ctde"]
     assert all(r["train_steps"] == 600 and r["seeds"] == 1 and r["n_starts"] == 2 for r in learned)
+    assert all(isinstance(r["code"], str) for r in json.loads((out / "runs.json").read_text()))  # which code made it
     runs = json.loads((out / "runs.json").read_text())
     assert {r["method"] for r in runs} == {"ctde", "sarl"}
     md = (out / "table.md").read_text()

@@ -173,6 +173,18 @@ def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs:
     return rows, trajectories
 
 
+def code_version() -> str | None:
+    """The git commit of this checkout (with ``-dirty`` for uncommitted changes), if it is one."""
+    import subprocess
+
+    where = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=where, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
+
+
 def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) -> dict:
     """Protocol of the final and best models in every physics; writes ``result.json``."""
     import rl_zoo3
@@ -190,7 +202,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) ->
     evals = np.load(run_dir / "evaluations.npz")
     result = {
         "method": spec.method.name, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
-        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s,
+        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "code": code_version(),
         "evaluation": asdict(ev),
         "eval_curve": {"timesteps": evals["timesteps"].tolist(), "mean_return": evals["results"].mean(axis=1).tolist()},
         "protocol": protocol,
