@@ -78,8 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         plan = load_plan(args.budget, args.plan, args.methods, args.seeds, args.steps, args.hyperparams, args.eval)
-        for method in {spec.method.name: spec for spec in plan.runs}.values():  # before any training
-            run_hyperparams(method)
+        for spec in {spec.method.name: spec for spec in plan.runs}.values():  # each method's, before any training
+            run_hyperparams(spec)
     except ConfigError as exc:
         print(f"reproduce.py: error: {exc}", file=sys.stderr)
         return 2

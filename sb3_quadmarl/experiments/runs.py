@@ -125,12 +125,9 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | No
         return True
     ckpt = run_dir / CHECKPOINT / "model.zip"
     resumed = ckpt.exists()
-    if resumed:  # the zoo loads replay_buffer.pkl from the model's folder
-        exp = _experiment(spec, run_dir, ev, str(ckpt))
-    else:
-        if run_dir.exists():  # a run that died before its first checkpoint: start over
-            shutil.rmtree(run_dir)
-        exp = _experiment(spec, run_dir, ev, "")
+    if not resumed and run_dir.exists():  # a run that died before its first checkpoint: start over
+        shutil.rmtree(run_dir)
+    exp = _experiment(spec, run_dir, ev, str(ckpt) if resumed else "")  # the zoo loads replay_buffer.pkl beside it
     model, _ = exp.setup_experiment()
     callbacks = list(exp.callbacks)
     if resumed:
