@@ -13,7 +13,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 
 from sb3_quadmarl.experiments.plan import load_plan
 from sb3_quadmarl.experiments.report import table_rows
-from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, run_job
+from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, run_job, run_lock
 from sb3_quadmarl.zoo import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -51,6 +51,16 @@ def test_a_stopped_run_resumes_where_its_checkpoint_is(tmp_path):
     assert steps[0] == 200 and steps[-1] == 1200
     # a finished run is not trained again
     assert run_job(spec, tmp_path, ev, threads=1) == result
+
+
+def test_a_run_in_use_by_another_process_is_left_alone(tmp_path):
+    plan = load_plan("quick", methods=["sarl"], seeds=[0], n_timesteps=300, evaluation=TINY_EVAL)
+    with run_lock(tmp_path, plan.runs[0].name) as mine:
+        assert mine
+        with run_lock(tmp_path, plan.runs[0].name) as again:
+            assert not again
+        assert run_job(plan.runs[0], tmp_path, plan.evaluation) is None
+    assert not (tmp_path / plan.runs[0].name).exists()
 
 
 def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):

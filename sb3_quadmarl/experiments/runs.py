@@ -16,10 +16,13 @@ bit-identical to an uninterrupted one.
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import os
 import shutil
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -217,6 +220,34 @@ def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = 
     it stopped at the deadline and must be resumed later."""
     run_dir = Path(root) / spec.name
     if (run_dir / RESULT).exists():
+        return json.loads((run_dir / RESULT).read_text())
+    with run_lock(Path(root), spec.name) as mine:
+        if not mine:  # another process is training this run
+            return None
+        return _run_job_locked(spec, run_dir, ev, deadline, threads, stop_at_step)
+
+
+@contextmanager
+def run_lock(root: Path, name: str) -> Iterator[bool]:
+    """An exclusive, non-blocking lock on run ``name`` (a file in ``<root>/.locks``); yields
+    whether this process holds it. Two invocations on the same runs share the work, never a run."""
+    locks = root / ".locks"
+    locks.mkdir(parents=True, exist_ok=True)
+    with open(locks / name, "w") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | None, threads: int | None,
+                    stop_at_step: int | None) -> dict | None:
+    if (run_dir / RESULT).exists():  # finished while we waited for the lock
         return json.loads((run_dir / RESULT).read_text())
     if threads:
         th.set_num_threads(threads)
