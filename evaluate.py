@@ -27,7 +27,7 @@ from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.evaluation import ProtocolConfig, format_table, run_protocol
 from sb3_quadmarl.plots import run_dirs, trajectory_figure
 
-TASK_OF_ENV = {"QuadrotorSARL-v0": "sarl", "QuadrotorMARL-v0": "marl"}
+TASK_OF_ENV = zoo.TASK_OF_ENV
 BASELINES = {"geometric": GeometricController}
 
 

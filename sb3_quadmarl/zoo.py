@@ -26,7 +26,8 @@ from sb3_quadmarl.matd3 import MATD3, MATD3Policy
 
 OUR_ALGOS = {"caps_td3": CAPSTD3, "matd3": MATD3}
 CLI_ALGOS = ("caps_td3", "matd3", "td3")
-QUADROTOR_ENVS = ("QuadrotorSARL-v0", "QuadrotorMARL-v0")
+TASK_OF_ENV = {"QuadrotorSARL-v0": "sarl", "QuadrotorMARL-v0": "marl"}  # env id -> task of the env core
+QUADROTOR_ENVS = tuple(TASK_OF_ENV)
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "zoo_configs"
 
 # keys the zoo consumes itself (rl_zoo3 2.9 ExperimentManager._preprocess_hyperparams)

@@ -114,6 +114,7 @@ def test_table_averages_over_seeds_and_sums_crashes():
         ({"budget": "huge"}, "unknown budget 'huge'"),
         ({"budget": "quick", "methods": ["marl"]}, "unknown method 'marl'"),
         ({"budget": "quick", "evaluation": {"eval_every": 5}}, "unknown key(s) ['eval_every']"),
+        ({"budget": "quick", "evaluation": {"physics": ["ode", "bulet"]}}, "unknown physics backend(s) ['bulet']"),
     ],
 )
 def test_bad_plans_are_refused(kwargs, message):

@@ -9,10 +9,10 @@ from typing import Any
 
 import yaml
 
-from sb3_quadmarl.zoo import CONFIG_DIR, ConfigError
+from sb3_quadmarl.physics import backend_names
+from sb3_quadmarl.zoo import CONFIG_DIR, TASK_OF_ENV, ConfigError
 
 PLAN_FILE = CONFIG_DIR / "reproduce.yml"
-METHOD_ENV_TASK = {"QuadrotorSARL-v0": "sarl", "QuadrotorMARL-v0": "marl"}
 
 
 @dataclass(frozen=True)
@@ -32,7 +32,7 @@ class Method:
 
     @property
     def task(self) -> str:
-        return METHOD_ENV_TASK[self.env]
+        return TASK_OF_ENV[self.env]
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,6 @@ class RunSpec:
 @dataclass(frozen=True)
 class Plan:
     budget: str
-    methods: dict[str, Method]
     runs: list[RunSpec]
     evaluation: Evaluation
 
@@ -111,6 +110,9 @@ def load_plan(
     for key in ("yaw0_deg", "physics"):
         if key in ev:
             ev[key] = tuple(ev[key])
+    unknown_physics = sorted(set(ev.get("physics", ())) - set(backend_names()))
+    if unknown_physics:  # found now, not after hours of training
+        raise ConfigError(f"evaluation: unknown physics backend(s) {unknown_physics}; available: {backend_names()}")
     chosen = list(all_methods) if methods is None else methods
     for name in chosen:
         if name not in all_methods:
@@ -124,4 +126,4 @@ def load_plan(
         for seed in (b["seeds"] if seeds is None else seeds)
         for m in chosen
     ]
-    return Plan(budget, {m: all_methods[m] for m in chosen}, runs, Evaluation(**ev))
+    return Plan(budget, runs, Evaluation(**ev))

@@ -1,6 +1,6 @@
 """Physics backends behind one interface; select one with the env kwarg ``physics=``."""
 
-from sb3_quadmarl.physics.base import PhysicsBackend, QuadrotorState, make_backend, register_backend
+from sb3_quadmarl.physics.base import PhysicsBackend, QuadrotorState, backend_names, make_backend, register_backend
 from sb3_quadmarl.physics.ode import ODEBackend
 
 
@@ -14,4 +14,4 @@ def _pybullet(**kwargs):
 register_backend("ode", ODEBackend)
 register_backend("pybullet", _pybullet)
 
-__all__ = ["ODEBackend", "PhysicsBackend", "QuadrotorState", "make_backend", "register_backend"]
+__all__ = ["ODEBackend", "PhysicsBackend", "QuadrotorState", "backend_names", "make_backend", "register_backend"]

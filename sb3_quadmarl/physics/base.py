@@ -85,6 +85,11 @@ def register_backend(name: str, factory: Callable[..., PhysicsBackend]) -> None:
     _BACKENDS[name] = factory
 
 
+def backend_names() -> list[str]:
+    """Names of the registered physics backends."""
+    return sorted(_BACKENDS)
+
+
 def make_backend(name: str, n_envs: int, dt: float, **kwargs) -> PhysicsBackend:
     """Build the physics backend called ``name`` (e.g. ``"ode"``)."""
     if name not in _BACKENDS:
