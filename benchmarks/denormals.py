@@ -8,7 +8,8 @@ With a checkpoint (a reproduce.py run's ``checkpoint/`` folder: model.zip + repl
 the real optimizer state is measured and trained on; without one, a fresh CTDE model (bf16, paper
 networks) gets ``--fraction`` of its critic's Adam state set to denormal values, the share
 measured in a 60k-step CTDE run. Each repeat times ``--steps`` env steps with flush-to-zero off,
-then on (on turns the denormals into zeros for good, so every repeat re-creates them first).
+then on (on turns the denormals into zeros for good, so every repeat re-creates them first);
+with ``--threads`` above 1 also with torch's own switch alone, which sets the calling thread only.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import numpy as np
 import torch as th
 
 from sb3_quadmarl import MATD3, zoo
+from sb3_quadmarl.common.denormals import set_flush_denormal_all_threads
 
 TINY = th.finfo(th.float32).tiny
 
@@ -69,14 +71,17 @@ def main() -> None:
         model.learn(1100)
     model.flush_denormal = False  # this script switches it itself
     rng = np.random.default_rng(0)
-    speed: dict[str, list[float]] = {"flush off": [], "flush on": []}
+    modes = ("flush off", "main thread only", "flush on") if args.threads > 1 else ("flush off", "flush on")
+    speed: dict[str, list[float]] = {mode: [] for mode in modes}
     fractions = []
     for _ in range(args.repeats):
         if args.checkpoint is None:
             inject(model.critic.optimizer, args.fraction, rng)
         fractions.append(denormal_fraction(model.critic.optimizer))
-        for mode in ("flush off", "flush on"):
-            th.set_flush_denormal(mode == "flush on")
+        for mode in modes:
+            set_flush_denormal_all_threads(mode == "flush on")
+            if mode == "main thread only":  # torch's own switch: the calling thread's register only
+                th.set_flush_denormal(True)
             t0 = time.perf_counter()
             model.learn(args.steps, reset_num_timesteps=False)
             speed[mode].append(args.steps / (time.perf_counter() - t0))
@@ -84,7 +89,7 @@ def main() -> None:
             break  # the real denormals are gone after the first "on"
     result = {k: float(np.median(v)) for k, v in speed.items()}
     print(f"denormal fraction of the critic's Adam state: {np.mean(fractions):.3f}")
-    print(f"env steps/s: flush off {result['flush off']:.1f}, flush on {result['flush on']:.1f} ({result['flush on'] / result['flush off']:.2f}x)")
+    print("env steps/s: " + ", ".join(f"{mode} {result[mode]:.1f} ({result[mode] / result['flush off']:.2f}x)" for mode in modes))
     if args.out:
         meta = {"date": date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores", "torch": th.__version__, "torch_threads": args.threads}
         args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,9 @@
 #!/usr/bin/env python
 """Training throughput: env steps/s with one gradient step per env step (after learning_starts),
 for stock SB3 TD3 and our algorithms, interleaved in one run so the ratios are fair; next to the
-FLOP ceiling of each from a matmul microbenchmark in the same process.
+FLOP ceiling of each from a matmul microbenchmark in the same process, and a floor: the matmuls at
+that rate plus what any implementation of the same algorithm pays besides them (optimizer steps,
+target update, acting), each timed on the model itself.
 
     python benchmarks/throughput.py --out docs/benchmarks/throughput.json
 
@@ -69,6 +71,38 @@ def matmul_rate(dtype: th.dtype, repeats: int = 200) -> float:
     return 2.0 * BATCH * HIDDEN * HIDDEN * repeats / (time.perf_counter() - t0)
 
 
+def fixed_costs(model, repeats: int = 50) -> dict[str, float]:
+    """Seconds per env step of what every implementation of the same algorithm pays besides the
+    matmuls, timed on this model: its optimizer steps (the critic's every step, the actor's
+    every DELAY), the target update (every DELAY) and acting (predict + env step). Run after the
+    speed measurement: the optimizer steps move the weights."""
+    env, obs = model.env, model._last_obs
+
+    def per_call(fn) -> float:
+        fn()
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            fn()
+        return (time.perf_counter() - t0) / repeats
+
+    def act() -> None:
+        env.step(model.predict(obs, deterministic=True)[0])
+
+    update_targets = getattr(model, "_update_targets", None)
+    if update_targets is None:  # stock TD3 inlines it in train(): the same three polyak calls
+        from stable_baselines3.common.utils import polyak_update
+
+        def update_targets() -> None:
+            polyak_update(model.critic.parameters(), model.critic_target.parameters(), model.tau)
+            polyak_update(model.actor.parameters(), model.actor_target.parameters(), model.tau)
+
+    return {
+        "optimizer_s": per_call(model.critic.optimizer.step) + per_call(model.actor.optimizer.step) / DELAY,
+        "target_update_s": per_call(update_targets) / DELAY,
+        "acting_s": per_call(act),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=300, help="env steps (each with a gradient step) per measurement")
@@ -88,16 +122,21 @@ def main() -> None:
             model.learn(args.steps, reset_num_timesteps=False)
             speed[name].append(args.steps / (time.perf_counter() - t0))
     rate = {k: float(np.median(v)) for k, v in rates.items()}
+    fixed = {name: fixed_costs(model) for name, model in models.items()}
     base, naive = float(np.median(speed["td3 (SB3, Adam)"])), float(np.median(speed["matd3 ctde fp32, naive (one net per head, unfused)"]))
     table = {}
     for name in models:
         s = float(np.median(speed[name]))
         ceiling = rate["bf16" if bf16[name] else "fp32"] / flops[name]
-        table[name] = {"env_steps_per_s": s, "x_sb3_td3": s / base, "x_naive_ctde": s / naive, "gflop_per_step": flops[name] / 1e9, "flop_ceiling_steps_per_s": ceiling, "fraction_of_ceiling": s / ceiling}
+        floor = 1.0 / (1.0 / ceiling + sum(fixed[name].values()))  # matmuls at the benchmark rate + the fixed costs
+        table[name] = {"env_steps_per_s": s, "x_sb3_td3": s / base, "x_naive_ctde": s / naive, "gflop_per_step": flops[name] / 1e9,
+                       "flop_ceiling_steps_per_s": ceiling, "fraction_of_ceiling": s / ceiling,
+                       **{f"{k[:-2]}_ms": v * 1e3 for k, v in fixed[name].items()}, "floor_steps_per_s": floor, "fraction_of_floor": s / floor}
     print(f"matmul 256x512x512: fp32 {rate['fp32'] / 1e9:.0f} GFLOP/s, bf16 {rate['bf16'] / 1e9:.0f} GFLOP/s")
-    print(f"{'case':52s} {'steps/s':>8s} {'x td3':>6s} {'x naive':>8s} {'ceiling':>8s} {'of ceil':>8s}")
+    print(f"{'case':52s} {'steps/s':>8s} {'x td3':>6s} {'x naive':>8s} {'ceiling':>8s} {'of ceil':>8s} {'opt ms':>7s} {'tgt ms':>7s} {'act ms':>7s} {'floor':>6s} {'of floor':>8s}")
     for name, row in table.items():
-        print(f"{name:52s} {row['env_steps_per_s']:8.1f} {row['x_sb3_td3']:6.2f} {row['x_naive_ctde']:8.2f} {row['flop_ceiling_steps_per_s']:8.0f} {row['fraction_of_ceiling']:8.2f}")
+        print(f"{name:52s} {row['env_steps_per_s']:8.1f} {row['x_sb3_td3']:6.2f} {row['x_naive_ctde']:8.2f} {row['flop_ceiling_steps_per_s']:8.0f} {row['fraction_of_ceiling']:8.2f}"
+              f" {row['optimizer_ms']:7.2f} {row['target_update_ms']:7.2f} {row['acting_ms']:7.2f} {row['floor_steps_per_s']:6.0f} {row['fraction_of_floor']:8.2f}")
     if args.out:
         meta = {"date": date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores", "torch": th.__version__, "torch_threads": th.get_num_threads()}
         args.out.parent.mkdir(parents=True, exist_ok=True)

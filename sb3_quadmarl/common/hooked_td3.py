@@ -18,6 +18,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayB
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
+from sb3_quadmarl.common.denormals import set_flush_denormal_all_threads
 from sb3_quadmarl.common.optim import clip_grad_norm, frozen
 from sb3_quadmarl.common.schedules import SGDRSchedule, linear_decay
 
@@ -46,8 +47,8 @@ class HookedTD3(TD3):
         ``initial`` (``eta_min``, ``t0_fraction``, ``t_mult``). Plain data, so it fits a YAML file.
     :param mixed_precision: run the networks' forward passes under bf16 autocast (weights,
         gradients, losses and the optimizer stay fp32); for CPUs and GPUs with bf16 matrix units.
-    :param flush_denormal: make ``learn()`` switch on flush-to-zero for this process
-        (``torch.set_flush_denormal``, x86 CPUs). Over long runs Adam's moment estimates of
+    :param flush_denormal: make ``learn()`` switch on flush-to-zero for this process, on every
+        torch thread (``torch.set_flush_denormal``, x86 CPUs). Over long runs Adam's moment estimates of
         weights that stop receiving gradient decay into the denormal range (below 1.2e-38), where
         every CPU operation on them is many times slower: 4 % of CTDE's critic optimizer state
         after 60k steps, which cost a third of the training speed (docs/benchmarks.md). Those
@@ -240,7 +241,7 @@ class HookedTD3(TD3):
         progress_bar: bool = False,
     ) -> SelfHookedTD3:
         if getattr(self, "flush_denormal", True):  # models saved before the option default to it
-            th.set_flush_denormal(True)
+            set_flush_denormal_all_threads(True)
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
