@@ -12,7 +12,7 @@ import rl_zoo3
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from sb3_quadmarl.experiments.plan import load_plan
-from sb3_quadmarl.experiments.report import table_rows
+from sb3_quadmarl.experiments.report import table_rows, target_checks
 from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, run_job, run_lock
 from sb3_quadmarl.zoo import ConfigError
 
@@ -87,6 +87,9 @@ def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):
     md = (out / "table.md").read_text()
     assert "| CTDE | ours |" in md and "| | paper | 5.81 | 1.81 | 5.81 | 13.60 | 5.90 | 1.89 | 10.10 | 16.00 |" in md
     assert "| geometric | ours |" in md and "DTDE" not in md  # only what was run
+    checks = json.loads((out / "targets.json").read_text())  # no DTDE run: no ordering check
+    assert [c["target"] for c in checks if "CTDE <= DTDE" in c["target"]] == [] and len(checks) == 3
+    assert "The reproduction's targets:" in md and "- missed: CTDE, training env, 30 deg" in md  # 600 steps
     for fig in ("learning_curves.png", "trajectories_ode.png", "trajectories_pybullet.png"):
         assert mpimg.imread(out / fig).shape[0] > 100
     stamp = (tmp_path / "runs" / "ctde_seed0" / "QuadrotorMARL-v0.zip").stat().st_mtime
@@ -106,6 +109,19 @@ def test_table_averages_over_seeds_and_sums_crashes():
     assert row["ex_cm"] == pytest.approx(3.0) and row["eb1_deg"] == pytest.approx(6.0)
     assert row["crashes"] == 1 and row["n_starts"] == 20 and row["seeds"] == 2
     assert row["seed_ids"] == [0, 1] and row["ex_cm_per_seed"] == [2.0, 4.0]
+
+
+def test_target_checks_follow_the_issue():
+    paper_like = {"sarl": (35.0, 12.2), "dtde": (12.0, 2.1), "ctde": (5.5, 1.7)}
+    rows = [{"method": m, "physics": p, "yaw0_deg": y, "ex_cm": ex, "eb1_deg": eb, "crashes": 0, "n_starts": 100, "train_steps": 300_000}
+            for m, (ex, eb) in paper_like.items() for p in ("ode", "pybullet") for y in (30, 150)]
+    checks = target_checks(rows)
+    assert len(checks) == 7 and all(c["passed"] for c in checks)
+    rows[-1] = {**rows[-1], "ex_cm": 12.5, "crashes": 1}  # CTDE, pybullet, 150: worse than DTDE, one crash
+    failed = [c["target"] for c in target_checks(rows) if not c["passed"]]
+    assert failed == ["e_x: CTDE <= DTDE < SARL (pybullet, 150 deg)", "no CTDE crash in any condition"]
+    rows = [{**r, "train_steps": 1_500_000} for r in rows if r["yaw0_deg"] == 30 and r["physics"] == "ode"]
+    assert [c["passed"] for c in target_checks(rows)] == [True, True, True, False]  # ordering, 30 deg, crashes, steps
 
 
 @pytest.mark.parametrize(

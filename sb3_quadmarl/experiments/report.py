@@ -89,6 +89,43 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+TARGET_STEPS = 300_000  # a fifth of the paper's 1.5M
+
+
+def target_checks(rows: list[dict]) -> list[dict]:
+    """The reproduction issue's targets, checked on table rows: the ordering CTDE <= DTDE < SARL
+    in e_x for every physics and psi0, CTDE at 30 deg in the training env within the paper's
+    5.81 cm / 1.81 deg, no CTDE crash, all of it within a fifth of the paper's steps. Each check:
+    {"target", "passed", "detail"}; a check whose methods were not run is left out."""
+    cells = {(r["method"], r["physics"], r["yaw0_deg"]): r for r in rows}
+    checks = []
+    for physics, yaw0 in CONDITIONS:
+        sarl, dtde, ctde = (cells.get((m, physics, yaw0)) for m in ("sarl", "dtde", "ctde"))
+        if sarl and dtde and ctde:
+            checks.append({"target": f"e_x: CTDE <= DTDE < SARL ({physics}, {yaw0} deg)",
+                           "passed": ctde["ex_cm"] <= dtde["ex_cm"] < sarl["ex_cm"],
+                           "detail": f"CTDE {ctde['ex_cm']:.2f}, DTDE {dtde['ex_cm']:.2f}, SARL {sarl['ex_cm']:.2f} cm"})
+    ctde = [r for r in rows if r["method"] == "ctde"]
+    if not ctde:
+        return checks
+    ex_paper, eb1_paper = PAPER_TABLE["ctde"][("ode", 30)]
+    at30 = cells.get(("ctde", "ode", 30))
+    if at30:
+        checks.append({"target": f"CTDE, training env, 30 deg: e_x <= {ex_paper} cm and e_b1 <= {eb1_paper} deg",
+                       "passed": at30["ex_cm"] <= ex_paper and at30["eb1_deg"] <= eb1_paper,
+                       "detail": f"{at30['ex_cm']:.2f} cm, {at30['eb1_deg']:.2f} deg"})
+    crashes = sum(r["crashes"] for r in ctde)
+    checks.append({"target": "no CTDE crash in any condition", "passed": crashes == 0,
+                   "detail": f"{crashes} of {sum(r['n_starts'] for r in ctde)} starts crashed"})
+    steps = max(r["train_steps"] for r in ctde)
+    checks.append({"target": f"CTDE trained at most {TARGET_STEPS} steps", "passed": steps <= TARGET_STEPS, "detail": f"{steps} steps"})
+    return checks
+
+
+def markdown_checks(checks: list[dict]) -> str:
+    return "\n".join(f"- {'met' if c['passed'] else 'missed'}: {c['target']} ({c['detail']})" for c in checks)
+
+
 def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation) -> dict[str, Path]:
     """Everything the reproduction publishes, from the finished runs in ``results``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -99,8 +136,12 @@ def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation
         written[fname] = out / fname
         written[fname].write_text(json.dumps(rows, indent=1))
         md = out / fname.replace(".json", ".md")
-        md.write_text(markdown_table(rows) + "\n")
+        checks = target_checks(rows)
+        md.write_text(markdown_table(rows) + "\n\nThe reproduction's targets:\n\n" + markdown_checks(checks) + "\n")
         written[md.name] = md
+        name = fname.replace("table", "targets")
+        written[name] = out / name
+        written[name].write_text(json.dumps(checks, indent=1))
     written["runs.json"] = out / "runs.json"
     written["runs.json"].write_text(json.dumps(results, indent=1))
     by_method: dict[str, list[Path]] = {}
