@@ -8,7 +8,8 @@ With a checkpoint (a reproduce.py run's ``checkpoint/`` folder: model.zip + repl
 the real optimizer state is measured and trained on; without one, a fresh CTDE model (bf16, paper
 networks) gets ``--fraction`` of its critic's Adam state set to denormal values, the share
 measured in a 60k-step CTDE run. Each repeat times ``--steps`` env steps with flush-to-zero off,
-then on (on turns the denormals into zeros for good, so every repeat re-creates them first);
+then on (on turns the denormals into zeros for good, so every repeat re-creates them first),
+after timing the critic's AdamW step alone in the same state;
 with ``--threads`` above 1 also with torch's own switch alone, which sets the calling thread only.
 """
 
@@ -29,6 +30,7 @@ from sb3_quadmarl import MATD3, zoo
 from sb3_quadmarl.common.denormals import set_flush_denormal_all_threads
 
 TINY = th.finfo(th.float32).tiny
+OPTIMIZER_STEPS = 10  # timed before each measurement, with the last batch's gradients
 
 
 def denormal_fraction(optimizer: th.optim.Optimizer) -> float:
@@ -73,6 +75,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     modes = ("flush off", "main thread only", "flush on") if args.threads > 1 else ("flush off", "flush on")
     speed: dict[str, list[float]] = {mode: [] for mode in modes}
+    adamw_ms: dict[str, list[float]] = {mode: [] for mode in modes}  # the critic's optimizer step alone
     fractions = []
     for _ in range(args.repeats):
         if args.checkpoint is None:
@@ -83,17 +86,23 @@ def main() -> None:
             if mode == "main thread only":  # torch's own switch: the calling thread's register only
                 th.set_flush_denormal(True)
             t0 = time.perf_counter()
+            for _ in range(OPTIMIZER_STEPS):
+                model.critic.optimizer.step()
+            adamw_ms[mode].append((time.perf_counter() - t0) / OPTIMIZER_STEPS * 1e3)
+            t0 = time.perf_counter()
             model.learn(args.steps, reset_num_timesteps=False)
             speed[mode].append(args.steps / (time.perf_counter() - t0))
         if args.checkpoint is not None:
             break  # the real denormals are gone after the first "on"
     result = {k: float(np.median(v)) for k, v in speed.items()}
+    adamw = {k: float(np.median(v)) for k, v in adamw_ms.items()}
     print(f"denormal fraction of the critic's Adam state: {np.mean(fractions):.3f}")
     print("env steps/s: " + ", ".join(f"{mode} {result[mode]:.1f} ({result[mode] / result['flush off']:.2f}x)" for mode in modes))
+    print("critic AdamW step [ms]: " + ", ".join(f"{mode} {adamw[mode]:.2f}" for mode in modes))
     if args.out:
         meta = {"date": date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores", "torch": th.__version__, "torch_threads": args.threads}
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps({"meta": meta, "args": {k: str(v) for k, v in vars(args).items()}, "denormal_fraction": float(np.mean(fractions)), "env_steps_per_s": result, "runs": speed}, indent=2))
+        args.out.write_text(json.dumps({"meta": meta, "args": {k: str(v) for k, v in vars(args).items()}, "denormal_fraction": float(np.mean(fractions)), "env_steps_per_s": result, "critic_adamw_step_ms": adamw, "runs": speed}, indent=2))
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3 import TD3
+from stable_baselines3.common.utils import polyak_update
 
 import sb3_quadmarl  # noqa: F401
 from sb3_quadmarl import CAPSTD3, MATD3
@@ -89,9 +90,7 @@ def fixed_costs(model, repeats: int = 50) -> dict[str, float]:
         env.step(model.predict(obs, deterministic=True)[0])
 
     update_targets = getattr(model, "_update_targets", None)
-    if update_targets is None:  # stock TD3 inlines it in train(): the same three polyak calls
-        from stable_baselines3.common.utils import polyak_update
-
+    if update_targets is None:  # stock TD3 inlines it in train(); these networks have no batch-norm stats
         def update_targets() -> None:
             polyak_update(model.critic.parameters(), model.critic_target.parameters(), model.tau)
             polyak_update(model.actor.parameters(), model.actor_target.parameters(), model.tau)

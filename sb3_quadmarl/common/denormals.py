@@ -33,8 +33,8 @@ def set_flush_denormal_all_threads(enabled: bool = True) -> int:
 
     The flush-to-zero bits live in each thread's own MXCSR register, and torch only sets the
     caller's: with two or more intra-op threads, the workers' share of every parallel op kept
-    meeting the slow denormal path (a CTDE critic's AdamW step after 2.5k steps: 6.7 ms with
-    the main thread flushed, 0.9 ms with both; docs/benchmarks.md). GNU OpenMP (torch's Linux
+    meeting the slow denormal path (a CTDE critic's AdamW step with 2.1 % of its state
+    denormal: 1.75 ms with the main thread flushed, 0.61 ms with both; docs/benchmarks.md). GNU OpenMP (torch's Linux
     runtime) keeps its worker threads, so setting the bits once inside a parallel region of
     the same size lasts; LLVM/Intel OpenMP copy the caller's bits into every region anyway.
     """
