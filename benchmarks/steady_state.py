@@ -1,0 +1,207 @@
+"""Why a learned policy stops short of the goal: its fixed point, and what actor and critic see there.
+
+Flies a trained model from the evaluation protocol's starts (psi0 = 30 deg, training env, no noise)
+for longer than the protocol, then, at each start's final state o*:
+
+- where it settled: e_x* (mean over the last 2 s), the spread of e_x* over the starts, how fast it
+  still moves, and the integral observation e_Ix it has built up;
+- the actor's translation action a(o*) and its bias at the goal, a(o* with e_x = e_Ix = 0) - a_bar;
+  its gains d(tau)/d(e_x) and d(tau)/d(e_Ix) on the normalized scales (central differences);
+- the reward the offset costs: the translation agent's (or SARL's) per-step deficit at e_x*
+  against e_x = 0, and that deficit over the discounted horizon, d / (1 - gamma), next to the
+  critic's own uncertainty there, |Q1 - Q2|;
+- whether the critic can lead the actor off that point: its action gradient dQ1/da against the
+  policy's true one, measured by perturbing one step's action and flying on (first 3 starts).
+
+A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
+rest. The protocol flies 7 s; training episodes last 10 s.
+
+Example (a run of benchmarks/reproduce.py):
+    python benchmarks/steady_state.py logs/reproduce/quick/ctde_seed0 --which best \
+        --json docs/results/steady_state/ctde_seed0_best.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import torch as th
+
+from sb3_quadmarl.envs.observations import translation_layout, sarl_layout
+from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward
+from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts
+from sb3_quadmarl.zoo import OUR_ALGOS
+
+TASK_OF_ENV = {"QuadrotorMARL-v0": "marl", "QuadrotorSARL-v0": "sarl"}
+
+
+def load_run_model(run_dir: Path, which: str):
+    """The final or best model of a reproduce.py run, with its task name."""
+    result = json.loads((run_dir / "result.json").read_text())
+    path = run_dir / (f"{result['env']}.zip" if which == "final" else "best_model.zip")
+    model = OUR_ALGOS[result["algo"]].load(path, device="cpu")
+    return model, TASK_OF_ENV[result["env"]], result
+
+
+def fly(model, task: str, n_starts: int, seconds: float, env_kwargs: dict, copies_of: int | None = None) -> tuple[QuadrotorVecEnv, np.ndarray, np.ndarray, np.ndarray]:
+    """Observations at the end, e_x over the last 2 s (steps, n, 3) and each start's crash time
+    [s] (NaN if it stayed up). With ``copies_of=k``, every vehicle flies the protocol's start k."""
+    env = QuadrotorVecEnv(task, n_starts, max_episode_steps=10**9, **{**env_kwargs, "domain_randomization": False})
+    starts = protocol_starts(ProtocolConfig(n_starts=max(n_starts, (copies_of or 0) + 1), yaw0_deg=(30.0,)), 30.0)
+    env.set_options([starts[copies_of]] * n_starts if copies_of is not None else starts[:n_starts])
+    obs = env.reset()
+    steps, tail = int(seconds / env.config.dt), int(2.0 / env.config.dt)
+    alive = np.ones(n_starts, dtype=bool)
+    crash_s = np.full(n_starts, np.nan)
+    ex_tail = np.zeros((tail, n_starts, 3))
+    for t in range(steps):
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, dones, _ = env.step(action)
+        crash_s[alive & dones] = (t + 1) * env.config.dt
+        alive &= ~dones
+        if t >= steps - tail:
+            ex_tail[t - (steps - tail)] = env.core.true_err.e_x
+    return env, obs, ex_tail, crash_s
+
+
+def actor(model, obs: np.ndarray) -> np.ndarray:
+    with th.no_grad():
+        return model.actor(th.as_tensor(obs, dtype=th.float32)).numpy()
+
+
+def translation_q(model, obs: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Q1, Q2) of the translation agent (MATD3 agent 0) or of SARL's single agent, (2, n), and
+    dQ1/da, (n, action_dim)."""
+    a = th.as_tensor(act, dtype=th.float32).requires_grad_(True)
+    q = model.critic(th.as_tensor(obs, dtype=th.float32), a)
+    q = th.stack(q) if isinstance(q, tuple) else q[0]
+    (grad,) = th.autograd.grad(q[0].sum(), a)
+    return q[:2, :, 0].detach().numpy(), grad.numpy()
+
+
+def rollout_action_gradient(model, task: str, start: int, seconds: float, eps: float = 0.05, horizon: int = 1000) -> tuple[np.ndarray, np.ndarray]:
+    """The true dQ1/da of the policy at its settled state o* after ``seconds`` from protocol start
+    ``start``, by central differences over rollouts: the translation (or SARL) action component j
+    is changed by +-eps for one step, then the policy flies on; Q is the discounted return of
+    that agent's reward over ``horizon`` steps. Returns (true gradient, the critic's), each (4,)."""
+    n_dirs = 4
+    env, obs, _, crash_s = fly(model, task, 2 * n_dirs + 1, seconds, {}, copies_of=start)
+    if not np.isnan(crash_s).all():
+        raise RuntimeError(f"start {start} crashed before {seconds} s")
+    action = actor(model, obs)
+    _, critic_grad = translation_q(model, obs[:1], action[:1])
+    for j in range(n_dirs):
+        action[1 + 2 * j, j] += eps
+        action[2 + 2 * j, j] -= eps
+    ret = np.zeros(len(obs))
+    for t in range(horizon):
+        obs, _, agent_rewards, crashed = env.core.step(np.clip(action, -1.0, 1.0))
+        if crashed.any():
+            raise RuntimeError(f"a perturbed rollout from start {start} crashed")
+        ret += model.gamma**t * agent_rewards[:, 0]
+        action = actor(model, obs.astype(np.float32))
+    true_grad = np.array([(ret[1 + 2 * j] - ret[2 + 2 * j]) / (2 * eps) for j in range(n_dirs)])
+    return true_grad, critic_grad[0, :n_dirs]
+
+
+def _lambda_m(model) -> float:
+    lam = model.lambda_m
+    return float(lam[0] if isinstance(lam, (list, tuple)) else lam)
+
+
+def gains(model, obs: np.ndarray, cols: slice, out: slice, eps: float = 0.02) -> np.ndarray:
+    """d a[out] / d obs[cols] per start by central differences: (n, len(out), len(cols))."""
+    n_in = cols.stop - cols.start
+    jac = []
+    for j in range(n_in):
+        hi, lo = obs.copy(), obs.copy()
+        hi[:, cols.start + j] += eps
+        lo[:, cols.start + j] -= eps
+        jac.append((actor(model, hi)[:, out] - actor(model, lo)[:, out]) / (2 * eps))
+    return np.stack(jac, axis=-1)
+
+
+def analyse(model, task: str, n_starts: int = 20, seconds: float = 20.0, env_kwargs: dict | None = None) -> dict:
+    env, obs, ex_tail, crash_s = fly(model, task, n_starts, seconds, env_kwargs or {})
+    alive = np.isnan(crash_s)
+    cfg = env.config
+    layout = translation_layout(cfg) if task == "marl" else sarl_layout(cfg)
+    weights = translation_reward(cfg) if task == "marl" else sarl_reward(cfg)
+    sl = layout.slices()
+    ok = alive.copy()
+    obs, ex_tail = obs[ok], ex_tail[:, ok]
+    crashes = {"crashed": int((~alive).sum()), "crash_s_median": float(np.nanmedian(crash_s)) if (~alive).any() else None}
+    if not ok.any():
+        return {"n_starts": n_starts, "seconds": seconds, **crashes}
+    ex_star = ex_tail.mean(axis=0)  # (n, 3) [m]
+    drift = np.linalg.norm(ex_tail[-1] - ex_tail[0], axis=1) / 2.0  # [m/s]
+    nominal = env.nominal_action
+    a_star = actor(model, obs)
+    at_goal = obs.copy()
+    at_goal[:, sl["e_x"]] = 0.0
+    at_goal[:, sl["e_Ix"]] = 0.0
+    bias = actor(model, at_goal) - nominal
+    # MARL: (a_f, tau_1, tau_2); tau_3 lies along b3 when level and moves nothing.
+    # SARL: the four motor thrusts.
+    out = slice(0, 3) if task == "marl" else slice(0, 4)
+    k_x = gains(model, obs, sl["e_x"], out)
+    k_i = gains(model, obs, sl["e_Ix"], out)
+    deficit = cfg.k_x * (np.sum((ex_star / cfg.x_lim) ** 2, axis=1)) / weights.worst  # per step, in [0, 1]
+    q, dq_da = translation_q(model, obs, a_star)
+    e_ix = obs[:, sl["e_Ix"]]
+    true_g, critic_g = zip(*(rollout_action_gradient(model, task, k, seconds) for k in range(min(3, n_starts)) if ok[k]))
+    cosine = [float(t @ c / (np.linalg.norm(t) * np.linalg.norm(c))) for t, c in zip(true_g, critic_g)]
+    return {
+        "n_starts": n_starts,
+        "seconds": seconds,
+        "true_dq_da": [g.round(4).tolist() for g in true_g],
+        "critic_dq_da": [g.round(4).tolist() for g in critic_g],
+        "critic_true_gradient_cosine": cosine,
+        **crashes,
+        "ex_star_cm_mean": (100 * ex_star.mean(axis=0)).round(2).tolist(),
+        "ex_star_norm_cm": float(100 * np.linalg.norm(ex_star, axis=1).mean()),
+        "ex_star_spread_cm": float(100 * np.linalg.norm(ex_star - ex_star.mean(axis=0), axis=1).mean()),
+        "drift_cm_per_s": float(100 * drift.mean()),
+        "e_Ix_obs_norm": float(np.linalg.norm(e_ix, axis=1).mean()),
+        "action_minus_nominal_norm": float(np.linalg.norm(a_star[:, out] - nominal[out], axis=1).mean()),
+        "bias_at_goal": bias[:, out].mean(axis=0).round(4).tolist(),
+        "bias_at_goal_norm": float(np.linalg.norm(bias[:, out], axis=1).mean()),
+        "gain_e_x_norm": float(np.linalg.norm(k_x, axis=(1, 2)).mean()),
+        "gain_e_Ix_norm": float(np.linalg.norm(k_i, axis=(1, 2)).mean()),
+        "reward_deficit_per_step": float(deficit.mean()),
+        "discounted_deficit": float(deficit.mean() / (1.0 - model.gamma)),
+        "q1": float(q[0].mean()),
+        "q_twin_gap": float(np.abs(q[0] - q[1]).mean()),
+        "dq1_da_norm": float(np.linalg.norm(dq_da[:, out], axis=1).mean()),
+        # L_M's per-sample gradient, 2 lambda_M (a - a_bar) / n_a (n_a = 4 for the translation
+        # agent and for SARL), balances dQ/da at this distance from a_bar
+        "lm_balanced_deviation": float(np.linalg.norm(dq_da[:, out], axis=1).mean() * 4 / (2 * _lambda_m(model))),
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run_dirs", nargs="+", type=Path, help="run folders of benchmarks/reproduce.py (with result.json)")
+    p.add_argument("--which", choices=("final", "best"), default="best")
+    p.add_argument("--starts", type=int, default=20)
+    p.add_argument("--seconds", type=float, default=20.0, help="flight time (the protocol flies 7 s)")
+    p.add_argument("--json", type=Path, default=None, help="write all rows here")
+    args = p.parse_args()
+    th.set_num_threads(1)
+    rows = []
+    for run_dir in args.run_dirs:
+        model, task, _ = load_run_model(run_dir, args.which)
+        row = {"run": run_dir.name, "which": args.which, **analyse(model, task, args.starts, args.seconds)}
+        print(json.dumps(row), flush=True)
+        rows.append(row)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
