@@ -11,7 +11,7 @@ for longer than the protocol, then, at each start's final state o*:
   against e_x = 0, and that deficit over the discounted horizon, d / (1 - gamma), next to the
   critic's own uncertainty there, |Q1 - Q2|;
 - whether the critic can lead the actor off that point: its action gradient dQ1/da against the
-  policy's true one, measured by perturbing one step's action and flying on (first 3 starts).
+  policy's true one, measured by perturbing one step's action and flying on (3 starts).
 
 A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
 rest. The protocol flies 7 s; training episodes last 10 s.
@@ -153,7 +153,16 @@ def analyse(model, task: str, n_starts: int = 20, seconds: float = 20.0, env_kwa
     deficit = cfg.k_x * (np.sum((ex_star / cfg.x_lim) ** 2, axis=1)) / weights.worst  # per step, in [0, 1]
     q, dq_da = translation_q(model, obs, a_star)
     e_ix = obs[:, sl["e_Ix"]]
-    true_g, critic_g = zip(*(rollout_action_gradient(model, task, k, seconds) for k in range(min(3, n_starts)) if ok[k]))
+    true_g, critic_g = [], []
+    for k in np.flatnonzero(ok)[:6]:  # the first 3 starts whose perturbed flights stay up
+        try:
+            t_g, c_g = rollout_action_gradient(model, task, int(k), seconds)
+        except RuntimeError:
+            continue
+        true_g.append(t_g)
+        critic_g.append(c_g)
+        if len(true_g) == 3:
+            break
     cosine = [float(t @ c / (np.linalg.norm(t) * np.linalg.norm(c))) for t, c in zip(true_g, critic_g)]
     return {
         "n_starts": n_starts,
