@@ -11,7 +11,9 @@ for longer than the protocol, then, at each start's final state o*:
   against e_x = 0, and that deficit over the discounted horizon, d / (1 - gamma), next to the
   critic's own uncertainty there, |Q1 - Q2|;
 - whether the critic can lead the actor off that point: its action gradient dQ1/da against the
-  policy's true one, measured by perturbing one step's action and flying on (3 starts).
+  policy's true one, measured by perturbing one step's action and flying on (3 starts); with
+  ``--along``, the same comparison at earlier times of the flight, where the vehicle is still
+  on its way.
 
 A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
 rest. The protocol flies 7 s; training episodes last 10 s.
@@ -108,6 +110,26 @@ def rollout_action_gradient(model, task: str, start: int, seconds: float, eps: f
     return true_grad, critic_grad[0, :n_dirs]
 
 
+def gradients_along_flight(model, task: str, times: list[float], n_starts: int = 4) -> list[dict]:
+    """The critic's against the true dQ1/da at several times of the flight (transient to settled),
+    from the first ``n_starts`` protocol starts that stay up."""
+    rows = []
+    for seconds in times:
+        dist, true_n, critic_n, cosine = [], [], [], []
+        for k in range(n_starts):
+            try:
+                t_g, c_g = rollout_action_gradient(model, task, k, seconds)
+            except RuntimeError:
+                continue
+            env, _, _, _ = fly(model, task, 1, seconds, {}, copies_of=k)
+            dist.append(100 * float(np.linalg.norm(env.core.true_err.e_x[0])))
+            true_n.append(float(np.linalg.norm(t_g)))
+            critic_n.append(float(np.linalg.norm(c_g)))
+            cosine.append(float(t_g @ c_g / (true_n[-1] * critic_n[-1])))
+        rows.append({"seconds": seconds, "ex_cm": dist, "true_norm": true_n, "critic_norm": critic_n, "cosine": cosine})
+    return rows
+
+
 def _lambda_m(model) -> float:
     lam = model.lambda_m
     return float(lam[0] if isinstance(lam, (list, tuple)) else lam)
@@ -198,6 +220,7 @@ def main() -> None:
     p.add_argument("--which", choices=("final", "best"), default="best")
     p.add_argument("--starts", type=int, default=20)
     p.add_argument("--seconds", type=float, default=20.0, help="flight time (the protocol flies 7 s)")
+    p.add_argument("--along", type=float, nargs="*", default=[], help="also compare the gradients at these flight times [s]")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = p.parse_args()
     th.set_num_threads(1)
@@ -205,6 +228,8 @@ def main() -> None:
     for run_dir in args.run_dirs:
         model, task, _ = load_run_model(run_dir, args.which)
         row = {"run": run_dir.name, "which": args.which, **analyse(model, task, args.starts, args.seconds)}
+        if args.along:
+            row["along_flight"] = gradients_along_flight(model, task, args.along)
         print(json.dumps(row), flush=True)
         rows.append(row)
     if args.json:
