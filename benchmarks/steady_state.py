@@ -6,7 +6,8 @@ for longer than the protocol, then, at each start's final state o*:
 - where it settled: e_x* (mean over the last 2 s), the spread of e_x* over the starts, how fast it
   still moves, and the integral observation e_Ix it has built up;
 - the actor's translation action a(o*) and its bias at the goal, a(o* with e_x = e_Ix = 0) - a_bar;
-  its gains d(tau)/d(e_x) and d(tau)/d(e_Ix) on the normalized scales (central differences);
+  its gains d(a_f, tau_1, tau_2)/d(e_x) and /d(e_Ix) on the normalized scales (central
+  differences; the four motor thrusts for SARL);
 - the reward the offset costs: the translation agent's (or SARL's) per-step deficit at e_x*
   against e_x = 0, and that deficit over the discounted horizon, d / (1 - gamma), next to the
   critic's own uncertainty there, |Q1 - Q2|;
