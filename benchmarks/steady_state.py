@@ -17,7 +17,8 @@ for longer than the protocol, then, at each start's final state o*:
   on its way.
 
 A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
-rest. The protocol flies 7 s; training episodes last 10 s.
+rest. The protocol flies 7 s; training episodes last 10 s. The env has its default options (the
+reproduce.py configs set only domain randomization, which is off here).
 
 Example (a run of benchmarks/reproduce.py):
     python benchmarks/steady_state.py logs/reproduce/quick/ctde_seed0 --which best \
@@ -37,9 +38,7 @@ from sb3_quadmarl.envs.observations import translation_layout, sarl_layout
 from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts
-from sb3_quadmarl.zoo import OUR_ALGOS
-
-TASK_OF_ENV = {"QuadrotorMARL-v0": "marl", "QuadrotorSARL-v0": "sarl"}
+from sb3_quadmarl.zoo import OUR_ALGOS, TASK_OF_ENV
 
 
 def load_run_model(run_dir: Path, which: str):
@@ -50,10 +49,10 @@ def load_run_model(run_dir: Path, which: str):
     return model, TASK_OF_ENV[result["env"]], result
 
 
-def fly(model, task: str, n_starts: int, seconds: float, env_kwargs: dict, copies_of: int | None = None) -> tuple[QuadrotorVecEnv, np.ndarray, np.ndarray, np.ndarray]:
+def fly(model, task: str, n_starts: int, seconds: float, copies_of: int | None = None) -> tuple[QuadrotorVecEnv, np.ndarray, np.ndarray, np.ndarray]:
     """Observations at the end, e_x over the last 2 s (steps, n, 3) and each start's crash time
     [s] (NaN if it stayed up). With ``copies_of=k``, every vehicle flies the protocol's start k."""
-    env = QuadrotorVecEnv(task, n_starts, max_episode_steps=10**9, **{**env_kwargs, "domain_randomization": False})
+    env = QuadrotorVecEnv(task, n_starts, max_episode_steps=10**9, domain_randomization=False)
     starts = protocol_starts(ProtocolConfig(n_starts=max(n_starts, (copies_of or 0) + 1), yaw0_deg=(30.0,)), 30.0)
     env.set_options([starts[copies_of]] * n_starts if copies_of is not None else starts[:n_starts])
     obs = env.reset()
@@ -86,15 +85,17 @@ def translation_q(model, obs: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, 
     return q[:2, :, 0].detach().numpy(), grad.numpy()
 
 
-def rollout_action_gradient(model, task: str, start: int, seconds: float, eps: float = 0.05, horizon: int = 1000) -> tuple[np.ndarray, np.ndarray]:
+def rollout_action_gradient(model, task: str, start: int, seconds: float, eps: float = 0.05, horizon: int = 1000) -> tuple[np.ndarray, np.ndarray, float]:
     """The true dQ1/da of the policy at its settled state o* after ``seconds`` from protocol start
     ``start``, by central differences over rollouts: the translation (or SARL) action component j
     is changed by +-eps for one step, then the policy flies on; Q is the discounted return of
-    that agent's reward over ``horizon`` steps. Returns (true gradient, the critic's), each (4,)."""
+    that agent's reward over ``horizon`` steps. Returns (true gradient, the critic's), each (4,),
+    and the distance ||e_x(o*)|| [cm]."""
     n_dirs = 4
-    env, obs, _, crash_s = fly(model, task, 2 * n_dirs + 1, seconds, {}, copies_of=start)
+    env, obs, _, crash_s = fly(model, task, 2 * n_dirs + 1, seconds, copies_of=start)
     if not np.isnan(crash_s).all():
         raise RuntimeError(f"start {start} crashed before {seconds} s")
+    dist_cm = 100 * float(np.linalg.norm(env.core.true_err.e_x[0]))
     action = actor(model, obs)
     _, critic_grad = translation_q(model, obs[:1], action[:1])
     for j in range(n_dirs):
@@ -108,7 +109,23 @@ def rollout_action_gradient(model, task: str, start: int, seconds: float, eps: f
         ret += model.gamma**t * agent_rewards[:, 0]
         action = actor(model, obs.astype(np.float32))
     true_grad = np.array([(ret[1 + 2 * j] - ret[2 + 2 * j]) / (2 * eps) for j in range(n_dirs)])
-    return true_grad, critic_grad[0, :n_dirs]
+    return true_grad, critic_grad[0, :n_dirs], dist_cm
+
+
+def gradients_at(model, task: str, seconds: float, starts, limit: int | None = None) -> list[dict]:
+    """:func:`rollout_action_gradient` from each of ``starts`` whose flights stay up, at most
+    ``limit`` of them: {"ex_cm", "true", "critic", "cosine"} each."""
+    out = []
+    for k in starts:
+        try:
+            true_g, critic_g, dist_cm = rollout_action_gradient(model, task, int(k), seconds)
+        except RuntimeError:
+            continue
+        cosine = float(true_g @ critic_g / (np.linalg.norm(true_g) * np.linalg.norm(critic_g)))
+        out.append({"ex_cm": dist_cm, "true": true_g, "critic": critic_g, "cosine": cosine})
+        if limit is not None and len(out) == limit:
+            break
+    return out
 
 
 def gradients_along_flight(model, task: str, times: list[float], n_starts: int = 4) -> list[dict]:
@@ -116,18 +133,9 @@ def gradients_along_flight(model, task: str, times: list[float], n_starts: int =
     from the first ``n_starts`` protocol starts that stay up."""
     rows = []
     for seconds in times:
-        dist, true_n, critic_n, cosine = [], [], [], []
-        for k in range(n_starts):
-            try:
-                t_g, c_g = rollout_action_gradient(model, task, k, seconds)
-            except RuntimeError:
-                continue
-            env, _, _, _ = fly(model, task, 1, seconds, {}, copies_of=k)
-            dist.append(100 * float(np.linalg.norm(env.core.true_err.e_x[0])))
-            true_n.append(float(np.linalg.norm(t_g)))
-            critic_n.append(float(np.linalg.norm(c_g)))
-            cosine.append(float(t_g @ c_g / (true_n[-1] * critic_n[-1])))
-        rows.append({"seconds": seconds, "ex_cm": dist, "true_norm": true_n, "critic_norm": critic_n, "cosine": cosine})
+        g = gradients_at(model, task, seconds, range(n_starts))
+        rows.append({"seconds": seconds, "ex_cm": [r["ex_cm"] for r in g], "true_norm": [float(np.linalg.norm(r["true"])) for r in g],
+                     "critic_norm": [float(np.linalg.norm(r["critic"])) for r in g], "cosine": [r["cosine"] for r in g]})
     return rows
 
 
@@ -148,17 +156,16 @@ def gains(model, obs: np.ndarray, cols: slice, out: slice, eps: float = 0.02) ->
     return np.stack(jac, axis=-1)
 
 
-def analyse(model, task: str, n_starts: int = 20, seconds: float = 20.0, env_kwargs: dict | None = None) -> dict:
-    env, obs, ex_tail, crash_s = fly(model, task, n_starts, seconds, env_kwargs or {})
+def analyse(model, task: str, n_starts: int = 20, seconds: float = 20.0) -> dict:
+    env, obs, ex_tail, crash_s = fly(model, task, n_starts, seconds)
     alive = np.isnan(crash_s)
     cfg = env.config
     layout = translation_layout(cfg) if task == "marl" else sarl_layout(cfg)
     weights = translation_reward(cfg) if task == "marl" else sarl_reward(cfg)
     sl = layout.slices()
-    ok = alive.copy()
-    obs, ex_tail = obs[ok], ex_tail[:, ok]
+    obs, ex_tail = obs[alive], ex_tail[:, alive]
     crashes = {"crashed": int((~alive).sum()), "crash_s_median": float(np.nanmedian(crash_s)) if (~alive).any() else None}
-    if not ok.any():
+    if not alive.any():
         return {"n_starts": n_starts, "seconds": seconds, **crashes}
     ex_star = ex_tail.mean(axis=0)  # (n, 3) [m]
     drift = np.linalg.norm(ex_tail[-1] - ex_tail[0], axis=1) / 2.0  # [m/s]
@@ -176,23 +183,14 @@ def analyse(model, task: str, n_starts: int = 20, seconds: float = 20.0, env_kwa
     deficit = cfg.k_x * (np.sum((ex_star / cfg.x_lim) ** 2, axis=1)) / weights.worst  # per step, in [0, 1]
     q, dq_da = translation_q(model, obs, a_star)
     e_ix = obs[:, sl["e_Ix"]]
-    true_g, critic_g = [], []
-    for k in np.flatnonzero(ok)[:6]:  # the first 3 starts whose perturbed flights stay up
-        try:
-            t_g, c_g = rollout_action_gradient(model, task, int(k), seconds)
-        except RuntimeError:
-            continue
-        true_g.append(t_g)
-        critic_g.append(c_g)
-        if len(true_g) == 3:
-            break
-    cosine = [float(t @ c / (np.linalg.norm(t) * np.linalg.norm(c))) for t, c in zip(true_g, critic_g)]
+    grads = gradients_at(model, task, seconds, np.flatnonzero(alive)[:6], limit=3)
+    dq_da_norm = float(np.linalg.norm(dq_da[:, out], axis=1).mean())
     return {
         "n_starts": n_starts,
         "seconds": seconds,
-        "true_dq_da": [g.round(4).tolist() for g in true_g],
-        "critic_dq_da": [g.round(4).tolist() for g in critic_g],
-        "critic_true_gradient_cosine": cosine,
+        "true_dq_da": [g["true"].round(4).tolist() for g in grads],
+        "critic_dq_da": [g["critic"].round(4).tolist() for g in grads],
+        "critic_true_gradient_cosine": [g["cosine"] for g in grads],
         **crashes,
         "ex_star_cm_mean": (100 * ex_star.mean(axis=0)).round(2).tolist(),
         "ex_star_norm_cm": float(100 * np.linalg.norm(ex_star, axis=1).mean()),
@@ -208,10 +206,10 @@ def analyse(model, task: str, n_starts: int = 20, seconds: float = 20.0, env_kwa
         "discounted_deficit": float(deficit.mean() / (1.0 - model.gamma)),
         "q1": float(q[0].mean()),
         "q_twin_gap": float(np.abs(q[0] - q[1]).mean()),
-        "dq1_da_norm": float(np.linalg.norm(dq_da[:, out], axis=1).mean()),
+        "dq1_da_norm": dq_da_norm,
         # L_M's per-sample gradient, 2 lambda_M (a - a_bar) / n_a (n_a = 4 for the translation
         # agent and for SARL), balances dQ/da at this distance from a_bar
-        "lm_balanced_deviation": float(np.linalg.norm(dq_da[:, out], axis=1).mean() * 4 / (2 * _lambda_m(model))),
+        "lm_balanced_deviation": dq_da_norm * 4 / (2 * _lambda_m(model)),
     }
 
 
