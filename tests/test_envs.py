@@ -191,6 +191,44 @@ def test_env_integral_observation_accumulates_position_error():
     assert obs[3] == pytest.approx(0.2 * (1 - np.exp(-0.01)) / 0.01 / 10.0, rel=1e-3)
 
 
+def test_training_starts_draw_the_integrals_when_widened_and_exact_starts_do_not():
+    init = {"integral_position": 4.0, "integral_heading": 1.5}
+    env = gym.make("QuadrotorSARL-v0", init=init)
+    core = env.unwrapped._core
+    I_x, I_b1 = [], []
+    for seed in range(200):
+        env.reset(seed=seed)
+        I_x.append(core.err.I_x[0].copy())
+        I_b1.append(core.err.I_b1[0])
+    I_x, I_b1 = np.array(I_x), np.array(I_b1)
+    assert np.abs(I_x).max() <= 4.0 and np.abs(I_x).max(axis=0).min() > 3.5
+    assert np.abs(I_b1).max() <= 1.5 and np.abs(I_b1).max() > 1.3
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_allclose(obs[3:6], core.err.I_x[0] / 10.0)  # observed over I_lim
+    env.reset(options={"state": {"x": [0.1, 0.0, 0.0]}})
+    assert not core.err.I_x.any() and not core.err.I_b1.any()
+    # zero width draws nothing: the same seed gives the same start as with the option absent
+    plain = gym.make("QuadrotorSARL-v0", init={"integral_position": 0.0})
+    np.testing.assert_array_equal(plain.reset(seed=3)[0], gym.make("QuadrotorSARL-v0").reset(seed=3)[0])
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_linear_position_term_adds_k_x_abs_times_the_l1_error(env_id):
+    """r(k_x_abs) = 1 - (P + k_x_abs |e_x/x_lim|_1) / (W + k_x_abs), P and W the paper's penalty and weights."""
+    start = {"state": {"x": [0.3, -0.2, 0.1]}}
+    rewards = {}
+    for k in (0.0, 2.0):
+        env = gym.make(env_id, domain_randomization=False, k_x_abs=k)
+        env.reset(options=start)
+        _, reward, _, _, info = env.step(env.unwrapped.nominal_action.astype(np.float32))
+        rewards[k] = info.get("agent_rewards", [reward])[0]
+        e_x = np.abs(env.unwrapped._core.err.e_x[0]).sum()
+    worst = env.unwrapped._core._rewards.worst[0] - 2.0
+    penalty = (1.0 - rewards[0.0]) * worst
+    assert rewards[2.0] == pytest.approx(1.0 - (penalty + 2.0 * e_x) / (worst + 2.0), rel=1e-9)
+    assert rewards[2.0] < rewards[0.0]
+
+
 def test_leaving_the_flight_bounds_terminates_with_the_crash_penalty():
     env = gym.make("QuadrotorSARL-v0", domain_randomization=False, crash_penalty=2.0)
     env.reset(options={"state": {"x": [0.95, 0.0, 0.0], "v": [1.5, 0.0, 0.0]}})

@@ -22,6 +22,10 @@ class InitialStateDistribution:
     :param yaw_error_deg: half-width of the initial heading error against b1d [deg]; 180 is a
         uniform heading, so large commanded yaw errors are trained (the released code never
         trains them).
+    :param integral_position: half-width of the initial position integral e_Ix per goal-frame
+        axis [m s]. The paper starts every episode at zero, so a policy never trains on the
+        wound-up integral that a long hover off the goal builds (docs/results.md).
+    :param integral_heading: half-width of the initial heading integral e_Ib1 [rad s].
     """
 
     hover_probability: float = 0.1
@@ -30,6 +34,8 @@ class InitialStateDistribution:
     tilt_deg: float = 50.0
     body_rate: float = math.pi / 2
     yaw_error_deg: float = 180.0
+    integral_position: float = 0.0
+    integral_heading: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -49,6 +55,8 @@ class QuadrotorEnvConfig:
     :param k_x: weight of ||e_x||^2. The other ``k_*`` weight ||e_Ix||^2, ||e_v||^2, |e_b1|,
         |e_Ib1|, |e_b3|, ||e_W||^2 (SARL), e_W3^2 (yaw agent) and ||e_w12||^2 (translation
         agent), all on the normalized errors (angles divided by pi).
+    :param k_x_abs: weight of the L1 norm of the normalized e_x in the SARL and translation
+        rewards, beyond the paper: unlike ||e_x||^2, its gradient does not vanish at the goal.
     :param crash_penalty: reward of the step that leaves the flight bounds (the episode ends).
     :param tau_max: MARL action scale of each component of tau [N m].
     :param M3_max: MARL action scale of M3 [N m]; ``None`` takes the nominal vehicle's yaw
@@ -73,6 +81,7 @@ class QuadrotorEnvConfig:
     I_lim: float = 10.0
     alpha: float = 0.01
     k_x: float = 7.0
+    k_x_abs: float = 0.0
     k_Ix: float = 0.04
     k_v: float = 0.25
     k_b1: float = 2.0

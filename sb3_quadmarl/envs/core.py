@@ -8,7 +8,7 @@ import numpy as np
 from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState, compute_errors, leaky_integral_step
-from sb3_quadmarl.envs.initial_states import OPTION_KEYS, Goal, parse_goal, parse_state, sample_state
+from sb3_quadmarl.envs.initial_states import OPTION_KEYS, Goal, parse_goal, parse_state, sample_integrals, sample_state
 from sb3_quadmarl.envs.observations import FeatureMatrix
 from sb3_quadmarl.envs.rewards import RewardMatrix
 from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask
@@ -70,15 +70,16 @@ class QuadrotorCore:
             params = c.nominal.randomized(rng, c.randomization_spread) if c.domain_randomization else c.nominal
         elif not isinstance(params, QuadrotorParams):
             raise ValueError(f"reset option params must be a QuadrotorParams, got {type(params).__name__}")
-        if options.get("state") is not None:
-            state = parse_state(options["state"], goal)
+        if options.get("state") is not None:  # an exact start (evaluation): zero integrals
+            state, (I_x, I_b1) = parse_state(options["state"], goal), (0.0, 0.0)
         else:
             state = sample_state(self.cfg.init, goal, rng)
+            I_x, I_b1 = sample_integrals(self.cfg.init, rng)
         self.params[k] = params
         self.T_min[k], self.T_max[k] = params.T_min, params.T_max
         self.backend.reset(k, state, params)
         self._set_goal_arrays(k, goal)
-        self.err.I_x[k], self.err.I_b1[k] = 0.0, 0.0
+        self.err.I_x[k], self.err.I_b1[k] = I_x, I_b1
 
     def set_goal(self, k: int, **goal) -> None:
         """Shift env ``k``'s goal mid-episode (any of x, v, b1, W); integrals carry over."""

@@ -89,3 +89,13 @@ def sample_state(dist: InitialStateDistribution, goal: Goal, rng: np.random.Gene
         R=R,
         W=rng.uniform(-dist.body_rate, dist.body_rate, 3),
     )
+
+
+def sample_integrals(dist: InitialStateDistribution, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+    """Initial (e_Ix [m s], goal frame; e_Ib1 [rad s]): zero unless the distribution widens them.
+
+    Nothing is drawn at zero width, so seeded starts are unchanged by the option's existence.
+    """
+    I_x = rng.uniform(-dist.integral_position, dist.integral_position, 3) if dist.integral_position else np.zeros(3)
+    I_b1 = float(rng.uniform(-dist.integral_heading, dist.integral_heading)) if dist.integral_heading else 0.0
+    return I_x, I_b1

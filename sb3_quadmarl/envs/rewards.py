@@ -25,11 +25,16 @@ class RewardWeights:
         return sum(self.quadratic.values()) + sum(self.linear.values())
 
 
+def _position_l1(cfg: QuadrotorEnvConfig) -> dict[str, float]:
+    """-k_x_abs |e_x|_1, beyond the paper; absent at its default of 0."""
+    return {"e_x": cfg.k_x_abs} if cfg.k_x_abs else {}
+
+
 def sarl_reward(cfg: QuadrotorEnvConfig) -> RewardWeights:
     """r = -k_x|e_x|^2 - k_Ix|e_Ix|^2 - k_b1|e_b1| - k_Ib1|e_Ib1| - k_b3|e_b3| - k_v|e_v|^2 - k_W|e_W|^2 (paper, SARL)."""
     return RewardWeights(
         quadratic={"e_x": cfg.k_x, "e_Ix": cfg.k_Ix, "e_v": cfg.k_v, "e_W": cfg.k_W},
-        linear={"e_b1": cfg.k_b1, "e_Ib1": cfg.k_Ib1, "e_b3": cfg.k_b3},
+        linear={"e_b1": cfg.k_b1, "e_Ib1": cfg.k_Ib1, "e_b3": cfg.k_b3, **_position_l1(cfg)},
     )
 
 
@@ -37,7 +42,7 @@ def translation_reward(cfg: QuadrotorEnvConfig) -> RewardWeights:
     """r1 = -k_x|e_x|^2 - k_Ix|e_Ix|^2 - k_v|e_v|^2 - k_b3|e_b3| - k_w12|e_w12|^2 (paper, DTDE)."""
     return RewardWeights(
         quadratic={"e_x": cfg.k_x, "e_Ix": cfg.k_Ix, "e_v": cfg.k_v, "e_w12": cfg.k_w12},
-        linear={"e_b3": cfg.k_b3},
+        linear={"e_b3": cfg.k_b3, **_position_l1(cfg)},
     )
 
 
