@@ -17,8 +17,9 @@ for longer than the protocol, then, at each start's final state o*:
   on its way.
 
 A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
-rest. The protocol flies 7 s; training episodes last 10 s. The env has its default options (the
-reproduce.py configs set only domain randomization, which is off here).
+rest. The protocol flies 7 s; training episodes last 10 s. The env takes the run's own
+``env_kwargs`` (from the zoo's saved config.yml) with domain randomization off, so a run trained
+with other rewards is measured against its own; the run need not be finished.
 
 Example (a run of benchmarks/reproduce.py):
     python benchmarks/steady_state.py logs/reproduce/quick/ctde_seed0 --which best \
@@ -29,30 +30,55 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch as th
+import yaml
 
 from sb3_quadmarl.envs.observations import translation_layout, sarl_layout
 from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts
+from sb3_quadmarl.experiments.runs import CHECKPOINT
 from sb3_quadmarl.zoo import OUR_ALGOS, TASK_OF_ENV
 
 
-def load_run_model(run_dir: Path, which: str):
-    """The final or best model of a reproduce.py run, with its task name."""
-    result = json.loads((run_dir / "result.json").read_text())
-    path = run_dir / (f"{result['env']}.zip" if which == "final" else "best_model.zip")
-    model = OUR_ALGOS[result["algo"]].load(path, device="cpu")
-    return model, TASK_OF_ENV[result["env"]], result
+@dataclass
+class Run:
+    """A trained model, its task and the env options it was trained with."""
+
+    model: Any
+    task: str
+    env_kwargs: dict
 
 
-def fly(model, task: str, n_starts: int, seconds: float, copies_of: int | None = None) -> tuple[QuadrotorVecEnv, np.ndarray, np.ndarray, np.ndarray]:
+def _zoo_saved(run_dir: Path, name: str) -> dict:
+    """args.yml / config.yml that rl_zoo3 saved next to the run (an OrderedDict dump)."""
+    (path,) = run_dir.glob(f"*/{name}")
+    return dict(yaml.unsafe_load(path.read_text()))
+
+
+def load_run(run_dir: Path, which: str) -> Run:
+    """The final (or latest checkpoint) or best model of a reproduce.py run."""
+    args = _zoo_saved(run_dir, "args.yml")
+    env_kwargs = {**(_zoo_saved(run_dir, "config.yml").get("env_kwargs") or {}), "domain_randomization": False}
+    if which == "best":
+        path = run_dir / "best_model.zip"
+    elif (run_dir / f"{args['env']}.zip").exists():
+        path = run_dir / f"{args['env']}.zip"
+    else:
+        path = run_dir / CHECKPOINT / "model.zip"
+    return Run(OUR_ALGOS[args["algo"]].load(path, device="cpu"), TASK_OF_ENV[args["env"]], env_kwargs)
+
+
+def fly(run: Run, n_starts: int, seconds: float, copies_of: int | None = None) -> tuple[QuadrotorVecEnv, np.ndarray, np.ndarray, np.ndarray]:
     """Observations at the end, e_x over the last 2 s (steps, n, 3) and each start's crash time
     [s] (NaN if it stayed up). With ``copies_of=k``, every vehicle flies the protocol's start k."""
-    env = QuadrotorVecEnv(task, n_starts, max_episode_steps=10**9, domain_randomization=False)
+    model = run.model
+    env = QuadrotorVecEnv(run.task, n_starts, max_episode_steps=10**9, **run.env_kwargs)
     starts = protocol_starts(ProtocolConfig(n_starts=max(n_starts, (copies_of or 0) + 1), yaw0_deg=(30.0,)), 30.0)
     env.set_options([starts[copies_of]] * n_starts if copies_of is not None else starts[:n_starts])
     obs = env.reset()
@@ -85,14 +111,14 @@ def translation_q(model, obs: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, 
     return q[:2, :, 0].detach().numpy(), grad.numpy()
 
 
-def rollout_action_gradient(model, task: str, start: int, seconds: float, eps: float = 0.05, horizon: int = 1000) -> tuple[np.ndarray, np.ndarray, float]:
+def rollout_action_gradient(run: Run, start: int, seconds: float, eps: float = 0.05, horizon: int = 1000) -> tuple[np.ndarray, np.ndarray, float]:
     """The true dQ1/da of the policy at its settled state o* after ``seconds`` from protocol start
     ``start``, by central differences over rollouts: the translation (or SARL) action component j
     is changed by +-eps for one step, then the policy flies on; Q is the discounted return of
     that agent's reward over ``horizon`` steps. Returns (true gradient, the critic's), each (4,),
     and the distance ||e_x(o*)|| [cm]."""
-    n_dirs = 4
-    env, obs, _, crash_s = fly(model, task, 2 * n_dirs + 1, seconds, copies_of=start)
+    n_dirs, model = 4, run.model
+    env, obs, _, crash_s = fly(run, 2 * n_dirs + 1, seconds, copies_of=start)
     if not np.isnan(crash_s).all():
         raise RuntimeError(f"start {start} crashed before {seconds} s")
     dist_cm = 100 * float(np.linalg.norm(env.core.true_err.e_x[0]))
@@ -112,13 +138,13 @@ def rollout_action_gradient(model, task: str, start: int, seconds: float, eps: f
     return true_grad, critic_grad[0, :n_dirs], dist_cm
 
 
-def gradients_at(model, task: str, seconds: float, starts, limit: int | None = None) -> list[dict]:
+def gradients_at(run: Run, seconds: float, starts, limit: int | None = None) -> list[dict]:
     """:func:`rollout_action_gradient` from each of ``starts`` whose flights stay up, at most
     ``limit`` of them: {"ex_cm", "true", "critic", "cosine"} each."""
     out = []
     for k in starts:
         try:
-            true_g, critic_g, dist_cm = rollout_action_gradient(model, task, int(k), seconds)
+            true_g, critic_g, dist_cm = rollout_action_gradient(run, int(k), seconds)
         except RuntimeError:
             continue
         cosine = float(true_g @ critic_g / (np.linalg.norm(true_g) * np.linalg.norm(critic_g)))
@@ -128,12 +154,12 @@ def gradients_at(model, task: str, seconds: float, starts, limit: int | None = N
     return out
 
 
-def gradients_along_flight(model, task: str, times: list[float], n_starts: int = 4) -> list[dict]:
+def gradients_along_flight(run: Run, times: list[float], n_starts: int = 4) -> list[dict]:
     """The critic's against the true dQ1/da at several times of the flight (transient to settled),
     from the first ``n_starts`` protocol starts that stay up."""
     rows = []
     for seconds in times:
-        g = gradients_at(model, task, seconds, range(n_starts))
+        g = gradients_at(run, seconds, range(n_starts))
         rows.append({"seconds": seconds, "ex_cm": [r["ex_cm"] for r in g], "true_norm": [float(np.linalg.norm(r["true"])) for r in g],
                      "critic_norm": [float(np.linalg.norm(r["critic"])) for r in g], "cosine": [r["cosine"] for r in g]})
     return rows
@@ -156,8 +182,9 @@ def gains(model, obs: np.ndarray, cols: slice, out: slice, eps: float = 0.02) ->
     return np.stack(jac, axis=-1)
 
 
-def analyse(model, task: str, n_starts: int = 20, seconds: float = 20.0) -> dict:
-    env, obs, ex_tail, crash_s = fly(model, task, n_starts, seconds)
+def analyse(run: Run, n_starts: int = 20, seconds: float = 20.0) -> dict:
+    model, task = run.model, run.task
+    env, obs, ex_tail, crash_s = fly(run, n_starts, seconds)
     alive = np.isnan(crash_s)
     cfg = env.config
     layout = translation_layout(cfg) if task == "marl" else sarl_layout(cfg)
@@ -180,10 +207,11 @@ def analyse(model, task: str, n_starts: int = 20, seconds: float = 20.0) -> dict
     out = slice(0, 3) if task == "marl" else slice(0, 4)
     k_x = gains(model, obs, sl["e_x"], out)
     k_i = gains(model, obs, sl["e_Ix"], out)
-    deficit = cfg.k_x * (np.sum((ex_star / cfg.x_lim) ** 2, axis=1)) / weights.worst  # per step, in [0, 1]
+    e = ex_star / cfg.x_lim
+    deficit = (cfg.k_x * np.sum(e**2, axis=1) + cfg.k_x_abs * np.abs(e).sum(axis=1)) / weights.worst  # per step, in [0, 1]
     q, dq_da = translation_q(model, obs, a_star)
     e_ix = obs[:, sl["e_Ix"]]
-    grads = gradients_at(model, task, seconds, np.flatnonzero(alive)[:6], limit=3)
+    grads = gradients_at(run, seconds, np.flatnonzero(alive)[:6], limit=3)
     dq_da_norm = float(np.linalg.norm(dq_da[:, out], axis=1).mean())
     return {
         "n_starts": n_starts,
@@ -215,7 +243,7 @@ def analyse(model, task: str, n_starts: int = 20, seconds: float = 20.0) -> dict
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run_dirs", nargs="+", type=Path, help="run folders of benchmarks/reproduce.py (with result.json)")
+    p.add_argument("run_dirs", nargs="+", type=Path, help="run folders of benchmarks/reproduce.py (finished or checkpointed)")
     p.add_argument("--which", choices=("final", "best"), default="best")
     p.add_argument("--starts", type=int, default=20)
     p.add_argument("--seconds", type=float, default=20.0, help="flight time (the protocol flies 7 s)")
@@ -225,10 +253,10 @@ def main() -> None:
     th.set_num_threads(1)
     rows = []
     for run_dir in args.run_dirs:
-        model, task, _ = load_run_model(run_dir, args.which)
-        row = {"run": run_dir.name, "which": args.which, **analyse(model, task, args.starts, args.seconds)}
+        run = load_run(run_dir, args.which)
+        row = {"run": str(run_dir), "which": args.which, **analyse(run, args.starts, args.seconds)}
         if args.along:
-            row["along_flight"] = gradients_along_flight(model, task, args.along)
+            row["along_flight"] = gradients_along_flight(run, args.along)
         print(json.dumps(row), flush=True)
         rows.append(row)
     if args.json:
