@@ -11,7 +11,8 @@
 Resumable: every run checkpoints (model + replay buffer) every `checkpoint_freq` steps and writes
 `result.json` when evaluated; re-running skips finished runs and resumes the others. Runs go to
 `--runs-dir` (default logs/reproduce/<budget>), outputs to `--out` (default docs/results for
-quick, docs/results/<budget> otherwise). The plan (methods, budgets, evaluation) is
+quick, docs/results/<budget> otherwise; <runs-dir>/results when the plan is changed on the
+command line, so a variant never replaces the published outputs). The plan (methods, budgets, evaluation) is
 zoo_configs/reproduce.yml; each method's hyperparameters are its zoo config.
 """
 
@@ -53,6 +54,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+def default_runs_dir(budget: str) -> Path:
+    return Path("logs/reproduce") / budget
+
+
+def default_out(args: argparse.Namespace, root: Path) -> Path:
+    """docs/results[/<budget>] for a budget run as the plan file has it; a plan changed on the
+    command line (methods, seeds, steps, overrides, another plan or runs folder) is a different
+    experiment and writes next to its runs, so it never replaces the published outputs."""
+    changed = any(v is not None for v in (args.methods, args.seeds, args.steps, args.hyperparams, args.eval))
+    if changed or Path(args.plan).resolve() != PLAN_FILE.resolve() or root.resolve() != default_runs_dir(args.budget).resolve():
+        return root / "results"
+    return Path("docs/results") if args.budget == "quick" else Path("docs/results") / args.budget
+
+
 def state_of(run_dir: Path) -> str:
     """done / checkpoint at N steps / not started, with the latest eval return."""
     if (run_dir / RESULT).exists():
@@ -83,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"reproduce.py: error: {exc}", file=sys.stderr)
         return 2
-    root = args.runs_dir or Path("logs/reproduce") / args.budget
-    out = args.out or (Path("docs/results") if args.budget == "quick" else Path("docs/results") / args.budget)
+    root = args.runs_dir or default_runs_dir(args.budget)
+    out = args.out or default_out(args, root)
     if args.list:
         for i, spec in enumerate(plan.runs):
             print(f"{i:3d}  {spec.name:14s} {spec.n_timesteps:>8d} steps  {state_of(root / spec.name)}")

@@ -153,3 +153,32 @@ def test_quick_budget_is_the_issue_budget():
     assert len({r.seed for r in plan.runs}) >= 3 and plan.evaluation.eval_freq == 10_000
     paper = load_plan("paper")
     assert paper.runs[0].n_timesteps == 1_500_000 and len({r.seed for r in paper.runs}) == 5
+
+
+def _reproduce_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("reproduce_cli", ROOT / "benchmarks" / "reproduce.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["--budget", "quick"], "docs/results"),
+        (["--budget", "quick", "--report", "--runs-dir", "logs/reproduce/quick"], "docs/results"),
+        (["--budget", "paper"], "docs/results/paper"),
+        (["--budget", "quick", "--out", "mine"], "mine"),
+        (["--budget", "quick", "--methods", "ctde", "--seeds", "0", "--runs-dir", "logs/variant"], "logs/variant/results"),
+        (["--budget", "quick", "-params", "env_kwargs:dict(k_x_abs=3.0)"], "logs/reproduce/quick/results"),
+        (["--budget", "quick", "--steps", "1000"], "logs/reproduce/quick/results"),
+    ],
+)
+def test_a_changed_plan_never_writes_over_the_published_outputs(argv, expected, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cli = _reproduce_module()
+    args = cli.parse_args(argv)
+    root = args.runs_dir or cli.default_runs_dir(args.budget)
+    assert (args.out or cli.default_out(args, root)) == Path(expected)
