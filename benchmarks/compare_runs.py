@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from sb3_quadmarl.experiments.runs import eval_curve
+
 TAGS = {"ex_cm": "eval/ex_cm_30deg", "eb1_deg": "eval/eb1_deg_30deg", "crashes": "eval/crashes_30deg"}
 
 
@@ -38,8 +40,10 @@ def protocol_curve(run_dir: Path) -> dict[int, dict[str, float]]:
 
 
 def summary(run_dir: Path) -> dict:
-    evals = np.load(run_dir / "evaluations.npz")
-    returns = dict(zip(evals["timesteps"].tolist(), evals["results"].mean(axis=1).tolist()))
+    curve = eval_curve(run_dir)
+    if curve is None:
+        raise SystemExit(f"compare_runs.py: error: {run_dir} has no evaluations.npz yet")
+    returns = dict(zip(curve["timesteps"], curve["mean_return"]))
     rows = [{"step": step, "eval_return": returns.get(step), **p} for step, p in protocol_curve(run_dir).items()]
     out = {"run": str(run_dir), "curve": rows, "best_eval_return": max(returns.values()), "last_step": max(returns)}
     result = run_dir / "result.json"

@@ -26,11 +26,10 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
 from rl_zoo3.utils import StoreDict
 
 from sb3_quadmarl.experiments.plan import PLAN_FILE, Plan, RunSpec, load_plan
-from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, run_hyperparams, run_job
+from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, eval_curve, run_hyperparams, run_job
 from sb3_quadmarl.zoo import ConfigError
 
 
@@ -58,6 +57,12 @@ def default_runs_dir(budget: str) -> Path:
     return Path("logs/reproduce") / budget
 
 
+def output_dirs(args: argparse.Namespace) -> tuple[Path, Path]:
+    """(runs folder, outputs folder) that the arguments select."""
+    root = args.runs_dir or default_runs_dir(args.budget)
+    return root, args.out or default_out(args, root)
+
+
 def default_out(args: argparse.Namespace, root: Path) -> Path:
     """docs/results[/<budget>] for a budget run as the plan file has it; a plan changed on the
     command line (methods, seeds, steps, overrides, another plan or runs folder) is a different
@@ -76,10 +81,9 @@ def state_of(run_dir: Path) -> str:
         state = f"checkpoint at {json.loads((run_dir / CHECKPOINT / 'state.json').read_text())['num_timesteps']} steps"
     else:
         state = "not started"
-    if (run_dir / "evaluations.npz").exists():
-        evals = np.load(run_dir / "evaluations.npz")
-        if len(evals["timesteps"]):
-            state += f" (eval return {evals['results'][-1].mean():.0f} at {evals['timesteps'][-1]} steps)"
+    curve = eval_curve(run_dir)
+    if curve is not None:
+        state += f" (eval return {curve['mean_return'][-1]:.0f} at {curve['timesteps'][-1]} steps)"
     return state
 
 
@@ -98,8 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"reproduce.py: error: {exc}", file=sys.stderr)
         return 2
-    root = args.runs_dir or default_runs_dir(args.budget)
-    out = args.out or default_out(args, root)
+    root, out = output_dirs(args)
     if args.list:
         for i, spec in enumerate(plan.runs):
             print(f"{i:3d}  {spec.name:14s} {spec.n_timesteps:>8d} steps  {state_of(root / spec.name)}")

@@ -179,6 +179,5 @@ def _reproduce_module():
 def test_a_changed_plan_never_writes_over_the_published_outputs(argv, expected, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     cli = _reproduce_module()
-    args = cli.parse_args(argv)
-    root = args.runs_dir or cli.default_runs_dir(args.budget)
-    assert (args.out or cli.default_out(args, root)) == Path(expected)
+    _, out = cli.output_dirs(cli.parse_args(argv))
+    assert out == Path(expected)

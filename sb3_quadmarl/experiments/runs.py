@@ -78,6 +78,18 @@ class ResumableCheckpoint(BaseCallback):
         return True
 
 
+def eval_curve(run_dir: Path) -> dict[str, list] | None:
+    """The run's noiseless eval curve from the zoo's ``evaluations.npz``: {"timesteps",
+    "mean_return"} (the mean over each evaluation's episodes), or None before the first one."""
+    path = run_dir / "evaluations.npz"
+    if not path.exists():
+        return None
+    evals = np.load(path)
+    if not len(evals["timesteps"]):
+        return None
+    return {"timesteps": evals["timesteps"].tolist(), "mean_return": evals["results"].mean(axis=1).tolist()}
+
+
 def _restore_eval_history(callback: EvalCallback, run_dir: Path, up_to: int) -> None:
     """Put the evaluations made before the checkpoint back into the zoo's EvalCallback, so
     ``evaluations.npz`` keeps the whole curve (later ones are redone)."""
@@ -199,12 +211,11 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) ->
         model: BaseAlgorithm = cls.load(path, device="cpu")
         protocol[which], traj = evaluate_policy_protocol(model, spec.method.task, ev, env_kwargs, record=which == "final")
         trajectories.update(traj)
-    evals = np.load(run_dir / "evaluations.npz")
     result = {
         "method": spec.method.name, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
         "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "code": code_version(),
         "evaluation": asdict(ev),
-        "eval_curve": {"timesteps": evals["timesteps"].tolist(), "mean_return": evals["results"].mean(axis=1).tolist()},
+        "eval_curve": eval_curve(run_dir),
         "protocol": protocol,
     }
     (run_dir / TRAJECTORIES).write_text(json.dumps(trajectories))
