@@ -57,7 +57,10 @@ class Run:
 
 def _zoo_saved(run_dir: Path, name: str) -> dict:
     """args.yml / config.yml that rl_zoo3 saved next to the run (an OrderedDict dump)."""
-    (path,) = run_dir.glob(f"*/{name}")
+    found = sorted(run_dir.glob(f"*/{name}"))
+    if len(found) != 1:
+        raise SystemExit(f"steady_state.py: error: expected one {name} under {run_dir}/<env>/, found {len(found)}")
+    path = found[0]
     return dict(yaml.unsafe_load(path.read_text()))
 
 

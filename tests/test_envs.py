@@ -212,6 +212,16 @@ def test_training_starts_draw_the_integrals_when_widened_and_exact_starts_do_not
     np.testing.assert_array_equal(plain.reset(seed=3)[0], gym.make("QuadrotorSARL-v0").reset(seed=3)[0])
 
 
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [({"k_x_abs": -1.0}, "k_x_abs"), ({"k_x_abs": float("nan")}, "k_x_abs"),
+     ({"init": {"integral_position": -0.5}}, "integral_position"), ({"init": {"integral_heading": float("nan")}}, "integral_heading")],
+)
+def test_negative_or_nan_reward_weight_and_integral_widths_are_refused(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        gym.make("QuadrotorSARL-v0", **kwargs)
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_linear_position_term_adds_k_x_abs_times_the_l1_error(env_id):
     """r(k_x_abs) = 1 - (P + k_x_abs |e_x/x_lim|_1) / (W + k_x_abs), P and W the paper's penalty and weights."""

@@ -37,6 +37,11 @@ class InitialStateDistribution:
     integral_position: float = 0.0
     integral_heading: float = 0.0
 
+    def __post_init__(self) -> None:
+        for name in ("integral_position", "integral_heading"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"init option {name} must be >= 0 (a half-width), got {getattr(self, name)!r}")
+
 
 @dataclass(frozen=True)
 class QuadrotorEnvConfig:
@@ -114,6 +119,8 @@ class QuadrotorEnvConfig:
             raise ValueError(f"env option M3_max must be positive or None, got {self.M3_max!r}")
         if self.alpha < 0:
             raise ValueError(f"env option alpha must be >= 0, got {self.alpha}")
+        if not self.k_x_abs >= 0:
+            raise ValueError(f"env option k_x_abs must be >= 0, got {self.k_x_abs!r}")
 
     @property
     def yaw_moment_scale(self) -> float:
