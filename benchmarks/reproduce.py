@@ -39,6 +39,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--plan", type=Path, default=PLAN_FILE, help="plan file")
     p.add_argument("--methods", nargs="+", default=None, help="subset of methods (sarl dtde ctde)")
     p.add_argument("--seeds", nargs="+", type=int, default=None, help="override the budget's seeds")
+    p.add_argument("--arms", nargs="+", default=None, help="subset of the plan's arms (zoo_configs/ablation.yml)")
     p.add_argument("--steps", type=int, default=None, help="override the budget's steps per run")
     p.add_argument("-params", "--hyperparams", nargs="+", action=StoreDict, default=None, help="hyperparameter overrides, key:value")
     p.add_argument("--eval", nargs="+", action=StoreDict, default=None, help="evaluation overrides, key:value")
@@ -67,7 +68,7 @@ def default_out(args: argparse.Namespace, root: Path) -> Path:
     """docs/results[/<budget>] for a budget run as the plan file has it; a plan changed on the
     command line (methods, seeds, steps, overrides, another plan or runs folder) is a different
     experiment and writes next to its runs, so it never replaces the published outputs."""
-    changed = any(v is not None for v in (args.methods, args.seeds, args.steps, args.hyperparams, args.eval))
+    changed = any(v is not None for v in (args.methods, args.seeds, args.arms, args.steps, args.hyperparams, args.eval))
     if changed or Path(args.plan).resolve() != PLAN_FILE.resolve() or root.resolve() != default_runs_dir(args.budget).resolve():
         return root / "results"
     return Path("docs/results") if args.budget == "quick" else Path("docs/results") / args.budget
@@ -96,8 +97,8 @@ def _job(spec: RunSpec, root: Path, plan: Plan, deadline: float | None, threads:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        plan = load_plan(args.budget, args.plan, args.methods, args.seeds, args.steps, args.hyperparams, args.eval)
-        for spec in {spec.method.name: spec for spec in plan.runs}.values():  # each method's, before any training
+        plan = load_plan(args.budget, args.plan, args.methods, args.seeds, args.steps, args.hyperparams, args.eval, args.arms)
+        for spec in {(spec.arm, spec.method.name): spec for spec in plan.runs}.values():  # each arm's and method's, before any training
             run_hyperparams(spec)
     except ConfigError as exc:
         print(f"reproduce.py: error: {exc}", file=sys.stderr)
@@ -105,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     root, out = output_dirs(args)
     if args.list:
         for i, spec in enumerate(plan.runs):
-            print(f"{i:3d}  {spec.name:14s} {spec.n_timesteps:>8d} steps  {state_of(root / spec.name)}")
+            print(f"{i:3d}  {spec.name:30s} {spec.n_timesteps:>8d} steps  {state_of(root / spec.name)}")
         return 0
     deadline = None if args.hours is None else time.time() + 3600.0 * args.hours
     if args.run_index is not None:

@@ -70,9 +70,26 @@ def convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _create_callbacks_with_protocol_path(self: rl_zoo3.exp_manager.ExperimentManager) -> None:
+    """The zoo's callbacks, then the run folder for every ProtocolEvalCallback that has no path
+    of its own, so its protocol-selected model lands beside the zoo's ``best_model.zip``."""
+    from sb3_quadmarl.callbacks import ProtocolEvalCallback
+
+    _zoo_create_callbacks(self)
+    for cb in self.callbacks:
+        if isinstance(cb, ProtocolEvalCallback) and cb.best_model_save_path is None:
+            cb.best_model_save_path = self.save_path
+
+
+_zoo_create_callbacks = getattr(rl_zoo3.exp_manager.ExperimentManager.create_callbacks, "zoo_original",
+                                rl_zoo3.exp_manager.ExperimentManager.create_callbacks)
+_create_callbacks_with_protocol_path.zoo_original = _zoo_create_callbacks
+
+
 def register() -> None:
     """Make the zoo know our algorithms, config names and samplers (idempotent)."""
     rl_zoo3.ALGOS.update(OUR_ALGOS)
+    rl_zoo3.exp_manager.ExperimentManager.create_callbacks = _create_callbacks_with_protocol_path
     for module in (rl_zoo3.train, rl_zoo3.exp_manager):
         module.ALGOS = rl_zoo3.ALGOS
     vars(rl_zoo3.exp_manager).update(CONFIG_NAMESPACE)

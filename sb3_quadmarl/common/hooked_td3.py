@@ -15,12 +15,12 @@ from stable_baselines3 import TD3
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, VectorizedActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayBufferSamples, Schedule
-from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.common.utils import polyak_update, update_learning_rate
 from torch.nn import functional as F
 
 from sb3_quadmarl.common.denormals import set_flush_denormal_all_threads
 from sb3_quadmarl.common.optim import clip_grad_norm, frozen
-from sb3_quadmarl.common.schedules import SGDRSchedule, linear_decay
+from sb3_quadmarl.common.schedules import SGDRSchedule, linear_decay, noise_progress_remaining
 
 SelfHookedTD3 = TypeVar("SelfHookedTD3", bound="HookedTD3")
 Logs = dict[str, float]
@@ -42,9 +42,15 @@ class HookedTD3(TD3):
     :param final_action_noise: decay the exploration noise's standard deviation linearly from
         its initial value to this one over the training progress (paper: 0.3 -> 0.05); needs a
         ``NormalActionNoise``. ``None`` keeps it constant.
+    :param noise_decay_steps: decay the noise over this many env steps instead (from step 0,
+        then held at ``final_action_noise``), so that a run of any length follows one fixed
+        schedule. Released code: 0.3 -> 0.05 over 5M steps, i.e. 5e-8 per step.
     :param sgdr_kwargs: follow SGDR from the initial learning rate instead of ``learning_rate``'s
         own schedule; keys of :class:`~sb3_quadmarl.common.schedules.SGDRSchedule` other than
-        ``initial`` (``eta_min``, ``t0_fraction``, ``t_mult``). Plain data, so it fits a YAML file.
+        ``initial`` (``eta_min``, ``t0_fraction``, ``t_mult``, ``t0_updates``). With
+        ``t0_updates`` the critic's rate follows its own update count and the actor's its own
+        (one every ``policy_delay``), as the released code's two schedulers. Plain data, so it
+        fits a YAML file.
     :param mixed_precision: run the networks' forward passes under bf16 autocast (weights,
         gradients, losses and the optimizer stay fp32); for CPUs and GPUs with bf16 matrix units.
     :param flush_denormal: make ``learn()`` switch on flush-to-zero for this process, on every
@@ -83,6 +89,7 @@ class HookedTD3(TD3):
         device: th.device | str = "auto",
         max_grad_norm: float | None = None,
         final_action_noise: float | None = None,
+        noise_decay_steps: int | None = None,
         sgdr_kwargs: dict[str, Any] | None = None,
         mixed_precision: bool = False,
         flush_denormal: bool = True,
@@ -92,6 +99,7 @@ class HookedTD3(TD3):
         self.flush_denormal = flush_denormal
         self.max_grad_norm = max_grad_norm
         self.final_action_noise = final_action_noise
+        self.noise_decay_steps = noise_decay_steps
         self.sgdr_kwargs = sgdr_kwargs
         self.initial_action_noise: np.ndarray | None = None
         super().__init__(
@@ -127,12 +135,17 @@ class HookedTD3(TD3):
     def _setup_model(self) -> None:
         if self.sgdr_kwargs and not isinstance(self.learning_rate, SGDRSchedule):
             initial = self.learning_rate if isinstance(self.learning_rate, (int, float)) else self.learning_rate(1.0)
-            unknown = sorted(set(self.sgdr_kwargs) - {"eta_min", "t0_fraction", "t_mult"})
+            unknown = sorted(set(self.sgdr_kwargs) - {"eta_min", "t0_fraction", "t_mult", "t0_updates"})
             if unknown:
-                raise ValueError(f"unknown sgdr_kwargs key(s) {unknown}; valid: eta_min, t0_fraction, t_mult")
+                raise ValueError(f"unknown sgdr_kwargs key(s) {unknown}; valid: eta_min, t0_fraction, t_mult, t0_updates")
             self.learning_rate = SGDRSchedule(float(initial), **self.sgdr_kwargs)
         if self.max_grad_norm is not None and not self.max_grad_norm > 0:
             raise ValueError(f"max_grad_norm must be positive or None, got {self.max_grad_norm}")
+        decay = getattr(self, "noise_decay_steps", None)  # models saved before the option have none
+        if decay is not None and (isinstance(decay, bool) or int(decay) != decay or decay < 1):
+            raise ValueError(f"noise_decay_steps must be an integer >= 1 or None, got {decay!r}")
+        if decay is not None and self.final_action_noise is None:
+            raise ValueError("noise_decay_steps needs final_action_noise: the value the noise decays to")
         super()._setup_model()
         noises = _base_noises(self.action_noise)
         if self.final_action_noise is not None:
@@ -193,6 +206,18 @@ class HookedTD3(TD3):
         polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
         polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
 
+    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
+        """SB3's progress schedule, or an SGDR in updates: each optimizer at its own count."""
+        schedule = self.learning_rate
+        if not (isinstance(schedule, SGDRSchedule) and schedule.t0_updates is not None):
+            return super()._update_learning_rate(optimizers)
+        critic_lr = schedule.at_update(self._n_updates)
+        actor_lr = schedule.at_update(self._n_updates // self.policy_delay)
+        update_learning_rate(self.critic.optimizer, critic_lr)
+        update_learning_rate(self.actor.optimizer, actor_lr)
+        self.logger.record("train/learning_rate", critic_lr)
+        self.logger.record("train/actor_learning_rate", actor_lr)
+
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
@@ -225,7 +250,8 @@ class HookedTD3(TD3):
         super()._on_step()
         noises = _base_noises(self.action_noise)
         if self.final_action_noise is not None and noises:
-            sigma = linear_decay(self.initial_action_noise, self.final_action_noise, self._current_progress_remaining)
+            progress = noise_progress_remaining(self.num_timesteps, self._current_progress_remaining, getattr(self, "noise_decay_steps", None))
+            sigma = linear_decay(self.initial_action_noise, self.final_action_noise, progress)
             for noise in noises:
                 noise._sigma = sigma.copy()
         if noises and isinstance(noises[0], NormalActionNoise):

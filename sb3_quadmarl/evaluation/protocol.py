@@ -40,7 +40,8 @@ class ProtocolRow:
 
     ex_cm: mean ||e_x|| [cm]; eb1_deg: mean |e_b1| [deg]; crashes: episodes that left the
     flight bounds; smoothness: CAPS Sm of the motor thrusts scaled to [-1, 1];
-    thrust_rate_N: mean |T_i(t+1) - T_i(t)| [N].
+    thrust_rate_N: mean |T_i(t+1) - T_i(t)| [N]; ex_final_cm, eb1_final_deg: ||e_x|| and |e_b1|
+    at the last step, averaged over the starts that did not crash (None if all crashed).
     """
 
     yaw0_deg: float
@@ -50,6 +51,8 @@ class ProtocolRow:
     n_starts: int
     smoothness: float
     thrust_rate_N: float
+    ex_final_cm: float | None = None
+    eb1_final_deg: float | None = None
     trajectory: dict[str, list] | None = field(default=None, repr=False)
 
     def to_dict(self, with_trajectory: bool = False) -> dict:
@@ -114,6 +117,7 @@ def run_protocol(
                 alive &= ~dones
             scaled = 2.0 * (thrusts - lo) / (hi - lo) - 1.0
             smooth = [caps_smoothness(scaled[flown[:, k], k], 1.0 / dt) for k in range(n)]
+            survivors = np.flatnonzero(alive)
             rates = [np.abs(np.diff(thrusts[flown[:, k], k], axis=0)).mean() for k in range(n) if flown[:, k].sum() > 1]
             rows.append(
                 ProtocolRow(
@@ -124,6 +128,8 @@ def run_protocol(
                     n_starts=n,
                     smoothness=float(np.mean(smooth)),
                     thrust_rate_N=float(np.mean(rates)) if rates else 0.0,
+                    ex_final_cm=float(100.0 * ex[-1, survivors].mean()) if len(survivors) else None,
+                    eb1_final_deg=float(np.rad2deg(eb1[-1, survivors].mean())) if len(survivors) else None,
                     trajectory=traj if record_start is not None else None,
                 )
             )

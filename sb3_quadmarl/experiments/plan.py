@@ -1,5 +1,9 @@
 """The reproduction plan: methods, budgets and evaluation settings read from one YAML file
-(``zoo_configs/reproduce.yml``), expanded into independent runs (one per method and seed)."""
+(``zoo_configs/reproduce.yml``), expanded into independent runs (one per method and seed).
+
+A plan may also name **arms** (``zoo_configs/ablation.yml``): variants of the recipe, each a
+set of hyperparameter overrides on top of the budget's. Every arm runs every method and seed
+of the budget, in ``<runs-dir>/<arm>/<method>_seed<k>``; the same runner trains them all."""
 
 from __future__ import annotations
 
@@ -53,17 +57,31 @@ class Evaluation:
 
 
 @dataclass(frozen=True)
+class Arm:
+    """One variant of the recipe. :param name: its folder name. :param description: what it
+    changes and why (goes into the ablation table). :param hyperparams: overrides on top of the
+    budget's."""
+
+    name: str
+    description: str = ""
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class RunSpec:
-    """One training run: a method, a seed, a step budget and hyperparameter overrides."""
+    """One training run: a method, a seed, a step budget and hyperparameter overrides (the
+    budget's, then the arm's, then the command line's), optionally of an arm."""
 
     method: Method
     seed: int
     n_timesteps: int
     hyperparams: dict[str, Any] = field(default_factory=dict)
+    arm: str | None = None
 
     @property
     def name(self) -> str:
-        return f"{self.method.name}_seed{self.seed}"
+        run = f"{self.method.name}_seed{self.seed}"
+        return run if self.arm is None else f"{self.arm}/{run}"
 
 
 @dataclass(frozen=True)
@@ -71,6 +89,7 @@ class Plan:
     budget: str
     runs: list[RunSpec]
     evaluation: Evaluation
+    arms: list[Arm] = field(default_factory=list)
 
 
 def _checked(section: dict, allowed: set[str], where: str) -> dict:
@@ -90,13 +109,18 @@ def load_plan(
     n_timesteps: int | None = None,
     hyperparams: dict[str, Any] | None = None,
     evaluation: dict[str, Any] | None = None,
+    arms: list[str] | None = None,
 ) -> Plan:
-    """The runs of ``budget``, optionally narrowed (methods, seeds) or overridden (steps,
-    hyperparameters, evaluation settings). Runs are ordered seed-major, so that every method
-    has results early."""
+    """The runs of ``budget``, optionally narrowed (methods, seeds, arms) or overridden (steps,
+    hyperparameters, evaluation settings). Runs are ordered seed-major, then arm, so that every
+    method and arm has results early."""
     if not Path(path).exists():
         raise ConfigError(f"plan file {path} does not exist")
-    data = _checked(yaml.safe_load(Path(path).read_text()), {"methods", "budgets", "evaluation"}, str(path))
+    data = _checked(yaml.safe_load(Path(path).read_text()), {"methods", "budgets", "evaluation", "arms"}, str(path))
+    if Path(path).resolve() != PLAN_FILE.resolve() and not {"methods", "evaluation"} <= set(data):
+        # a plan of arms trains the reproduction's methods and evaluates them its way unless it says otherwise
+        base = yaml.safe_load(PLAN_FILE.read_text())
+        data = {"methods": base["methods"], "evaluation": base.get("evaluation", {}), **data}
     all_methods = {
         name: Method(name=name, **_checked(m, {"algo", "env", "conf"}, f"{path}: methods.{name}"))
         for name, m in data["methods"].items()
@@ -118,12 +142,37 @@ def load_plan(
         if name not in all_methods:
             raise ConfigError(f"unknown method {name!r}; choose from {list(all_methods)}")
     steps = int(n_timesteps if n_timesteps is not None else b["n_timesteps"])
-    overrides = {**(b.get("hyperparams") or {}), **(hyperparams or {})}
-    if "buffer_size" in overrides:  # a buffer larger than the run is only a larger checkpoint
-        overrides["buffer_size"] = min(int(overrides["buffer_size"]), max(steps, 1))
+    all_arms = _arms(data.get("arms"), path)
+    if arms is not None:
+        for name in arms:
+            if name not in {a.name for a in all_arms}:
+                raise ConfigError(f"unknown arm {name!r}; {path} has {[a.name for a in all_arms]}")
+    chosen_arms = [a for a in all_arms if arms is None or a.name in arms] or [None]
+
+    def overrides(arm: Arm | None) -> dict[str, Any]:
+        merged = {**(b.get("hyperparams") or {}), **(arm.hyperparams if arm else {}), **(hyperparams or {})}
+        if "buffer_size" in merged:  # a buffer larger than the run is only a larger checkpoint
+            merged["buffer_size"] = min(int(merged["buffer_size"]), max(steps, 1))
+        return merged
+
     runs = [
-        RunSpec(all_methods[m], int(seed), steps, overrides)
+        RunSpec(all_methods[m], int(seed), steps, overrides(arm), None if arm is None else arm.name)
         for seed in (b["seeds"] if seeds is None else seeds)
+        for arm in chosen_arms
         for m in chosen
     ]
-    return Plan(budget, runs, Evaluation(**ev))
+    return Plan(budget, runs, Evaluation(**ev), [a for a in chosen_arms if a is not None])
+
+
+def _arms(section: Any, path: Path) -> list[Arm]:
+    if section is None:
+        return []
+    if not isinstance(section, dict):
+        raise ConfigError(f"{path}: arms must be a mapping of arm name to its settings")
+    out = []
+    for name, arm in section.items():
+        if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
+            raise ConfigError(f"{path}: arm name {name!r} must be letters, digits, '_' or '-' (it names a folder)")
+        arm = _checked(arm or {}, {"description", "hyperparams"}, f"{path}: arms.{name}")
+        out.append(Arm(name, str(arm.get("description", "")).strip(), dict(arm.get("hyperparams") or {})))
+    return out

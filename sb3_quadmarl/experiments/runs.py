@@ -33,6 +33,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from sb3_quadmarl import zoo
+from sb3_quadmarl.callbacks import BEST_PROTOCOL_MODEL
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
 
@@ -198,13 +199,14 @@ def code_version() -> str | None:
 
 
 def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) -> dict:
-    """Protocol of the final and best models in every physics; writes ``result.json``."""
+    """Protocol of the final, best-return and best-protocol models in every physics; writes
+    ``result.json``."""
     import rl_zoo3
 
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
     cls = rl_zoo3.ALGOS[spec.method.algo]
     protocol, trajectories = {}, {}
-    for which, fname in (("final", f"{spec.method.env}.zip"), ("best", "best_model.zip")):
+    for which, fname in (("final", f"{spec.method.env}.zip"), ("best", "best_model.zip"), ("best_protocol", BEST_PROTOCOL_MODEL)):
         path = run_dir / fname
         if not path.exists():
             continue
@@ -212,7 +214,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) ->
         protocol[which], traj = evaluate_policy_protocol(model, spec.method.task, ev, env_kwargs, record=which == "final")
         trajectories.update(traj)
     result = {
-        "method": spec.method.name, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
+        "method": spec.method.name, "arm": spec.arm, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
         "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "code": code_version(),
         "evaluation": asdict(ev),
         "eval_curve": eval_curve(run_dir),
@@ -242,9 +244,9 @@ def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = 
 def run_lock(root: Path, name: str) -> Iterator[bool]:
     """An exclusive, non-blocking lock on run ``name`` (a file in ``<root>/.locks``); yields
     whether this process holds it. Two invocations on the same runs share the work, never a run."""
-    locks = root / ".locks"
-    locks.mkdir(parents=True, exist_ok=True)
-    with open(locks / name, "w") as handle:
+    lock = root / ".locks" / name
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "w") as handle:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

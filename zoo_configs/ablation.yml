@@ -1,0 +1,31 @@
+# Ablations of the training recipe toward precise CTDE flight (benchmarks/reproduce.py --plan zoo_configs/ablation.yml).
+# Every arm trains the reproduction's methods (zoo_configs/reproduce.yml) from their paper configs, with the
+# budget's overrides, then the arm's; runs go to <runs-dir>/<arm>/<method>_seed<k>, and the report writes a
+# table of mean +- s.d. per arm (ablation.md / ablation.json). docs/results.md says what each arm gave.
+budgets:
+  precision:                       # the issue's budget: at most 300k env steps, 3 seeds
+    n_timesteps: 300000
+    seeds: [0, 1, 2]
+    hyperparams:
+      buffer_size: 300000          # never wraps in 300k steps
+      mixed_precision: false       # bf16 cannot resolve Q near the goal (tests/test_precision.py)
+      callback:                    # the short protocol every 10k steps keeps best_protocol_model.zip
+        - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+arms:
+  fp32_w256:
+    description: >-
+      The quick budget's recipe (lr 3e-4 -> 1e-6 and noise 0.3 -> 0.05 over the run) in fp32, with
+      256-wide critics (3x the speed of 512 here in fp32).
+    hyperparams:
+      learning_rate: 3.0e-4
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
+  released_sched_kxabs3:
+    description: >-
+      fp32_w256 with the released code's schedules in steps (SGDR period 3.5M updates: the rate stays
+      near 3e-4; noise 0.3 -> 0.05 over 5M steps: 0.285 at 300k) and a linear position term k_x_abs 3.
+    hyperparams:
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
