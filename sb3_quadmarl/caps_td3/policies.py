@@ -5,9 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 import torch as th
+from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.td3.policies import TD3Policy
 
 from sb3_quadmarl.common.optim import CachedTrainingMode, optimizer_defaults
+from sb3_quadmarl.common.precision import with_fp32_output
 
 PAPER_NET_ARCH = {"pi": [16, 16], "qf": [512, 512]}
 
@@ -18,6 +20,7 @@ class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
     when torch has it and no ``optimizer_kwargs`` are given).
 
     Every ``TD3Policy`` argument is accepted; pass ``net_arch``/``optimizer_class`` to change them.
+    The critics' output layers compute in fp32 under mixed precision (``common/precision.py``).
     """
 
     def __init__(
@@ -35,6 +38,12 @@ class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
             optimizer_kwargs=optimizer_defaults(optimizer_class, optimizer_kwargs),
             **kwargs,
         )
+
+    def make_critic(self, features_extractor=None) -> ContinuousCritic:
+        critic = super().make_critic(features_extractor)
+        for q_net in critic.q_networks:
+            with_fp32_output(q_net)
+        return critic
 
 
 MlpPolicy = CAPSTD3Policy

@@ -15,6 +15,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
 from sb3_quadmarl.common.optim import CachedTrainingMode, frozen, optimizer_defaults
+from sb3_quadmarl.common.precision import fp32_output, with_fp32_output
 
 Slices = list[tuple[int, int]]
 MODES = ("ctde", "dtde")
@@ -115,7 +116,7 @@ class MultiAgentCritic(BaseModel):
         # initial weights match stock TD3 for the same seed
         heads = [nn.Sequential(*create_mlp(len(inputs[i]), 1, net_arch, activation_fn)) for i in range(self.n_agents) for _ in range(n_critics)]
         if not batched:
-            self.heads = nn.ModuleList(heads)
+            self.heads = nn.ModuleList(with_fp32_output(head) for head in heads)
             self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
             return
         width = max(len(cols) for cols in inputs)
@@ -152,9 +153,11 @@ class MultiAgentCritic(BaseModel):
         for layer, (w, b) in enumerate(zip(self.weights, self.biases)):
             if heads is not None:  # indexing copies the weights: only for a subset of heads
                 w, b = w[heads], b[heads]
-            h = th.baddbmm(b, h, w)
             if layer < last:
-                h = self.activation(h)
+                h = self.activation(th.baddbmm(b, h, w))
+            else:
+                with fp32_output(h):  # Q ~ 100 must resolve 0.01: never a bf16 output
+                    h = th.baddbmm(b, h.float(), w)
         return h
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:

@@ -1,0 +1,92 @@
+"""Mixed precision at the quadrotor's own value scale: near the goal the critics sit at Q ~ 60-100
+and the actor needs differences of a few hundredths (docs/benchmarks.md, "Mixed precision")."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+
+import sb3_quadmarl  # noqa: F401
+from sb3_quadmarl import CAPSTD3, MATD3
+
+Q_NEAR_GOAL = 90.0
+
+
+def _model(kind: str, mixed_precision: bool, width: int = 256):
+    if kind == "sarl":
+        env = gym.make("QuadrotorSARL-v0")
+        return CAPSTD3("MlpPolicy", env, mixed_precision=mixed_precision, seed=0, policy_kwargs=dict(net_arch=dict(pi=[16, 16], qf=[width, width])))
+    env = gym.make("QuadrotorMARL-v0")
+    batched = kind != "ctde_unbatched"
+    return MATD3("MlpPolicy", env, mixed_precision=mixed_precision, seed=0, policy_kwargs=dict(critic_net_arch=[width, width], batched_critics=batched))
+
+
+def _q1(model, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+    q = model.critic(obs, actions)
+    return (q[0][0] if isinstance(q, th.Tensor) else q[0])[:, 0].float()  # MATD3: (agents, critics, B, 1)
+
+
+def _lift_to(model, value: float) -> None:
+    """Shift every Q-head's output bias so the values sit near ``value``, as a trained critic's do."""
+    critic = model.critic
+    if getattr(critic, "batched", False):
+        output_biases = [critic.biases[-1]]
+    else:
+        heads = critic.heads if hasattr(critic, "heads") else critic.q_networks
+        output_biases = [[m for m in head if isinstance(m, th.nn.Linear)][-1].bias for head in heads]
+    with th.no_grad():
+        for bias in output_biases:
+            bias.add_(value)
+
+
+@pytest.mark.parametrize("kind", ["ctde", "ctde_unbatched", "sarl"])
+def test_the_critic_resolves_a_thrust_sweep_near_the_goal_under_autocast(kind):
+    model = _model(kind, mixed_precision=True)
+    _lift_to(model, Q_NEAR_GOAL)
+    env = model.get_env()
+    obs = th.as_tensor(env.reset()).repeat(201, 1)
+    actions = th.zeros(201, model.action_space.shape[0])
+    actions[:, 1] = th.linspace(-1, 1, 201)  # tau_1 (MARL) / motor 2 (SARL) over its whole range
+    with th.no_grad():
+        with model._autocast():
+            mixed = _q1(model, obs, actions)
+        exact = _q1(model, obs, actions)
+    assert abs(float(exact.mean()) - Q_NEAR_GOAL) < 1.0
+    assert len(th.unique(mixed)) >= 100, f"{len(th.unique(mixed))} distinct Q values over the sweep"  # bf16 output: 1
+    assert float((mixed - exact).abs().max()) < 0.01
+
+
+def _fit_slope(mixed_precision: bool, slope: float, steps: int = 300) -> float:
+    """Fit the CTDE critic to Q = 90 + slope * a_f (the thrust action) on random observations with
+    the model's own training step (autocast context, loss, clipping, AdamW), then read the fitted
+    slope off the network by a finite difference across a_f = -0.5 .. 0.5."""
+    th.manual_seed(0)
+    model = _model("ctde", mixed_precision, width=128)
+    _lift_to(model, Q_NEAR_GOAL)
+    for g in model.critic.optimizer.param_groups:
+        g["lr"] = 1e-3
+    low, high = -0.3, 0.3
+    n_obs, n_act = model.observation_space.shape[0], model.action_space.shape[0]
+    for _ in range(steps):
+        obs = th.empty(256, n_obs).uniform_(low, high)
+        actions = th.empty(256, n_act).uniform_(-1, 1)
+        target = Q_NEAR_GOAL + slope * actions[:, :1]
+        with model._autocast():
+            q = model.critic(obs, actions)
+            loss = sum(th.nn.functional.mse_loss(q[i, k].float(), target) for i in range(q.shape[0]) for k in range(q.shape[1]))
+        model._optimize(model.critic, loss.float())
+    obs = th.empty(512, n_obs).uniform_(low, high)
+    lo, hi = th.zeros(512, n_act), th.zeros(512, n_act)
+    lo[:, 0], hi[:, 0] = -0.5, 0.5
+    with th.no_grad():
+        return float((_q1(model, obs, hi) - _q1(model, obs, lo)).mean())
+
+
+def test_mixed_precision_fits_a_near_goal_slope_as_well_as_fp32():
+    slope = 0.03  # |dQ/da| near the goal (docs/results.md, steady_state.py)
+    fp32 = _fit_slope(False, slope)
+    mixed = _fit_slope(True, slope)
+    assert abs(fp32 - slope) < 0.3 * slope, fp32  # the fit itself works
+    assert abs(mixed - slope) < max(1.5 * abs(fp32 - slope), 0.1 * slope), (mixed, fp32)
