@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
+import shlex
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -88,6 +89,11 @@ def state_of(run_dir: Path) -> str:
     return state
 
 
+def invocation(argv: list[str] | None) -> str:
+    """The command line that ran this, for the outputs that it writes."""
+    return shlex.join(["python", "benchmarks/reproduce.py", *(sys.argv[1:] if argv is None else argv)])
+
+
 def _job(spec: RunSpec, root: Path, plan: Plan, deadline: float | None, threads: int) -> tuple[str, bool]:
     if deadline is not None and time.time() >= deadline:
         return spec.name, False
@@ -135,9 +141,9 @@ def main(argv: list[str] | None = None) -> int:
     if not results:
         print("reproduce.py: error: no finished runs to report", file=sys.stderr)
         return 2
-    for name, path in write_outputs(results, root, out, plan.evaluation).items():
+    for name, path in write_outputs(results, root, out, plan.evaluation, arms=plan.arms, command=invocation(argv)).items():
         print(f"wrote {path}")
-    print((out / "table.md").read_text())
+    print((out / ("ablation.md" if plan.arms else "table.md")).read_text())
     return 0
 
 

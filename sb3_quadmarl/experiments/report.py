@@ -10,7 +10,7 @@ import numpy as np
 
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
-from sb3_quadmarl.experiments.plan import Evaluation
+from sb3_quadmarl.experiments.plan import Arm, Evaluation
 from sb3_quadmarl.experiments.runs import TRAJECTORIES, evaluate_policy_protocol
 from sb3_quadmarl.plots import learning_curves, trajectory_figure
 
@@ -32,6 +32,8 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
             for row in rows:
                 key = (res["method"], physics, int(row["yaw0_deg"]))
                 grouped.setdefault(key, []).append((res["seed"], row, res["train_steps"]))
+    walls = {(res["method"], res["seed"]): res.get("wall_s", 0.0) / 3600.0 for res in results}
+    recipes = {res["method"]: recipe_of(res) for res in results}
     out = []
     for (method, physics, yaw0), items in sorted(grouped.items(), key=lambda kv: (METHOD_ORDER.index(kv[0][0]), kv[0][1], kv[0][2])):
         items.sort(key=lambda it: it[0])
@@ -49,8 +51,23 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
             "eb1_deg_per_seed": [r["eb1_deg"] for r in rows],
             "crashes_per_seed": [r["crashes"] for r in rows],
             "smoothness": float(np.mean([r["smoothness"] for r in rows])),
+            "recipe": recipes[method],
+            "wall_h_per_seed": [walls[(method, s)] for s, _, _ in items],
         })
     return out
+
+
+def recipe_of(result: dict) -> str:
+    """The recipe a run trained with: its arm of an ablation plan, else the paper's."""
+    if result["method"] == "geometric":
+        return "geometric controller"
+    return result.get("arm") or "paper"
+
+
+def run_dir_of(result: dict, run_root: Path) -> Path:
+    """Where a result's run lives under the runs folder (``<arm>/`` first for an arm's run)."""
+    run = f"{result['method']}_seed{result['seed']}"
+    return run_root / run if not result.get("arm") else run_root / result["arm"] / run
 
 
 def geometric_result(ev: Evaluation) -> tuple[dict, dict]:
@@ -62,10 +79,13 @@ def geometric_result(ev: Evaluation) -> tuple[dict, dict]:
     finally:
         env.close()
     rows, trajectories = evaluate_policy_protocol(controller, "sarl", ev, record=True)
-    return {"method": "geometric", "seed": 0, "train_steps": 0, "protocol": {"final": rows, "best": rows}}, trajectories
+    protocol = {which: rows for which, _ in MODELS}
+    return {"method": "geometric", "seed": 0, "train_steps": 0, "protocol": protocol}, trajectories
 
 
 CONDITIONS = (("ode", 30), ("ode", 150), ("pybullet", 30), ("pybullet", 150))
+# the models of a run that go through the protocol, and the table each one's rows go to
+MODELS = (("final", "table.json"), ("best", "table_best.json"), ("best_protocol", "table_best_protocol.json"))
 
 
 def markdown_table(rows: list[dict]) -> str:
@@ -126,13 +146,33 @@ def markdown_checks(checks: list[dict]) -> str:
     return "\n".join(f"- {'met' if c['passed'] else 'missed'}: {c['target']} ({c['detail']})" for c in checks)
 
 
-def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation) -> dict[str, Path]:
-    """Everything the reproduction publishes, from the finished runs in ``results``."""
+def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation, geometric: tuple[dict, dict] | None = None,
+                  arms: list[Arm] | None = None, command: str | None = None) -> dict[str, Path]:
+    """Everything the reproduction publishes, from the finished runs in ``results``: for a plan
+    of arms, each arm's outputs in ``out/<arm>/`` and the ablation table in ``out/``."""
     out.mkdir(parents=True, exist_ok=True)
-    geometric, geo_traj = geometric_result(ev)
+    geometric_res, geo_traj = geometric or geometric_result(ev)
+    arm_names = sorted({r["arm"] for r in results if r.get("arm")})
+    if arm_names:
+        from sb3_quadmarl.experiments.ablation import write_ablation
+
+        written = {}
+        for arm in arm_names:
+            mine = [r for r in results if r.get("arm") == arm]
+            written.update({f"{arm}/{k}": v for k, v in _write_tables(mine, run_root, out / arm, ev, geometric_res, geo_traj).items()})
+        written.update(write_ablation(results, out, arms, command))
+        return written
+    return _write_tables(results, run_root, out, ev, geometric_res, geo_traj)
+
+
+def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation, geometric_res: dict, geo_traj: dict) -> dict[str, Path]:
+    """The tables, targets, raw runs and figures of one recipe's runs."""
+    out.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
-    for model, fname in (("final", "table.json"), ("best", "table_best.json")):
-        rows = table_rows([*results, geometric], model)
+    for model, fname in MODELS:
+        rows = table_rows([*results, geometric_res], model)
+        if not any(r["method"] != "geometric" for r in rows):  # runs made before this model was kept
+            continue
         written[fname] = out / fname
         written[fname].write_text(json.dumps(rows, indent=1))
         md = out / fname.replace(".json", ".md")
@@ -146,17 +186,17 @@ def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation
     written["runs.json"].write_text(json.dumps(results, indent=1))
     by_method: dict[str, list[Path]] = {}
     for r in sorted(results, key=lambda r: (METHOD_ORDER.index(r["method"]), r["seed"])):
-        by_method.setdefault(r["method"].upper(), []).append(run_root / f"{r['method']}_seed{r['seed']}")
+        by_method.setdefault(r["method"].upper(), []).append(run_dir_of(r, run_root))
     if by_method:
         written["learning_curves.png"] = learning_curves(by_method, out / "learning_curves.png")
     for physics in ev.physics:  # the lowest seed of each method, the same start, psi0 = max
         trajectories = {}
         for method in METHOD_ORDER[:-1]:
-            seeds = sorted(r["seed"] for r in results if r["method"] == method)
-            if seeds:
-                traj = json.loads((run_root / f"{method}_seed{seeds[0]}" / TRAJECTORIES).read_text())
+            mine = sorted((r for r in results if r["method"] == method), key=lambda r: r["seed"])
+            if mine:
+                traj = json.loads((run_dir_of(mine[0], run_root) / TRAJECTORIES).read_text())
                 if traj.get(physics) and traj[physics]["t"]:
-                    trajectories[f"{method.upper()} (seed {seeds[0]})"] = traj[physics]
+                    trajectories[f"{method.upper()} (seed {mine[0]['seed']})"] = traj[physics]
         trajectories["geometric"] = geo_traj[physics]
         name = f"trajectories_{physics}.png"
         written[name] = trajectory_figure(

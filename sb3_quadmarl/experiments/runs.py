@@ -33,7 +33,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from sb3_quadmarl import zoo
-from sb3_quadmarl.callbacks import BEST_PROTOCOL_MODEL
+from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
 
@@ -89,6 +89,12 @@ def eval_curve(run_dir: Path) -> dict[str, list] | None:
     if not len(evals["timesteps"]):
         return None
     return {"timesteps": evals["timesteps"].tolist(), "mean_return": evals["results"].mean(axis=1).tolist()}
+
+
+def best_protocol_step(run_dir: Path) -> int | None:
+    """The step of the run's protocol-selected model, or None if none was kept."""
+    path = Path(run_dir) / BEST_PROTOCOL_INFO
+    return json.loads(path.read_text())["num_timesteps"] if path.exists() else None
 
 
 def _restore_eval_history(callback: EvalCallback, run_dir: Path, up_to: int) -> None:
@@ -219,6 +225,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) ->
         "evaluation": asdict(ev),
         "eval_curve": eval_curve(run_dir),
         "protocol": protocol,
+        "best_protocol_step": best_protocol_step(run_dir),
     }
     (run_dir / TRAJECTORIES).write_text(json.dumps(trajectories))
     tmp = run_dir / f"tmp_{RESULT}"
