@@ -7,8 +7,9 @@ import numpy as np
 
 from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
-from sb3_quadmarl.envs.errors import ErrorState, compute_errors, leaky_integral_step
+from sb3_quadmarl.envs.errors import ErrorState, advance_integrals, compute_errors
 from sb3_quadmarl.envs.initial_states import OPTION_KEYS, Goal, parse_goal, parse_state, sample_integrals, sample_state
+from sb3_quadmarl.envs.observation_builder import carry_integral
 from sb3_quadmarl.envs.observations import FeatureMatrix
 from sb3_quadmarl.envs.rewards import RewardMatrix
 from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask
@@ -84,8 +85,7 @@ class QuadrotorCore:
     def set_goal(self, k: int, **goal) -> None:
         """Shift env ``k``'s goal mid-episode (any of x, v, b1, W); integrals carry over."""
         new = parse_goal(goal, current=self.goals[k])
-        turn = new.frame.T @ self.R_goal[k]  # integrals are kept in the goal frame
-        self.err.I_x[k] = turn @ self.err.I_x[k]
+        self.err.I_x[k] = carry_integral(self.err.I_x[k], self.R_goal[k], new.frame)  # integrals are kept in the goal frame
         self._set_goal_arrays(k, new)
         self.refresh()
 
@@ -108,9 +108,7 @@ class QuadrotorCore:
         np.minimum(np.maximum(commanded, self.T_min), self.T_max, out=self.thrusts)  # the motors' true limits
         self.backend.step(self.thrusts)
         self._compute_errors()
-        leaky_integral_step(err.I_x, self._e_x_prev, err.e_x, cfg.alpha, cfg.dt)
-        leaky_integral_step(err.I_b1, self._e_b1_prev, err.e_b1, cfg.alpha, cfg.dt)
-        self._e_x_prev[:], self._e_b1_prev[:] = err.e_x, err.e_b1
+        advance_integrals(err, self._e_x_prev, self._e_b1_prev, cfg.alpha, cfg.dt)
         obs = self._observe()
         agent_rewards = self._rewards(self.features.values)
         reward = agent_rewards.mean(axis=1)

@@ -62,7 +62,14 @@ class QuadrotorEnv(gym.Env):
 
     @property
     def state(self) -> QuadrotorState:
+        """The true physical state (copies; paper frame, SI units)."""
         return self._core.state(0)
+
+    @property
+    def sensed_state(self) -> QuadrotorState:
+        """The state as the sensors report it (noise, delay): what the observation is built
+        from, and what a deployed ``ObservationBuilder`` is fed (copies)."""
+        return self._core.backend.sensed_state[0]
 
     @property
     def params(self) -> QuadrotorParams:

@@ -6,8 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_quadmarl.dynamics.so3 import is_rotation, project_to_so3, rotation_from_euler, rotation_z
+from sb3_quadmarl.dynamics.so3 import is_rotation, project_to_so3, rotation_from_euler
 from sb3_quadmarl.envs.config import InitialStateDistribution, as_vector
+from sb3_quadmarl.envs.observation_builder import heading_frame, horizontal_heading
 from sb3_quadmarl.physics.base import QuadrotorState
 
 STATE_KEYS = ("x", "v", "R", "W")
@@ -26,18 +27,13 @@ class Goal:
 
     @property
     def frame(self) -> np.ndarray:
-        """R_G: rotation about e3 taking e1 to b1d."""
-        return rotation_z(np.arctan2(self.b1[1], self.b1[0]))
+        """R_G: rotation about e3 taking e1 to b1d (the deployed observation builder's)."""
+        return heading_frame(self.b1)
 
 
 def heading_vector(b1) -> np.ndarray:
     """b1d projected onto the horizontal plane and normalized (heading about gravity)."""
-    b1 = as_vector(b1, "goal b1", (1.0, 0.0, 0.0))
-    h = np.array([b1[0], b1[1], 0.0])
-    norm = np.linalg.norm(h)
-    if norm < 1e-6 * max(np.linalg.norm(b1), 1e-300):
-        raise ValueError(f"goal b1 must not be parallel to e3 (it sets the heading), got {b1}")
-    return h / norm
+    return horizontal_heading(as_vector(b1, "goal b1", (1.0, 0.0, 0.0)))
 
 
 def parse_goal(spec: dict | None, current: Goal | None = None) -> Goal:

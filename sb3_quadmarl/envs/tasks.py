@@ -11,7 +11,7 @@ from numba import njit
 from sb3_quadmarl.dynamics.mixer import allocate_thrusts
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState
-from sb3_quadmarl.envs.observations import BOUNDED_FIELDS, ObservationLayout, sarl_layout, translation_layout, yaw_layout
+from sb3_quadmarl.envs.observations import BOUNDED_FIELDS, ObservationLayout, agent_layouts
 from sb3_quadmarl.envs.rewards import RewardWeights, sarl_reward, translation_reward, yaw_reward
 
 
@@ -118,10 +118,11 @@ class SARLTask(QuadrotorTask):
 
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         super().__init__(cfg)
-        self.layouts = (sarl_layout(cfg),)
+        (name, layout), = agent_layouts(self.name, cfg).items()
+        self.layouts = (layout,)
         self.reward_weights = (sarl_reward(cfg),)
         hover = _thrust_to_action(np.full(4, cfg.nominal.hover_thrust), self._T_lo, self._T_hi)
-        self.agents = (AgentSpec("sarl", slice(0, self.layouts[0].size), slice(0, 4), hover),)
+        self.agents = (AgentSpec(name, slice(0, layout.size), slice(0, 4), hover),)
 
     def commanded_thrusts(self, actions, err, W):
         return _action_to_thrust(actions, self._T_lo, self._T_hi)
@@ -147,13 +148,13 @@ class MARLTask(QuadrotorTask):
 
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         super().__init__(cfg)
-        self.layouts = (translation_layout(cfg), yaw_layout(cfg))
+        (translation, o1), (yaw, o2) = agent_layouts(self.name, cfg).items()
+        self.layouts = (o1, o2)
         self.reward_weights = (translation_reward(cfg), yaw_reward(cfg))
-        n1 = self.layouts[0].size
         a_f = _thrust_to_action(cfg.nominal.hover_thrust, self._T_lo, self._T_hi)
         self.agents = (
-            AgentSpec("translation", slice(0, n1), slice(0, 4), np.array([a_f, 0.0, 0.0, 0.0])),
-            AgentSpec("yaw", slice(n1, n1 + self.layouts[1].size), slice(4, 5), np.zeros(1)),
+            AgentSpec(translation, slice(0, o1.size), slice(0, 4), np.array([a_f, 0.0, 0.0, 0.0])),
+            AgentSpec(yaw, slice(o1.size, o1.size + o2.size), slice(4, 5), np.zeros(1)),
         )
         self._scale = np.array([1.0, cfg.tau_max, cfg.tau_max, cfg.tau_max, cfg.yaw_moment_scale])
 

@@ -1,0 +1,478 @@
+"""The observation pipeline on its own: measured state, goal and integrator state to o1/o2 or
+the SARL observation.
+
+This file imports only the standard library and numpy (no gymnasium, SB3, torch or numba), so it
+runs on the vehicle's computer by itself: ``python -m sb3_quadmarl.export`` copies it next to the
+exported actors. The envs run the same code: ``envs/errors.py`` compiles :func:`compute_errors`
+with numba, and the env core builds its features, integrals, goal frames and layouts with the
+functions and classes below, so a deployed observation cannot drift from a trained one.
+
+Conventions (docs/envs.md): paper frame, e3 down, SI units; R = [b1 b2 b3] maps body to inertial
+vectors; errors are expressed in the goal frame G, the rotation about e3 taking e1 to b1d.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+TASKS = ("sarl", "marl")
+AGENT_NAMES = {"sarl": ("sarl",), "marl": ("translation", "yaw")}
+
+
+# ---- layouts: which normalized fields make up each agent's observation, in order ------------
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """Ordered named fields of a flat observation; ``decode`` reads them back by name.
+
+    :param fields: (field name, size) pairs in observation order.
+    """
+
+    fields: tuple[tuple[str, int], ...]
+
+    @property
+    def size(self) -> int:
+        return sum(n for _, n in self.fields)
+
+    def slices(self) -> dict[str, slice]:
+        """Each field's slice inside the flat observation."""
+        out, start = {}, 0
+        for name, n in self.fields:
+            out[name] = slice(start, start + n)
+            start += n
+        return out
+
+    def decode(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        """The fields of ``obs`` (..., size) by name."""
+        obs = np.asarray(obs)
+        return {name: obs[..., sl] for name, sl in self.slices().items()}
+
+
+def _heading_fields(heading_error_obs: bool) -> tuple[tuple[str, int], ...]:
+    return (("e_b1", 1), ("e_Ib1", 1)) if heading_error_obs else ()
+
+
+def sarl_layout(heading_error_obs: bool) -> ObservationLayout:
+    """o = (e_x, e_Ix, e_v, R, e_W) in R^12 x SO(3) (paper, SARL framework) [+ (e_b1, e_Ib1)].
+
+    :param heading_error_obs: append the heading error and its integral.
+    """
+    return ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("R", 9), ("e_W", 3)) + _heading_fields(heading_error_obs))
+
+
+def translation_layout() -> ObservationLayout:
+    """o1 = (e_x, e_Ix, e_v, b3, e_w12) in R^15 (paper, DTDE structure)."""
+    return ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("b3", 3), ("e_w12", 3)))
+
+
+def yaw_layout(heading_error_obs: bool) -> ObservationLayout:
+    """o2 = (b1, e_W3) in R^4 (paper, DTDE structure) [+ (e_b1, e_Ib1)].
+
+    :param heading_error_obs: append the heading error and its integral.
+    """
+    return ObservationLayout((("b1", 3), ("e_W3", 1)) + _heading_fields(heading_error_obs))
+
+
+def agent_layouts(task: str, heading_error_obs: bool) -> dict[str, ObservationLayout]:
+    """Each agent's layout by name, in joint-observation order (o1 then o2 for MARL).
+
+    :param task: ``"sarl"`` or ``"marl"``.
+    :param heading_error_obs: append (e_b1, e_Ib1) to the SARL observation and to o2.
+    """
+    if task == "sarl":
+        return {"sarl": sarl_layout(heading_error_obs)}
+    if task == "marl":
+        return {"translation": translation_layout(), "yaw": yaw_layout(heading_error_obs)}
+    raise ValueError(f"unknown task {task!r}; available: {list(TASKS)}")
+
+
+# ---- the goal frame -------------------------------------------------------------------------
+
+
+def horizontal_heading(b1d: np.ndarray) -> np.ndarray:
+    """b1d projected onto the horizontal plane and normalized (the heading about gravity).
+
+    :param b1d: desired heading, a finite 3-vector not along e3.
+    """
+    b1 = np.asarray(b1d, dtype=float)
+    h = np.array([b1[0], b1[1], 0.0])
+    norm = np.linalg.norm(h)
+    if norm < 1e-6 * max(np.linalg.norm(b1), 1e-300):
+        raise ValueError(f"goal b1 must not be parallel to e3 (it sets the heading), got {b1}")
+    return h / norm
+
+
+def heading_frame(b1: np.ndarray) -> np.ndarray:
+    """R_G: the rotation about e3 taking e1 to the horizontal heading ``b1``.
+
+    :param b1: a horizontal unit heading, as :func:`horizontal_heading` returns it.
+    """
+    angle = np.arctan2(b1[1], b1[0])
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def goal_frame(b1d: np.ndarray) -> np.ndarray:
+    """R_G of a desired heading ``b1d`` (any finite 3-vector not along e3)."""
+    return heading_frame(horizontal_heading(b1d))
+
+
+def carry_integral(I_x: np.ndarray, old_frame: np.ndarray, new_frame: np.ndarray) -> np.ndarray:
+    """A goal-frame position integral re-expressed in a new goal frame (a goal shift keeps it).
+
+    :param I_x: integral (3,) in the old goal frame [m s].
+    :param old_frame: R_G before the shift. :param new_frame: R_G after it.
+    """
+    return (new_frame.T @ old_frame) @ I_x
+
+
+# ---- tracking errors and their leaky integrals ----------------------------------------------
+
+
+class ErrorState:
+    """Preallocated error arrays for ``n`` vehicles (SI units; vectors in the goal frame).
+
+    e_x, e_v: position / velocity errors; e_W: body-rate error Omega - Omega_d; R_rel: attitude
+    R_G^T R, whose columns are b1, b2, b3 seen in G; e_w12 = e_W1 b1 + e_W2 b2 (the b3 rate);
+    e_b1: signed heading error about b3 [rad]; e_b3: tilt of b3 from e3 [rad];
+    I_x, I_b1: leaky integrals of e_x [m s] and e_b1 [rad s].
+
+    :param n: number of vehicles.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.e_x = np.zeros((n, 3))
+        self.e_v = np.zeros((n, 3))
+        self.e_W = np.zeros((n, 3))
+        self.R_rel = np.tile(np.eye(3), (n, 1, 1))
+        self.e_w12 = np.zeros((n, 3))
+        self.e_b1 = np.zeros(n)
+        self.e_b3 = np.zeros(n)
+        self.I_x = np.zeros((n, 3))
+        self.I_b1 = np.zeros(n)
+
+
+def compute_errors(x, v, R, W, x_d, v_d, W_d, R_goal, e_x, e_v, e_W, R_rel, e_w12, e_b1, e_b3):
+    """Fill the error arrays (all (N, ...)) from the state and the goal, in place.
+
+    x, v, W: (N, 3) position, velocity, body rate; R: (N, 3, 3) attitude; x_d, v_d, W_d: (N, 3)
+    goal; R_goal: (N, 3, 3) goal frames; the outputs as in :class:`ErrorState`.
+
+    Written as scalar loops so that numba compiles this very function for the envs
+    (``envs/errors.py``) while it still runs as plain Python here.
+    """
+    for k in range(x.shape[0]):
+        G, Rk = R_goal[k], R_rel[k]
+        for i in range(3):  # e_x = G^T (x - x_d), e_v = G^T (v - v_d), e_Omega = Omega - Omega_d
+            e_x[k, i] = G[0, i] * (x[k, 0] - x_d[k, 0]) + G[1, i] * (x[k, 1] - x_d[k, 1]) + G[2, i] * (x[k, 2] - x_d[k, 2])
+            e_v[k, i] = G[0, i] * (v[k, 0] - v_d[k, 0]) + G[1, i] * (v[k, 1] - v_d[k, 1]) + G[2, i] * (v[k, 2] - v_d[k, 2])
+            e_W[k, i] = W[k, i] - W_d[k, i]
+        for i in range(3):  # R_rel = G^T R
+            for j in range(3):
+                Rk[i, j] = G[0, i] * R[k, 0, j] + G[1, i] * R[k, 1, j] + G[2, i] * R[k, 2, j]
+        for i in range(3):  # omega_12 = Omega_1 b1 + Omega_2 b2 (paper, decoupled b3 dynamics)
+            e_w12[k, i] = e_W[k, 0] * Rk[i, 0] + e_W[k, 1] * Rk[i, 1]
+        # b1c = (I - b3 b3^T) b1d with b1d = e1 in G; e_b1 = signed angle from b1c to b1 about b3
+        b3x, b3y, b3z = Rk[0, 2], Rk[1, 2], Rk[2, 2]
+        c0, c1, c2 = 1.0 - b3x * b3x, -b3x * b3y, -b3x * b3z
+        cross_dot_b3 = (c1 * Rk[2, 0] - c2 * Rk[1, 0]) * b3x + (c2 * Rk[0, 0] - c0 * Rk[2, 0]) * b3y
+        cross_dot_b3 += (c0 * Rk[1, 0] - c1 * Rk[0, 0]) * b3z
+        e_b1[k] = math.atan2(cross_dot_b3, c0 * Rk[0, 0] + c1 * Rk[1, 0] + c2 * Rk[2, 0])
+        e_b3[k] = math.atan2(math.sqrt(b3x * b3x + b3y * b3y), b3z)  # angle between b3 and b3d = e3
+
+
+def leaky_integral_step(I: np.ndarray, e_prev: np.ndarray, e: np.ndarray, alpha: float, dt: float) -> None:
+    """e_I_dot = -alpha e_I + e (paper eq. SS), trapezoidal (Tustin) over one step, in place.
+
+    :param I: the integral, updated in place. :param e_prev: the error at the start of the step.
+    :param e: the error at its end. :param alpha: the leak [1/s]. :param dt: the step [s].
+    """
+    a = 0.5 * alpha * dt
+    I *= (1.0 - a) / (1.0 + a)
+    I += (0.5 * dt / (1.0 + a)) * (e_prev + e)
+
+
+def advance_integrals(err: ErrorState, e_x_prev: np.ndarray, e_b1_prev: np.ndarray, alpha: float, dt: float) -> None:
+    """Integrate e_x and e_b1 over the control period that ended at ``err``'s errors, in place,
+    and keep those errors as the next period's start.
+
+    :param err: errors at the end of the period; its ``I_x``, ``I_b1`` are updated.
+    :param e_x_prev: (N, 3) e_x at the start of the period (overwritten).
+    :param e_b1_prev: (N,) e_b1 at the start of the period (overwritten).
+    :param alpha: the integrals' leak [1/s]. :param dt: the control period [s].
+    """
+    leaky_integral_step(err.I_x, e_x_prev, err.e_x, alpha, dt)
+    leaky_integral_step(err.I_b1, e_b1_prev, err.e_b1, alpha, dt)
+    e_x_prev[:], e_b1_prev[:] = err.e_x, err.e_b1
+
+
+# ---- normalization: every field in [-1, 1] inside the flight bounds --------------------------
+
+
+class Scales(Protocol):
+    """What the normalization reads (an :class:`ObservationConfig` or the env's config)."""
+
+    x_lim: float
+    v_lim: float
+    W_lim: float
+    I_lim: float
+
+
+def clip_unit(a: np.ndarray) -> np.ndarray:
+    """``a`` clipped to [-1, 1]."""
+    return np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip costs 3x more on tiny arrays
+
+
+# errors over their bounds, angles over pi, integrals over I_lim
+FIELDS = {
+    "e_x": lambda err, s: err.e_x / s.x_lim,
+    "e_Ix": lambda err, s: clip_unit(err.I_x / s.I_lim),
+    "e_v": lambda err, s: err.e_v / s.v_lim,
+    "R": lambda err, s: err.R_rel.transpose(0, 2, 1).reshape(err.R_rel.shape[0], 9),  # columns b1, b2, b3
+    "e_W": lambda err, s: err.e_W / s.W_lim,
+    "e_W3": lambda err, s: err.e_W[:, 2:3] / s.W_lim,
+    "b1": lambda err, s: err.R_rel[:, :, 0],
+    "b3": lambda err, s: err.R_rel[:, :, 2],
+    "e_w12": lambda err, s: err.e_w12 / s.W_lim,
+    "e_b1": lambda err, s: err.e_b1[:, None] / math.pi,
+    "e_Ib1": lambda err, s: clip_unit(err.I_b1[:, None] / s.I_lim),
+    "e_b3": lambda err, s: err.e_b3[:, None] / math.pi,
+}
+FIELD_SIZES = {"e_x": 3, "e_Ix": 3, "e_v": 3, "R": 9, "e_W": 3, "e_W3": 1, "b1": 3, "b3": 3, "e_w12": 3, "e_b1": 1, "e_Ib1": 1, "e_b3": 1}
+BOUNDED_FIELDS = ("e_x", "e_v", "e_W")  # leaving [-1, 1] in any of these is a crash
+
+
+class FeatureMatrix:
+    """All normalized fields of ``names`` side by side in one (N, K) array, clipped to [-1, 1];
+    observations are a column gather from it (and the env's rewards two matrix products).
+
+    :param names: the fields to compute (keys of :data:`FIELDS`).
+    :param n: number of vehicles.
+    """
+
+    def __init__(self, names: tuple[str, ...], n: int) -> None:
+        self.names = names
+        self.columns: dict[str, slice] = {}
+        start = 0
+        for name in names:
+            self.columns[name] = slice(start, start + FIELD_SIZES[name])
+            start += FIELD_SIZES[name]
+        self.values = np.zeros((n, start))
+        self._bounded = np.concatenate([np.arange(start)[self.columns[f]] for f in BOUNDED_FIELDS])
+
+    def columns_of(self, layouts: tuple[ObservationLayout, ...]) -> np.ndarray:
+        """Column indices that make up the concatenated observation of ``layouts``."""
+        idx = np.arange(self.values.shape[1])
+        return np.concatenate([idx[self.columns[name]] for layout in layouts for name, _ in layout.fields])
+
+    def update(self, err: ErrorState, scales: Scales) -> np.ndarray:
+        """Recompute every field from ``err``; returns the (N, K) values (kept in place)."""
+        out = self.values
+        for name in self.names:
+            out[:, self.columns[name]] = FIELDS[name](err, scales)
+        return np.minimum(np.maximum(out, -1.0, out=out), 1.0, out=out)
+
+    def out_of_bounds(self) -> np.ndarray:
+        """Crash: a normalized position, velocity or body-rate error reached its bound."""
+        return np.abs(self.values[:, self._bounded]).max(axis=1) >= 1.0
+
+
+# ---- one vehicle: the stateful builder a deployed controller calls every control period ----
+
+
+@dataclass(frozen=True)
+class ObservationConfig:
+    """Everything the observation of a trained model depends on (the manifest's ``observation``).
+
+    :param task: ``"sarl"`` (one observation) or ``"marl"`` (o1 for translation, o2 for yaw).
+    :param heading_error_obs: (e_b1, e_Ib1) appended to the SARL observation and to o2.
+    :param x_lim: position-error scale [m]. :param v_lim: velocity-error scale [m/s].
+    :param W_lim: body-rate scale [rad/s]. :param I_lim: integral scale [m s, rad s]; the
+        normalized integrals are clipped to [-1, 1].
+    :param alpha: leak of the integrals, e_I_dot = -alpha e_I + e [1/s].
+    :param dt: control period [s]; :meth:`ObservationBuilder.step` integrates over it.
+    """
+
+    task: str
+    heading_error_obs: bool = True
+    x_lim: float = 1.0
+    v_lim: float = 2.0
+    W_lim: float = 2.0 * math.pi
+    I_lim: float = 10.0
+    alpha: float = 0.01
+    dt: float = 0.005
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise ValueError(f"unknown task {self.task!r}; available: {list(TASKS)}")
+        for name in ("x_lim", "v_lim", "W_lim", "I_lim", "dt"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"observation option {name} must be positive, got {getattr(self, name)!r}")
+        if not self.alpha >= 0:
+            raise ValueError(f"observation option alpha must be >= 0, got {self.alpha!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "ObservationConfig":
+        """From :meth:`to_dict`'s output (a manifest's ``observation`` entry); extra keys are ignored."""
+        names = set(cls.__dataclass_fields__)
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+
+@dataclass
+class IntegratorState:
+    """The builder's memory between control periods.
+
+    :param I_x: leaky integral of e_x in the goal frame (3,) [m s].
+    :param I_b1: leaky integral of e_b1 [rad s].
+    :param e_x_prev: e_x of the previous period (3,) [m] (the trapezoidal rule's start).
+    :param e_b1_prev: e_b1 of the previous period [rad].
+    """
+
+    I_x: np.ndarray
+    I_b1: float
+    e_x_prev: np.ndarray
+    e_b1_prev: float
+
+
+def _vector(value: Any, name: str, shape: tuple[int, ...] = (3,)) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+class ObservationBuilder:
+    """The env's observation of one vehicle, from what its sensors measure.
+
+    Call :meth:`reset` once at the start (errors from that state, integrals as given, nothing
+    integrated, as ``env.reset``), then :meth:`step` once per control period with the newly
+    measured state (integrates over ``dt``, as ``env.step``); :meth:`set_goal` shifts the goal
+    and keeps the integrals, as ``env.set_goal``. Each returns the agents' observations by
+    name (float32): ``{"sarl": o}`` or ``{"translation": o1, "yaw": o2}``.
+
+    :param config: the observation's settings (``ObservationConfig.from_dict(manifest["observation"])``).
+    """
+
+    def __init__(self, config: ObservationConfig) -> None:
+        self.config = config
+        self.layouts = agent_layouts(config.task, config.heading_error_obs)
+        names = {name for layout in self.layouts.values() for name, _ in layout.fields} | set(BOUNDED_FIELDS)
+        self._features = FeatureMatrix(tuple(sorted(names)), 1)
+        self._columns = {agent: self._features.columns_of((layout,)) for agent, layout in self.layouts.items()}
+        self._err = ErrorState(1)
+        self._goal = np.zeros((3, 3))  # x_d, v_d, W_d as rows
+        self._frame = np.eye(3)[None]
+        self._e_x_prev, self._e_b1_prev = np.zeros((1, 3)), np.zeros(1)
+        self._ready = False
+
+    @classmethod
+    def from_manifest(cls, manifest: dict[str, Any]) -> "ObservationBuilder":
+        """The builder an export's ``manifest.json`` (loaded as a dict) describes."""
+        return cls(ObservationConfig.from_dict(manifest["observation"]))
+
+    # ---- the three calls -------------------------------------------------------------------
+
+    def reset(self, x, v, R, W, x_d, b1d=(1.0, 0.0, 0.0), v_d=(0.0, 0.0, 0.0), W_d=(0.0, 0.0, 0.0), I_x=(0.0, 0.0, 0.0), I_b1: float = 0.0) -> dict[str, np.ndarray]:
+        """Start: the measured state, the goal and the integrals' initial values.
+
+        :param x: position (3,) [m]. :param v: velocity (3,) [m/s]. :param R: attitude (3, 3).
+        :param W: body rate Omega (3,) [rad/s]. :param x_d: goal position (3,) [m].
+        :param b1d: desired heading (3,), any vector not along e3. :param v_d: goal velocity.
+        :param W_d: goal body rate. :param I_x: initial position integral, goal frame [m s].
+        :param I_b1: initial heading integral [rad s].
+        """
+        self._set_goal(x_d, b1d, v_d, W_d)
+        self._err.I_x[0], self._err.I_b1[0] = _vector(I_x, "I_x"), float(I_b1)
+        self._ready = True
+        return self._refresh(x, v, R, W)
+
+    def step(self, x, v, R, W) -> dict[str, np.ndarray]:
+        """One control period later: the newly measured state; integrates the errors over ``dt``.
+
+        :param x: position (3,) [m]. :param v: velocity (3,) [m/s]. :param R: attitude (3, 3).
+        :param W: body rate Omega (3,) [rad/s].
+        """
+        self._check_ready()
+        self._errors(x, v, R, W)
+        advance_integrals(self._err, self._e_x_prev, self._e_b1_prev, self.config.alpha, self.config.dt)
+        return self._observe()
+
+    def set_goal(self, x, v, R, W, x_d=None, b1d=None, v_d=None, W_d=None) -> dict[str, np.ndarray]:
+        """Shift the goal mid-flight (``None`` keeps a part); the integrals carry over, turned
+        into the new goal frame. Nothing is integrated.
+
+        :param x: current position (3,) [m]. :param v: velocity. :param R: attitude. :param W: body rate.
+        :param x_d: new goal position. :param b1d: new heading. :param v_d: new goal velocity.
+        :param W_d: new goal body rate.
+        """
+        self._check_ready()
+        old = self._frame[0].copy()
+        goal = self._goal
+        self._set_goal(goal[0] if x_d is None else x_d, None if b1d is None else b1d, goal[1] if v_d is None else v_d, goal[2] if W_d is None else W_d)
+        self._err.I_x[0] = carry_integral(self._err.I_x[0], old, self._frame[0])
+        return self._refresh(x, v, R, W)
+
+    # ---- what the builder holds ------------------------------------------------------------
+
+    @property
+    def integrator(self) -> IntegratorState:
+        """A copy of the integrals and the previous errors."""
+        e = self._err
+        return IntegratorState(e.I_x[0].copy(), float(e.I_b1[0]), self._e_x_prev[0].copy(), float(self._e_b1_prev[0]))
+
+    @integrator.setter
+    def integrator(self, state: IntegratorState) -> None:
+        self._err.I_x[0], self._err.I_b1[0] = _vector(state.I_x, "I_x"), float(state.I_b1)
+        self._e_x_prev[0], self._e_b1_prev[0] = _vector(state.e_x_prev, "e_x_prev"), float(state.e_b1_prev)
+
+    @property
+    def errors(self) -> ErrorState:
+        """The latest errors (SI units, goal frame; arrays of one vehicle)."""
+        return self._err
+
+    def joint_observation(self) -> np.ndarray:
+        """The agents' observations concatenated: what the env's ``obs`` is (float32)."""
+        return np.concatenate([self._agent_obs(agent) for agent in self.layouts])
+
+    def out_of_bounds(self) -> bool:
+        """Whether the env would call the latest state a crash (a bounded error at +-1)."""
+        return bool(self._features.out_of_bounds()[0])
+
+    # ---- internals ---------------------------------------------------------------------------
+
+    def _check_ready(self) -> None:
+        if not self._ready:
+            raise RuntimeError("call reset() before step() or set_goal()")
+
+    def _set_goal(self, x_d, b1d, v_d, W_d) -> None:
+        if b1d is not None:
+            self._frame = goal_frame(_vector(b1d, "b1d"))[None]
+        self._goal = np.stack([_vector(x_d, "x_d"), _vector(v_d, "v_d"), _vector(W_d, "W_d")])
+
+    def _refresh(self, x, v, R, W) -> dict[str, np.ndarray]:
+        self._errors(x, v, R, W)
+        self._e_x_prev[:], self._e_b1_prev[:] = self._err.e_x, self._err.e_b1
+        return self._observe()
+
+    def _errors(self, x, v, R, W) -> None:
+        x, v, W = _vector(x, "x")[None], _vector(v, "v")[None], _vector(W, "W")[None]
+        R = _vector(R, "R", (3, 3))[None]
+        g, e = self._goal, self._err
+        compute_errors(x, v, R, W, g[0:1], g[1:2], g[2:3], self._frame, e.e_x, e.e_v, e.e_W, e.R_rel, e.e_w12, e.e_b1, e.e_b3)
+
+    def _observe(self) -> dict[str, np.ndarray]:
+        self._features.update(self._err, self.config)
+        return {agent: self._agent_obs(agent) for agent in self.layouts}
+
+    def _agent_obs(self, agent: str) -> np.ndarray:
+        return self._features.values[0, self._columns[agent]].astype(np.float32)
