@@ -15,7 +15,7 @@ budgets:
     seeds: [0, 1, 2]
     hyperparams:
       learning_rate: 3.0e-4        # a fifth of the steps: 3x the paper's first step size, still -> 1e-6 by SGDR
-      mixed_precision: true        # bf16 autocast: 1.4-1.7x the fp32 speed, learns as fp32 does (docs/benchmarks.md)
+      mixed_precision: true        # bf16 autocast; the published quick runs predate the fp32 critic output layer (docs/results.md)
       buffer_size: 300000          # never wraps in 300k steps: the same algorithm, a smaller file to checkpoint
 evaluation:
   eval_freq: 10000                 # eval return without noise, as the paper's learning curves
