@@ -80,8 +80,13 @@ class RunSpec:
 
     @property
     def name(self) -> str:
-        run = f"{self.method.name}_seed{self.seed}"
-        return run if self.arm is None else f"{self.arm}/{run}"
+        return run_name(self.method.name, self.seed, self.arm)
+
+
+def run_name(method: str, seed: int, arm: str | None = None) -> str:
+    """A run's folder under the runs folder: ``<method>_seed<k>``, inside ``<arm>/`` for an arm's."""
+    run = f"{method}_seed{seed}"
+    return run if arm is None else f"{arm}/{run}"
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import numpy as np
 
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
-from sb3_quadmarl.experiments.plan import Arm, Evaluation
+from sb3_quadmarl.experiments.plan import Arm, Evaluation, run_name
 from sb3_quadmarl.experiments.runs import TRAJECTORIES, evaluate_policy_protocol
 from sb3_quadmarl.plots import learning_curves, trajectory_figure
 
@@ -66,8 +66,7 @@ def recipe_of(result: dict) -> str:
 
 def run_dir_of(result: dict, run_root: Path) -> Path:
     """Where a result's run lives under the runs folder (``<arm>/`` first for an arm's run)."""
-    run = f"{result['method']}_seed{result['seed']}"
-    return run_root / run if not result.get("arm") else run_root / result["arm"] / run
+    return run_root / run_name(result["method"], result["seed"], result.get("arm"))
 
 
 def geometric_result(ev: Evaluation) -> tuple[dict, dict]:
