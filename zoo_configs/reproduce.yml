@@ -17,6 +17,17 @@ budgets:
       learning_rate: 3.0e-4        # a fifth of the steps: 3x the paper's first step size, still -> 1e-6 by SGDR
       mixed_precision: true        # bf16 autocast; the published quick runs predate the fp32 critic output layer (docs/results.md)
       buffer_size: 300000          # never wraps in 300k steps: the same algorithm, a smaller file to checkpoint
+  acc24:                           # the released ACC24 code's schedule step for step, to its checkpoints' 1.44-2.18M steps
+    n_timesteps: 1600000           # docs/reproduction.md lists where it still differs from the released code
+    seeds: [0, 1]                  # the issue's runs: --methods ctde dtde, and --methods sarl --seeds 0
+    hyperparams:
+      learning_starts: 500000      # 500k steps of uniform random actions before the first update
+      learning_rate: 1.0e-4
+      sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}   # one cosine per optimizer, stepped per update
+      final_action_noise: 0.05     # sigma = 0.3 - 5e-8 t from step 0: 0.3 -> 0.05 over 5M steps
+      noise_decay_steps: 5000000
+      buffer_size: 1000000
+      mixed_precision: false
 evaluation:
   eval_freq: 10000                 # eval return without noise, as the paper's learning curves
   n_eval_episodes: 5
