@@ -111,3 +111,25 @@ def test_the_ablation_table_gives_mean_sd_and_flags_collapsed_seeds():
     assert rows["b"]["collapsed_seeds"] == [0] and rows["b"]["final"]["ex_cm_ode_30"]["sd"] == 0.0
     md = markdown_ablation(list(rows.values()), command="python benchmarks/reproduce.py --plan x")
     assert "| a | CTDE | 2 | 6.00 ± 1.41 |" in md and "python benchmarks/reproduce.py --plan x" in md
+
+
+def test_a_budget_or_an_arm_trains_a_named_recipe_of_config_files(tmp_path):
+    plan_file = tmp_path / "plan.yml"
+    plan_file.write_text(
+        "recipes: {mine: {ctde: matd3_dtde.yml}}\n"  # any zoo config file per method
+        "budgets: {b: {n_timesteps: 10, seeds: [0], recipe: mine}, p: {n_timesteps: 10, seeds: [0]}}\n"
+        "arms: {a: {}, back: {recipe: paper}}\n"
+    )
+    plan = load_plan("b", plan_file, methods=["ctde"])
+    by_arm = {r.arm: r for r in plan.runs}
+    assert by_arm["a"].recipe == "mine" and by_arm["a"].method.conf_path == CONFIG_DIR / "matd3_dtde.yml"
+    assert by_arm["back"].recipe == "paper" and by_arm["back"].method.conf_path == CONFIG_DIR / "matd3.yml"
+    assert {r.recipe for r in load_plan("p", plan_file, methods=["ctde"]).runs} == {"paper"}
+    with pytest.raises(ConfigError, match="recipe 'mine' has no config for method 'sarl'"):
+        load_plan("b", plan_file, methods=["sarl"])
+    plan_file.write_text("recipes: {mine: {ctde: nowhere.yml}}\nbudgets: {b: {n_timesteps: 10, seeds: [0]}}\n")
+    with pytest.raises(ConfigError, match="nowhere.yml does not exist"):
+        load_plan("b", plan_file)
+    plan_file.write_text("budgets: {b: {n_timesteps: 10, seeds: [0], recipe: fast}}\n")
+    with pytest.raises(ConfigError, match="unknown recipe 'fast'"):
+        load_plan("b", plan_file)

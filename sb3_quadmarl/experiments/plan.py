@@ -1,13 +1,15 @@
 """The reproduction plan: methods, budgets and evaluation settings read from one YAML file
 (``zoo_configs/reproduce.yml``), expanded into independent runs (one per method and seed).
 
+A recipe is a set of zoo config files, one per method: ``paper`` is the methods' own (the
+paper's recipe); ``recipes:`` names others, and a budget trains one of them (``recipe:``).
 A plan may also name **arms** (``zoo_configs/ablation.yml``): variants of the recipe, each a
-set of hyperparameter overrides on top of the budget's. Every arm runs every method and seed
+set of hyperparameter overrides on top of the budget's (and optionally another recipe). Every arm runs every method and seed
 of the budget, in ``<runs-dir>/<arm>/<method>_seed<k>``; the same runner trains them all."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +67,7 @@ class Arm:
     name: str
     description: str = ""
     hyperparams: dict[str, Any] = field(default_factory=dict)
+    recipe: str | None = None
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,7 @@ class RunSpec:
     n_timesteps: int
     hyperparams: dict[str, Any] = field(default_factory=dict)
     arm: str | None = None
+    recipe: str = "paper"
 
     @property
     def name(self) -> str:
@@ -121,11 +125,11 @@ def load_plan(
     method and arm has results early."""
     if not Path(path).exists():
         raise ConfigError(f"plan file {path} does not exist")
-    data = _checked(yaml.safe_load(Path(path).read_text()), {"methods", "budgets", "evaluation", "arms"}, str(path))
+    data = _checked(yaml.safe_load(Path(path).read_text()), {"methods", "recipes", "budgets", "evaluation", "arms"}, str(path))
     if Path(path).resolve() != PLAN_FILE.resolve() and not {"methods", "evaluation"} <= set(data):
-        # a plan of arms trains the reproduction's methods and evaluates them its way unless it says otherwise
+        # a plan of arms trains the reproduction's methods and recipes and evaluates them its way unless it says otherwise
         base = yaml.safe_load(PLAN_FILE.read_text())
-        data = {"methods": base["methods"], "evaluation": base.get("evaluation", {}), **data}
+        data = {"methods": base["methods"], "recipes": base.get("recipes", {}), "evaluation": base.get("evaluation", {}), **data}
     all_methods = {
         name: Method(name=name, **_checked(m, {"algo", "env", "conf"}, f"{path}: methods.{name}"))
         for name, m in data["methods"].items()
@@ -133,7 +137,7 @@ def load_plan(
     budgets = data["budgets"]
     if budget not in budgets:
         raise ConfigError(f"unknown budget {budget!r}; {path} has {sorted(budgets)}")
-    b = _checked(budgets[budget], {"n_timesteps", "seeds", "hyperparams"}, f"{path}: budgets.{budget}")
+    b = _checked(budgets[budget], {"n_timesteps", "seeds", "hyperparams", "recipe"}, f"{path}: budgets.{budget}")
     eval_keys = {f.name for f in fields(Evaluation)}
     ev = {**_checked(data.get("evaluation", {}), eval_keys, f"{path}: evaluation"), **_checked(evaluation or {}, eval_keys, "evaluation override")}
     for key in ("yaw0_deg", "physics"):
@@ -160,13 +164,38 @@ def load_plan(
             merged["buffer_size"] = min(int(merged["buffer_size"]), max(steps, 1))
         return merged
 
-    runs = [
-        RunSpec(all_methods[m], int(seed), steps, overrides(arm), None if arm is None else arm.name)
-        for seed in (b["seeds"] if seeds is None else seeds)
-        for arm in chosen_arms
-        for m in chosen
-    ]
+    recipes = _recipes(data.get("recipes"), all_methods, path)
+
+    def run(name: str, seed: int, arm: Arm | None) -> RunSpec:
+        recipe = (arm.recipe if arm else None) or b.get("recipe") or "paper"
+        if recipe not in recipes:
+            raise ConfigError(f"unknown recipe {recipe!r}; {path} has {sorted(recipes)}")
+        if name not in recipes[recipe]:
+            raise ConfigError(f"recipe {recipe!r} has no config for method {name!r}")
+        method = replace(all_methods[name], conf=recipes[recipe][name])
+        return RunSpec(method, int(seed), steps, overrides(arm), None if arm is None else arm.name, recipe)
+
+    runs = [run(m, seed, arm) for seed in (b["seeds"] if seeds is None else seeds) for arm in chosen_arms for m in chosen]
     return Plan(budget, runs, Evaluation(**ev), [a for a in chosen_arms if a is not None])
+
+
+def _recipes(section: Any, methods: dict[str, Method], path: Path) -> dict[str, dict[str, str]]:
+    """Recipe name -> method -> zoo config; ``paper`` is the methods' own configs."""
+    recipes = {"paper": {name: m.conf for name, m in methods.items()}}
+    if section is None:
+        return recipes
+    if not isinstance(section, dict):
+        raise ConfigError(f"{path}: recipes must map a recipe name to a config file per method")
+    for name, confs in section.items():
+        if name == "paper":
+            raise ConfigError(f"{path}: recipe 'paper' is the methods' own configs and cannot be redefined")
+        confs = _checked(confs, set(methods), f"{path}: recipes.{name}")
+        for method, conf in confs.items():
+            conf_path = Path(conf) if Path(conf).is_absolute() else CONFIG_DIR / conf
+            if not conf_path.exists():
+                raise ConfigError(f"{path}: recipes.{name}.{method}: config file {conf_path} does not exist")
+        recipes[name] = dict(confs)
+    return recipes
 
 
 def _arms(section: Any, path: Path) -> list[Arm]:
@@ -178,6 +207,6 @@ def _arms(section: Any, path: Path) -> list[Arm]:
     for name, arm in section.items():
         if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
             raise ConfigError(f"{path}: arm name {name!r} must be letters, digits, '_' or '-' (it names a folder)")
-        arm = _checked(arm or {}, {"description", "hyperparams"}, f"{path}: arms.{name}")
-        out.append(Arm(name, str(arm.get("description", "")).strip(), dict(arm.get("hyperparams") or {})))
+        arm = _checked(arm or {}, {"description", "hyperparams", "recipe"}, f"{path}: arms.{name}")
+        out.append(Arm(name, str(arm.get("description", "")).strip(), dict(arm.get("hyperparams") or {}), arm.get("recipe")))
     return out

@@ -58,10 +58,10 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
 
 
 def recipe_of(result: dict) -> str:
-    """The recipe a run trained with: its arm of an ablation plan, else the paper's."""
+    """The recipe a run trained with: its arm of an ablation plan, else its budget's recipe."""
     if result["method"] == "geometric":
         return "geometric controller"
-    return result.get("arm") or "paper"
+    return result.get("arm") or result.get("recipe") or "paper"
 
 
 def run_dir_of(result: dict, run_root: Path) -> Path:

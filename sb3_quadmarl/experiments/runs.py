@@ -220,7 +220,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) ->
         protocol[which], traj = evaluate_policy_protocol(model, spec.method.task, ev, env_kwargs, record=which == "final")
         trajectories.update(traj)
     result = {
-        "method": spec.method.name, "arm": spec.arm, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
+        "method": spec.method.name, "arm": spec.arm, "recipe": spec.recipe, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
         "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "code": code_version(),
         "evaluation": asdict(ev),
         "eval_curve": eval_curve(run_dir),
