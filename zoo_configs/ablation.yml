@@ -29,3 +29,14 @@ arms:
       noise_decay_steps: 5000000
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+  gamma995_kxabs3:
+    description: >-
+      released_sched_kxabs3 with gamma 0.995: a 1 s horizon at 200 Hz instead of 0.5 s. Settling a 20 cm
+      offset pays over 1-2 s, while the tilt it needs is charged at once by the linear k_b3 |e_b3| term.
+    hyperparams:
+      gamma: 0.995
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
