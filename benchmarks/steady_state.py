@@ -38,6 +38,7 @@ import numpy as np
 import torch as th
 import yaml
 
+from sb3_quadmarl.callbacks import BEST_PROTOCOL_MODEL
 from sb3_quadmarl.envs.observations import translation_layout, sarl_layout
 from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
@@ -65,11 +66,13 @@ def _zoo_saved(run_dir: Path, name: str) -> dict:
 
 
 def load_run(run_dir: Path, which: str) -> Run:
-    """The final (or latest checkpoint) or best model of a reproduce.py run."""
+    """The final (or latest checkpoint), best-return or best-protocol model of a reproduce.py run."""
     args = _zoo_saved(run_dir, "args.yml")
     env_kwargs = {**(_zoo_saved(run_dir, "config.yml").get("env_kwargs") or {}), "domain_randomization": False}
     if which == "best":
         path = run_dir / "best_model.zip"
+    elif which == "best_protocol":
+        path = run_dir / BEST_PROTOCOL_MODEL
     elif (run_dir / f"{args['env']}.zip").exists():
         path = run_dir / f"{args['env']}.zip"
     else:
@@ -247,7 +250,7 @@ def analyse(run: Run, n_starts: int = 20, seconds: float = 20.0) -> dict:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dirs", nargs="+", type=Path, help="run folders of benchmarks/reproduce.py (finished or checkpointed)")
-    p.add_argument("--which", choices=("final", "best"), default="best")
+    p.add_argument("--which", choices=("final", "best", "best_protocol"), default="best")
     p.add_argument("--starts", type=int, default=20)
     p.add_argument("--seconds", type=float, default=20.0, help="flight time (the protocol flies 7 s)")
     p.add_argument("--along", type=float, nargs="*", default=[], help="also compare the gradients at these flight times [s]")
