@@ -40,3 +40,14 @@ arms:
       noise_decay_steps: 5000000
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+  anneal_kxabs3:
+    description: >-
+      released_sched_kxabs3 with the learning rate annealed over the run, 3e-4 -> 3e-5 by a cosine (SGDR
+      without restart): at a constant 3e-4 the short protocol's final e_x swings between 7 and 21 cm
+      from one evaluation to the next after 150k steps.
+    hyperparams:
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 3.0e-5, t0_fraction: 1.0}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
