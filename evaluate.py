@@ -6,10 +6,13 @@
     python evaluate.py --algo matd3 --env QuadrotorMARL-v0 --exp-id 2 --load-best --physics pybullet
     python evaluate.py --model path/to/model.zip --algo caps_td3 --env QuadrotorSARL-v0 --plot traj.png
     python evaluate.py --baseline geometric --env QuadrotorMARL-v0 --yaw0 30 150 --n-starts 100 --json out.json
+    python evaluate.py --algo matd3 --env QuadrotorMARL-v0 --goal-x 2 -1 -0.5 --goal-heading-deg 90   # elsewhere
 
 Prints the paper-style table (mean e_x [cm], mean e_b1 [deg], crashes, smoothness) per initial
-heading error, writes it as JSON with --json, and with --plot the e_x(t) / e_R(t) figure of
-start --plot-start.
+heading error, writes it as JSON with --json, and with --plot the e_x(t), e_b1(t), tilt(t)
+figure of start --plot-start. --goal-x and --goal-heading-deg move and turn the whole protocol
+(goal, start cube and initial headings). A model whose class or spaces do not match --algo and
+--env (with --env-kwargs) is refused with the reason.
 """
 
 from __future__ import annotations
@@ -21,6 +24,9 @@ from pathlib import Path
 
 import gymnasium as gym
 from rl_zoo3.utils import StoreDict
+
+import rl_zoo3
+from stable_baselines3.common.save_util import load_from_zip_file
 
 from sb3_quadmarl import zoo
 from sb3_quadmarl.controllers import GeometricController
@@ -46,7 +52,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--yaw0", type=float, nargs="+", default=[30.0, 150.0], help="initial heading errors [deg]")
     parser.add_argument("--n-starts", type=int, default=100, help="starts per initial heading error")
     parser.add_argument("--duration", type=float, default=7.0, help="episode length [s]")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the starts")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the starts (and of PyBullet's sensor noise)")
+    parser.add_argument("--goal-x", type=float, nargs=3, default=[0.0, 0.0, 0.0], metavar=("X1", "X2", "X3"),
+                        help="goal position x_d [m], paper frame (e3 down); the starts are around it")
+    parser.add_argument("--goal-heading-deg", type=float, default=0.0, help="commanded heading b1d, about e3 from e1 [deg]")
     parser.add_argument("--json", type=Path, default=None, help="write the rows to this JSON file")
     parser.add_argument("--plot", type=Path, default=None, help="write the e_x(t), e_R(t) figure to this PNG")
     parser.add_argument("--plot-start", type=int, default=0, help="start whose trajectory --plot shows")
@@ -89,40 +98,68 @@ def model_path(args: argparse.Namespace) -> Path:
 def load_policy(args: argparse.Namespace, env: gym.Env):
     if args.baseline is not None:
         return BASELINES[args.baseline](env), args.baseline
-    zoo.register()
     path = model_path(args)
-    import rl_zoo3
+    check_model_matches(path, args.algo, args.env, env)
+    return rl_zoo3.ALGOS[args.algo].load(path, device="cpu"), args.algo
 
-    model = rl_zoo3.ALGOS[args.algo].load(path, device="cpu")
+
+def algo_of_model(path: Path) -> str | None:
+    """The zoo algorithm whose policy class saved the model at ``path`` (the most specific
+    match), or ``None`` for a policy none of them uses.
+
+    :param path: a model .zip saved by SB3.
+    """
+    data, _, _ = load_from_zip_file(path, load_data=True, print_system_info=False)
+    policy = data["policy_class"]
+    matches = [name for name in zoo.CLI_ALGOS if issubclass(policy, rl_zoo3.ALGOS[name].policy_aliases["MlpPolicy"])]
+    return min(matches, key=lambda name: policy.__mro__.index(rl_zoo3.ALGOS[name].policy_aliases["MlpPolicy"]), default=None)
+
+
+def check_model_matches(path: Path, algo: str, env_id: str, env: gym.Env) -> None:
+    """Raise ``ValueError`` naming the mismatch when the model at ``path`` was not saved by
+    ``algo`` or does not fit ``env``'s observation and action spaces.
+
+    :param path: a model .zip. :param algo: the --algo given. :param env_id: the --env given.
+    :param env: the env built from --env and --env-kwargs.
+    """
+    saved_by = algo_of_model(path)
+    if saved_by != algo:
+        data, _, _ = load_from_zip_file(path, load_data=True, print_system_info=False)
+        hint = f"; pass --algo {saved_by}" if saved_by else ""
+        raise ValueError(f"model {path} was saved by {saved_by or 'another algorithm'} (policy {data['policy_class'].__name__}), not {algo}{hint}")
+    data, _, _ = load_from_zip_file(path, load_data=True, print_system_info=False)
     for what in ("observation_space", "action_space"):
-        mine, theirs = getattr(model, what), getattr(env, what)
+        mine, theirs = data[what], getattr(env, what)
         if mine != theirs:
-            raise ValueError(f"model {path} was trained with {what} {mine}, but {args.env} (these options) has {theirs}")
-    return model, f"{args.algo} ({path})"
+            raise ValueError(f"model {path} was trained with {what} {mine}, but {env_id} (these options) has {theirs}; "
+                             "give --env the env it was trained on, and --env-kwargs the options it was trained with")
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     env_kwargs: dict = {**args.env_kwargs, "physics": args.physics}
-    if args.physics == "pybullet":
-        env_kwargs["physics_kwargs"] = {"preset": args.preset, "seed": args.seed}
+    if args.physics == "pybullet":  # run_protocol seeds the sensor noise with --seed
+        env_kwargs["physics_kwargs"] = {"preset": args.preset}
     try:
         env = gym.make(args.env, **env_kwargs)
         policy, name = load_policy(args, env)
     except (FileNotFoundError, TypeError, ValueError) as exc:
         print(f"evaluate.py: error: {exc}", file=sys.stderr)
         return 2
-    config = ProtocolConfig(n_starts=args.n_starts, yaw0_deg=tuple(args.yaw0), duration_s=args.duration, seed=args.seed)
+    config = ProtocolConfig(n_starts=args.n_starts, yaw0_deg=tuple(args.yaw0), duration_s=args.duration, seed=args.seed,
+                            goal_x=tuple(args.goal_x), goal_heading_deg=args.goal_heading_deg)
     rows = run_protocol(policy, TASK_OF_ENV[args.env], config, env_kwargs=env_kwargs, record_start=args.plot_start if args.plot else None)
     physics = args.physics if args.physics == "ode" else f"pybullet {args.preset}"
     print(format_table(rows, f"{name} ({args.env}, {physics})"))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        record = {"method": name, "env": args.env, "physics": physics, "rows": [r.to_dict() for r in rows]}
+        record = {"method": name, "model": str(model_path(args)) if args.baseline is None else None, "env": args.env,
+                  "physics": physics, "goal_x": list(args.goal_x), "goal_heading_deg": args.goal_heading_deg,
+                  "rows": [r.to_dict() for r in rows]}
         args.json.write_text(json.dumps(record, indent=2))
     if args.plot is not None:
         trajectories = {f"psi0 = {r.yaw0_deg:.0f} deg": r.trajectory for r in rows}
-        trajectory_figure(trajectories, args.plot, f"{name}, {args.env}, {physics}, start {args.plot_start}")
+        trajectory_figure(trajectories, args.plot, f"{name} on {args.env}, {physics}: start {args.plot_start} of the protocol")
     return 0
 
 

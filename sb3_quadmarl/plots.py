@@ -1,6 +1,9 @@
 """Figures: learning curves over seeds from zoo logs, and the paper's trajectory figure.
 
     python -m sb3_quadmarl.plots curves -f logs --runs matd3:QuadrotorMARL-v0 caps_td3:QuadrotorSARL-v0 -o curves.png
+
+Figures are drawn on matplotlib ``Figure`` objects with the Agg canvas, so this module works
+headless and leaves pyplot's backend (a live window elsewhere in the process) alone.
 """
 
 from __future__ import annotations
@@ -9,17 +12,21 @@ import argparse
 import re
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from sb3_quadmarl.dynamics.so3 import vee  # noqa: E402
+from sb3_quadmarl import EPISODE_STEPS  # the envs' time limit; the reward of a step is at most 1
+CRASH_RETURN = -1.0  # the lowest return: a crash at the first step (reward -crash_penalty)
+CRASH_COLOR = "#c00000"
 
 
 def ema(values: np.ndarray, weight: float = 0.8) -> np.ndarray:
-    """TensorBoard-style exponential moving average, s_t = w s_{t-1} + (1 - w) x_t."""
+    """TensorBoard-style exponential moving average, s_t = w s_{t-1} + (1 - w) x_t.
+
+    :param values: the series.
+    :param weight: the smoothing weight w in [0, 1).
+    """
     out = np.empty(len(values))
     last = values[0]
     for i, v in enumerate(values):
@@ -29,79 +36,191 @@ def ema(values: np.ndarray, weight: float = 0.8) -> np.ndarray:
 
 
 def run_dirs(log_folder: Path, algo: str, env_id: str) -> list[Path]:
-    """The zoo's run folders <log_folder>/<algo>/<env>_<id> (one per seed), in id order."""
+    """The zoo's run folders <log_folder>/<algo>/<env>_<id> (one per seed), in id order.
+
+    :param log_folder: the zoo's log folder (``-f``).
+    :param algo: algorithm name in the zoo.
+    :param env_id: gymnasium env id.
+    """
     pattern = re.compile(rf"^{re.escape(env_id)}_(\d+)$")
     found = [(int(m.group(1)), p) for p in (log_folder / algo).glob(f"{env_id}_*") if (m := pattern.match(p.name))]
     return [p for _, p in sorted(found)]
 
 
-def learning_curves(runs: dict[str, list[Path]], out: Path, weight: float = 0.8, title: str = "") -> Path:
-    """Mean eval return over seeds with a 2 sigma band, each seed EMA-smoothed (paper: 0.8)."""
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for label, dirs in runs.items():
-        curves = []
-        for d in dirs:
-            f = d / "evaluations.npz"
-            if f.exists():
-                data = np.load(f)
-                curves.append((data["timesteps"], ema(data["results"].mean(axis=1), weight)))
-        if not curves:
-            raise FileNotFoundError(f"no evaluations.npz for {label} in {[str(d) for d in dirs]}")
-        n = min(len(t) for t, _ in curves)
-        steps = curves[0][0][:n]
-        values = np.stack([c[:n] for _, c in curves])
-        mean, std = values.mean(axis=0), values.std(axis=0)
-        ax.plot(steps, mean, label=f"{label} ({len(curves)} seeds)")
-        ax.fill_between(steps, mean - 2 * std, mean + 2 * std, alpha=0.2)
-    ax.set_xlabel("timesteps")
-    ax.set_ylabel("evaluation return")
-    ax.set_title(title or f"learning curves (EMA {weight}, mean and 2 sigma over seeds)")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
+def _new_figure(width: float, height: float, rows: int = 1, cols: int = 1, **kwargs) -> tuple[Figure, np.ndarray]:
+    """A figure on the Agg canvas and its axes (an array)."""
+    fig = Figure(figsize=(width, height))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False, **kwargs)
+    return fig, axes
+
+
+def _save(fig: Figure, out: Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)
-    plt.close(fig)
     return out
 
 
-def attitude_error(R: np.ndarray) -> np.ndarray:
-    """e_R = 1/2 (R_d^T R - R^T R_d)^vee with R_d = I: the goal-frame attitude of a hover at b1d."""
-    R = np.asarray(R)
-    return 0.5 * vee(R - np.swapaxes(R, -1, -2))
+def _seed_curves(dirs: list[Path], weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """Timesteps and EMA-smoothed mean eval return per seed (seeds, evals), cut to the shortest run."""
+    curves = []
+    for d in dirs:
+        f = d / "evaluations.npz"
+        if f.exists():
+            data = np.load(f)
+            if len(data["timesteps"]):
+                curves.append((data["timesteps"], ema(data["results"].mean(axis=1), weight)))
+    if not curves:
+        raise FileNotFoundError(f"no evaluations.npz with results in {[str(d) for d in dirs]}")
+    n = min(len(t) for t, _ in curves)
+    return curves[0][0][:n], np.stack([c[:n] for _, c in curves])
+
+
+def learning_curves(runs: dict[str, list[Path]], out: Path, weight: float = 0.8, title: str = "",
+                    max_return: float = float(EPISODE_STEPS)) -> Path:
+    """:func:`draw_learning_curves` written to the PNG ``out``; returns ``out``.
+
+    :param runs: label -> the run folders of that method (one per seed).
+    :param out: PNG to write.
+    :param weight: EMA weight.
+    :param title: figure title (default: says what is drawn).
+    :param max_return: the highest return of an eval episode.
+    """
+    return _save(draw_learning_curves(runs, weight, title, max_return), out)
+
+
+def draw_learning_curves(runs: dict[str, list[Path]], weight: float = 0.8, title: str = "",
+                         max_return: float = float(EPISODE_STEPS)) -> Figure:
+    """Eval return over training: each seed (thin), their mean (thick) and, for two or more
+    seeds, a mean +- 2 sigma band clipped to the returns that exist ([-1, ``max_return``]);
+    ``max_return`` is drawn as a dashed line. Each seed's curve is EMA-smoothed (paper: 0.8).
+    A single seed is labelled "(1 seed)" and has no band.
+
+    :param runs: label -> the run folders of that method (one per seed).
+    :param weight: EMA weight.
+    :param title: figure title (default: says what is drawn).
+    :param max_return: the highest return of an eval episode (a reward of 1 at each of its steps).
+    """
+    fig, axes = _new_figure(7, 4.5)
+    ax = axes[0, 0]
+    colors = _color_cycle()
+    for label, dirs in runs.items():
+        steps, values = _seed_curves(dirs, weight)
+        color, n = next(colors), len(values)
+        for seed_curve in values:
+            ax.plot(steps, seed_curve, color=color, lw=0.8, alpha=0.45)
+        mean = values.mean(axis=0)
+        if n == 1:
+            ax.plot(steps, mean, color=color, lw=2, label=f"{label} (1 seed)")
+            continue
+        ax.plot(steps, mean, color=color, lw=2, label=f"{label} (mean of {n} seeds)")
+        band = 2 * values.std(axis=0)
+        ax.fill_between(steps, np.clip(mean - band, CRASH_RETURN, max_return), np.clip(mean + band, CRASH_RETURN, max_return),
+                        color=color, alpha=0.15, lw=0)
+    ax.axhline(max_return, color="0.3", ls="--", lw=1, label=f"max return {max_return:g}")
+    ax.set_ylim(min(CRASH_RETURN, ax.get_ylim()[0]), 1.06 * max_return)
+    ax.set_xlabel("timesteps")
+    ax.set_ylabel("evaluation return")
+    ax.set_title(title or f"evaluation return (EMA {weight}): each seed thin; mean, 2σ band clipped to [{CRASH_RETURN:g}, {max_return:g}]",
+                 fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def _color_cycle():
+    from matplotlib import rcParams
+
+    while True:
+        yield from rcParams["axes.prop_cycle"].by_key()["color"]
+
+
+def heading_error(R: np.ndarray) -> np.ndarray:
+    """e_b1 [rad] of goal-frame attitudes R (..., 3, 3): the signed angle from b1c = (I - b3 b3^T) e1
+    to b1 about b3, as the envs compute it (wraps at +-180 deg, never folds).
+
+    :param R: attitudes in the goal frame (b1d = e1), columns b1, b2, b3.
+    """
+    R = np.asarray(R, dtype=float)
+    b1, b3 = R[..., :, 0], R[..., :, 2]
+    b1c = np.array([1.0, 0.0, 0.0]) - b3[..., :1] * b3
+    return np.arctan2(np.einsum("...i,...i", np.cross(b1c, b1), b3), np.einsum("...i,...i", b1c, b1))
+
+
+def tilt(R: np.ndarray) -> np.ndarray:
+    """Angle between b3 and e3 [rad] of attitudes R (..., 3, 3).
+
+    :param R: attitudes, columns b1, b2, b3.
+    """
+    return np.arccos(np.clip(np.asarray(R, dtype=float)[..., 2, 2], -1.0, 1.0))
 
 
 def trajectory_figure(trajectories: dict[str, dict], out: Path, title: str = "") -> Path:
-    """e_x(t) (left) and e_R(t) (right), one colour per method, as the paper's trajectory figure."""
-    fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
-    for (label, traj), color in zip(trajectories.items(), plt.rcParams["axes.prop_cycle"].by_key()["color"]):
+    """:func:`draw_trajectories` written to the PNG ``out``; returns ``out``.
+
+    :param trajectories: label -> a protocol trajectory (``ProtocolRow.trajectory``).
+    :param out: PNG to write.
+    :param title: figure title (default: says what is drawn).
+    """
+    return _save(draw_trajectories(trajectories, title), out)
+
+
+def draw_trajectories(trajectories: dict[str, dict], title: str = "") -> Figure:
+    """One flight per method: e_x components [cm] (left); |e_x| [cm], the heading error e_b1 [deg]
+    and the tilt of b3 [deg] (right). A flight that crashed ends in a red cross at its crash time.
+
+    :param trajectories: label -> a protocol trajectory (``ProtocolRow.trajectory``: t, e_x, R,
+        optionally e_b1 and crash_t; e_b1 is computed from R where missing).
+    :param title: figure title (default: says what is drawn).
+    """
+    fig, axes = _new_figure(10, 7, 3, 2, sharex=True)
+    right = (("|e_x| [cm]", lambda tr: 100 * np.linalg.norm(tr["e_x"], axis=1)),
+             ("e_b1 [deg]", lambda tr: np.rad2deg(np.asarray(tr["e_b1"]) if tr.get("e_b1") else heading_error(tr["R"]))),
+             ("tilt ∠(b3, e3) [deg]", lambda tr: np.rad2deg(tilt(tr["R"]))))
+    crashed_any = False
+    for (label, traj), color in zip(trajectories.items(), _color_cycle()):
         t = np.asarray(traj["t"])
-        e_x, e_R = np.asarray(traj["e_x"]), attitude_error(traj["R"])
-        for i in range(3):
-            axes[i, 0].plot(t, e_x[:, i], color=color, label=label if i == 0 else None)
-            axes[i, 1].plot(t, e_R[:, i], color=color)
-            axes[i, 0].set_ylabel(f"e_x{i + 1} [m]")
-            axes[i, 1].set_ylabel(f"e_R{i + 1}")
+        if len(t) == 0:
+            continue
+        e_x = 100 * np.asarray(traj["e_x"])
+        crash_t = traj.get("crash_t")
+        name = label if crash_t is None else f"{label} (crashed at {crash_t:.2f} s)"
+        series = [(axes[i, 0], e_x[:, i]) for i in range(3)] + [(axes[i, 1], fn(traj)) for i, (_, fn) in enumerate(right)]
+        for k, (ax, y) in enumerate(series):
+            ax.plot(t, y, color=color, label=name if k == 0 else None)
+            if crash_t is not None:
+                crashed_any = True
+                ax.plot([t[-1]], [y[-1]], marker="x", ms=9, mew=2.5, color=CRASH_COLOR, ls="none")
+                ax.axvline(crash_t, color=CRASH_COLOR, ls=":", lw=1)
+    for i in range(3):
+        axes[i, 0].set_ylabel(f"e_x{i + 1} [cm]")
+        axes[i, 1].set_ylabel(right[i][0])
     for ax in axes.ravel():
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
     axes[-1, 1].set_xlabel("t [s]")
-    axes[0, 0].legend()
-    fig.suptitle(title or "position error e_x and attitude error e_R")
+    if crashed_any:
+        axes[0, 0].plot([], [], marker="x", ms=9, mew=2.5, color=CRASH_COLOR, ls="none", label="crash")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title or "position error e_x, heading error e_b1 and tilt")
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return fig
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m sb3_quadmarl.plots curves ...``; returns the exit status.
+
+    :param argv: command-line arguments, without the program name (default: ``sys.argv[1:]``).
+    """
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="cmd", required=True)
     curves = sub.add_parser("curves", help="learning curves over seeds from zoo logs")
     curves.add_argument("-f", "--log-folder", type=Path, default=Path("logs"))
     curves.add_argument("--runs", nargs="+", required=True, help="algo:env pairs, e.g. matd3:QuadrotorMARL-v0")
     curves.add_argument("--ema", type=float, default=0.8)
+    curves.add_argument("--max-return", type=float, default=float(EPISODE_STEPS), help="highest eval return (episode steps x 1)")
+    curves.add_argument("--title", default="", help="figure title")
     curves.add_argument("-o", "--out", type=Path, default=Path("learning_curves.png"))
     args = parser.parse_args(argv)
     runs = {}
@@ -113,7 +232,10 @@ def main(argv: list[str] | None = None) -> int:
         if not dirs:
             parser.error(f"no runs of {algo} on {env_id} under {args.log_folder}")
         runs[f"{algo} {env_id}"] = dirs
-    print(learning_curves(runs, args.out, args.ema))
+    try:
+        print(learning_curves(runs, args.out, args.ema, args.title, args.max_return))
+    except FileNotFoundError as exc:
+        parser.error(str(exc))
     return 0
 
 

@@ -28,6 +28,8 @@ OUR_ALGOS = {"caps_td3": CAPSTD3, "matd3": MATD3}
 CLI_ALGOS = ("caps_td3", "matd3", "td3")
 TASK_OF_ENV = {"QuadrotorSARL-v0": "sarl", "QuadrotorMARL-v0": "marl"}  # env id -> task of the env core
 QUADROTOR_ENVS = tuple(TASK_OF_ENV)
+DEFAULT_ENV = {"matd3": "QuadrotorMARL-v0", "caps_td3": "QuadrotorSARL-v0", "td3": "QuadrotorSARL-v0"}  # for a left-out --env
+DEFAULT_ALGO = {"QuadrotorMARL-v0": "matd3", "QuadrotorSARL-v0": "caps_td3"}  # for a left-out --algo
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "zoo_configs"
 
 # keys the zoo consumes itself (rl_zoo3 2.9 ExperimentManager._preprocess_hyperparams)
@@ -180,4 +182,4 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
                 raise ConfigError(f"{where}: unknown policy_kwargs {bad} for {policy_cls.__name__}; accepted: {sorted(allowed)}")
 
 
-__all__ = ["CLI_ALGOS", "CONFIG_DIR", "ConfigError", "TD3", "check_env_kwargs", "check_hyperparams", "load_config", "register"]
+__all__ = ["CLI_ALGOS", "CONFIG_DIR", "DEFAULT_ALGO", "DEFAULT_ENV", "ConfigError", "TD3", "check_env_kwargs", "check_hyperparams", "load_config", "register"]

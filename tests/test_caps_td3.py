@@ -1,9 +1,5 @@
 """CAPS-TD3 and the shared hook-based TD3 step."""
 
-import os
-import subprocess
-import sys
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -116,37 +112,6 @@ def test_sgdr_schedule_follows_torch_cosine_warm_restarts():
     assert s(0.0) == pytest.approx(1e-6, rel=1e-3)
     with pytest.raises(ValueError):
         SGDRSchedule(1e-6, 1e-4)
-
-
-def test_learning_flushes_denormals_to_zero_unless_told_not_to():
-    th.set_flush_denormal(False)  # (earlier tests' learn() switched it on)
-    denormal = th.tensor([1e-40])
-    try:
-        assert (denormal * 0.5).item() != 0.0
-        CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=10, batch_size=16, flush_denormal=False).learn(20)
-        assert (denormal * 0.5).item() != 0.0
-        CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=10, batch_size=16).learn(20)
-        assert (denormal * 0.5).item() == 0.0
-    finally:
-        th.set_flush_denormal(False)
-
-
-FTZ_EVERY_THREAD = """
-import torch as th
-from sb3_quadmarl import CAPSTD3
-th.set_num_threads(2)
-x = th.full((1 << 22,), 1e-39)  # large enough for torch to split the product over both threads
-th.set_flush_denormal(True)  # torch's own switch: the calling thread only
-left_main_only = int(((x * 0.5) != 0).sum())
-CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=10, batch_size=16).learn(20)
-print(left_main_only, int(((x * 0.5) != 0).sum()))
-"""
-
-
-@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs two cores for two torch threads")
-def test_learning_flushes_denormals_on_every_torch_thread():
-    left_main_only, left = map(int, subprocess.run([sys.executable, "-c", FTZ_EVERY_THREAD], capture_output=True, text=True, check=True).stdout.split())
-    assert left == 0, f"{left} of {1 << 22} denormal products left unflushed (main thread only: {left_main_only})"
 
 
 def test_gradient_clipping_bounds_the_global_norm(warm_model):

@@ -1,14 +1,24 @@
-"""Flush-to-zero on every CPU thread torch computes on, not only the calling one."""
+"""Flush-to-zero on every CPU thread torch computes on, not only the calling one, and put back.
+
+The flush-to-zero and denormals-are-zero bits live in each thread's own MXCSR register, and
+``torch.set_flush_denormal`` sets only the caller's. Everything here reaches torch's OpenMP
+workers too, by running a small function inside a parallel region of torch's size.
+"""
 
 from __future__ import annotations
 
 import ctypes
 import re
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from functools import lru_cache
+from typing import TypeVar
 
 import torch as th
 
 _BODY = ctypes.CFUNCTYPE(None, ctypes.c_void_p)
+_TINY, _ONE = [1e-310], [1.0]  # in lists: operands Python cannot fold at compile time
+T = TypeVar("T")
 
 
 @lru_cache(maxsize=None)
@@ -24,31 +34,71 @@ def _libgomp() -> ctypes.CDLL | None:
     lib = ctypes.CDLL(paths[0])  # the already-loaded copy: dlopen returns the same handle
     lib.GOMP_parallel.argtypes = [_BODY, ctypes.c_void_p, ctypes.c_uint, ctypes.c_uint]
     lib.GOMP_parallel.restype = None
+    lib.omp_get_thread_num.restype = ctypes.c_int
     return lib
+
+
+def on_every_thread(fn: Callable[[int], T]) -> list[T]:
+    """``fn(n)`` on the calling thread (n = 0) and on each of torch's OpenMP workers (n = 1, ...);
+    the results in thread order. Only the caller where torch runs one thread or no GNU OpenMP.
+
+    GNU OpenMP (torch's Linux runtime) keeps its worker threads, so a register set once inside a
+    parallel region of the same size stays set; LLVM/Intel OpenMP copy the caller's bits into
+    every region anyway.
+
+    :param fn: what to run, given the thread's number in the team.
+    """
+    threads = th.get_num_threads()
+    lib = _libgomp() if threads > 1 else None
+    if lib is None:
+        return [fn(0)]
+    results: dict[int, T] = {}
+
+    def body(_: int | None) -> None:
+        n = lib.omp_get_thread_num()
+        results[n] = fn(n)
+
+    lib.GOMP_parallel(_BODY(body), None, threads, 0)
+    return [results[n] for n in sorted(results)]
+
+
+def flushes_denormals() -> bool:
+    """Whether the calling thread flushes denormals to zero (1e-310 * 1 gives 0)."""
+    return _TINY[0] * _ONE[0] == 0.0
+
+
+def flush_denormal_states() -> list[bool]:
+    """:func:`flushes_denormals` on every thread of :func:`on_every_thread`, in its order."""
+    return on_every_thread(lambda _: flushes_denormals())
 
 
 def set_flush_denormal_all_threads(enabled: bool = True) -> int:
     """``torch.set_flush_denormal(enabled)`` on the calling thread and on each of torch's OpenMP
     worker threads; returns how many threads were set (0 where the CPU has no such mode).
 
-    The flush-to-zero bits live in each thread's own MXCSR register, and torch only sets the
-    caller's: with two or more intra-op threads, the workers' share of every parallel op kept
-    meeting the slow denormal path (a CTDE critic's AdamW step with 2.1 % of its state
-    denormal: 1.75 ms with the main thread flushed, 0.61 ms with both; docs/benchmarks.md). GNU OpenMP (torch's Linux
-    runtime) keeps its worker threads, so setting the bits once inside a parallel region of
-    the same size lasts; LLVM/Intel OpenMP copy the caller's bits into every region anyway.
+    With two or more intra-op threads, setting only the caller left the workers' share of every
+    parallel op on the slow denormal path (a CTDE critic's AdamW step with 2.1 % of its state
+    denormal: 1.75 ms with the main thread flushed, 0.61 ms with both; docs/benchmarks.md).
+
+    :param enabled: flush (True) or keep (False) denormal numbers.
     """
     if not th.set_flush_denormal(enabled):
         return 0
-    threads = th.get_num_threads()
-    lib = _libgomp() if threads > 1 else None
-    if lib is None:
-        return 1
-    done: list[int] = []
+    return len(on_every_thread(lambda _: th.set_flush_denormal(enabled)))
 
-    def body(_: int | None) -> None:
-        th.set_flush_denormal(enabled)
-        done.append(1)
 
-    lib.GOMP_parallel(_BODY(body), None, threads, 0)
-    return len(done)
+@contextmanager
+def flush_denormal_scope(enabled: bool = True) -> Iterator[None]:
+    """Flush-to-zero as ``enabled`` on every torch thread inside the block; on leaving it (an
+    exception included) each thread gets back the setting it had. A thread that joined torch's
+    pool inside the block gets the caller's earlier setting.
+
+    :param enabled: flush (True) or keep (False) denormals inside the block.
+    """
+    previous = flush_denormal_states()
+    set_flush_denormal_all_threads(enabled)
+    try:
+        yield
+    finally:
+        if th.set_flush_denormal(previous[0]):
+            on_every_thread(lambda n: th.set_flush_denormal(previous[n] if n < len(previous) else previous[0]))

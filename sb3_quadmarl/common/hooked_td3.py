@@ -7,6 +7,7 @@ bit-identical weights to ``stable_baselines3.TD3`` for the same seed (tested).
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from typing import Any, TypeVar
 
 import numpy as np
@@ -18,7 +19,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayB
 from stable_baselines3.common.utils import polyak_update, update_learning_rate
 from torch.nn import functional as F
 
-from sb3_quadmarl.common.denormals import set_flush_denormal_all_threads
+from sb3_quadmarl.common.denormals import flush_denormal_scope
 from sb3_quadmarl.common.optim import clip_grad_norm, frozen
 from sb3_quadmarl.common.schedules import SGDRSchedule, linear_decay, noise_progress_remaining
 
@@ -50,15 +51,17 @@ class HookedTD3(TD3):
         ``initial`` (``eta_min``, ``t0_fraction``, ``t_mult``, ``t0_updates``). With
         ``t0_updates`` the critic's rate follows its own update count and the actor's its own
         (one every ``policy_delay``), as the released code's two schedulers. Plain data, so it
-        fits a YAML file.
+        fits a YAML file. A ``learning_rate`` of 0, as rl_zoo3's enjoy and record_video load a
+        model (``custom_objects={"learning_rate": 0.0}``), stays a constant 0.
     :param mixed_precision: run the networks' forward passes under bf16 autocast (weights,
         gradients, losses and the optimizer stay fp32); for CPUs and GPUs with bf16 matrix units.
-    :param flush_denormal: make ``learn()`` switch on flush-to-zero for this process, on every
-        torch thread (``torch.set_flush_denormal``, x86 CPUs). Over long runs Adam's moment estimates of
-        weights that stop receiving gradient decay into the denormal range (below 1.2e-38), where
-        every CPU operation on them is many times slower: 4 % of CTDE's critic optimizer state
-        after 60k steps, which cost a third of the training speed (docs/benchmarks.md). Those
-        values become 0; nothing else changes.
+    :param flush_denormal: make ``learn()`` switch on flush-to-zero while it runs, on every torch
+        thread (``torch.set_flush_denormal``, x86 CPUs), and put each thread's previous setting
+        back when it returns or raises: the host process's arithmetic is its own again. Over long
+        runs Adam's moment estimates of weights that stop receiving gradient decay into the
+        denormal range (below 1.2e-38), where every CPU operation on them is many times slower:
+        4 % of CTDE's critic optimizer state after 60k steps, which cost a third of the training
+        speed (docs/benchmarks.md). Inside ``learn()`` those values become 0; nothing else changes.
     """
 
     def __init__(
@@ -133,7 +136,10 @@ class HookedTD3(TD3):
             self._setup_model()
 
     def _setup_model(self) -> None:
-        if self.sgdr_kwargs and not isinstance(self.learning_rate, SGDRSchedule):
+        # a rate of 0 freezes the weights, as rl_zoo3's enjoy loads (custom_objects={"learning_rate": 0.0}):
+        # there is no cycle from 0 down to eta_min, so it stays a constant 0
+        frozen_rate = isinstance(self.learning_rate, (int, float)) and self.learning_rate == 0
+        if self.sgdr_kwargs and not isinstance(self.learning_rate, SGDRSchedule) and not frozen_rate:
             initial = self.learning_rate if isinstance(self.learning_rate, (int, float)) else self.learning_rate(1.0)
             unknown = sorted(set(self.sgdr_kwargs) - {"eta_min", "t0_fraction", "t_mult", "t0_updates"})
             if unknown:
@@ -266,13 +272,13 @@ class HookedTD3(TD3):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfHookedTD3:
-        if getattr(self, "flush_denormal", True):  # models saved before the option default to it
-            set_flush_denormal_all_threads(True)
-        return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name or type(self).__name__,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
-        )
+        flush = getattr(self, "flush_denormal", True)  # models saved before the option default to it
+        with flush_denormal_scope(True) if flush else nullcontext():
+            return super().learn(
+                total_timesteps=total_timesteps,
+                callback=callback,
+                log_interval=log_interval,
+                tb_log_name=tb_log_name or type(self).__name__,
+                reset_num_timesteps=reset_num_timesteps,
+                progress_bar=progress_bar,
+            )

@@ -10,6 +10,7 @@ import numpy as np
 from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.core import QuadrotorCore, check_action
+from sb3_quadmarl.envs.rendering import FrameRenderer, HumanWindow, RealTimeClock, Scene, has_display
 from sb3_quadmarl.envs.tasks import AgentSpec
 from sb3_quadmarl.physics.base import QuadrotorState
 
@@ -37,14 +38,40 @@ class QuadrotorEnv(gym.Env):
     ``reset(options={"state": {...}, "goal": {...}, "params": QuadrotorParams})`` sets an exact
     start (keys x, v, R, W; paper frame, SI units) and goal (keys x, v, b1, W); any may be left
     out. :meth:`set_goal` shifts the goal during an episode (tracking by goal shifting).
+
+    ``render_mode="rgb_array"``: :meth:`render` returns a frame of the vehicle, its body axes, the
+    goal and the commanded heading (:mod:`sb3_quadmarl.envs.rendering`; headless), one per
+    control step at ``metadata["render_fps"]`` = 200, i.e. a video in real time.
+    ``render_mode="human"``: a live window paced to real time, drawn at every step and reset
+    (PyBullet's own GUI with ``physics="pybullet"``); where there is no display, a warning and
+    no window.
+
+    ``reset(seed=...)`` seeds every random source: the start, the domain randomization and the
+    physics backend's (PyBullet's sensor noise).
+
+    :param render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 200}
     task_name = ""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self._shows_window = render_mode == "human" and has_display()
+        if render_mode == "human" and not self._shows_window:
+            gym.logger.warn('render_mode="human": no display here (DISPLAY or WAYLAND_DISPLAY is not set), so no window '
+                            'is shown; render_mode="rgb_array" gives frames for a video')
+        if self._shows_window and kwargs.get("physics") == "pybullet":  # Bullet's GUI is the window
+            kwargs = {**kwargs, "physics_kwargs": {**kwargs.get("physics_kwargs", {}), "gui": True}}
+        self.render_mode = render_mode
         self.config = QuadrotorEnvConfig.from_kwargs(**kwargs)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.dt)}
         self._core = QuadrotorCore(self.task_name, 1, self.config)
+        self._steps = 0  # control steps since the last reset (the frame's clock)
+        self._crashed = False
+        self._renderer: FrameRenderer | None = None
+        self._window: HumanWindow | RealTimeClock | None = None
         task = self._core.task
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (task.obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (task.action_dim,), np.float32)
@@ -92,13 +119,20 @@ class QuadrotorEnv(gym.Env):
         return self._core.obs[0].astype(np.float32)
 
     def close(self) -> None:
+        if isinstance(self._window, HumanWindow):
+            self._window.close()
         self._core.backend.close()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if seed is not None:
+            self._core.backend.seed(0, seed)
         self._core.reset_env(0, self.np_random, options)
         obs = self._core.refresh()
         self._needs_reset = False
+        self._steps, self._crashed = 0, False
+        if self.render_mode == "human":
+            self.render()
         return obs[0].astype(np.float32), step_info(self._core, 0, None, False)
 
     def step(self, action):
@@ -108,8 +142,46 @@ class QuadrotorEnv(gym.Env):
         obs, reward, agent_rewards, crashed = self._core.step(a[None])
         terminated = bool(crashed[0])
         self._needs_reset = terminated
+        self._steps, self._crashed = self._steps + 1, terminated
         info = step_info(self._core, 0, agent_rewards, terminated)
+        if self.render_mode == "human":
+            self.render()
         return obs[0].astype(np.float32), float(reward[0]), terminated, False, info
+
+    # ---- rendering ---------------------------------------------------------------------------
+
+    def scene(self) -> Scene:
+        """What a frame shows now: true state, goal, errors (paper frame, SI units)."""
+        core, state = self._core, self._core.backend.state
+        return Scene(
+            x=state.x[0].copy(), R=state.R[0].copy(), x_goal=core.x_d[0].copy(), R_goal=core.R_goal[0].copy(),
+            arm=self.params.d, bounds=self.config.x_lim, t=self._steps * self.config.dt,
+            e_x=core.true_err.e_x[0].copy(), e_b1=float(core.true_err.e_b1[0]), crashed=self._crashed,
+        )
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (height, width, 3) for ``"rgb_array"``; for ``"human"`` the window is
+        updated and ``None`` returned; ``None`` (with gymnasium's warning) without a render mode."""
+        if self.render_mode is None:
+            gym.logger.warn('render() was called without a render mode; pass render_mode="rgb_array" or "human" to gym.make')
+            return None
+        t = self._steps * self.config.dt
+        if self.render_mode == "human" and not self._shows_window:
+            return None
+        if self.render_mode == "human" and self.config.physics == "pybullet":
+            backend = self._core.backend
+            backend.show_goal(0, self._core.x_d[0], self._core.R_goal[0][:, 0])
+            self._window = self._window or RealTimeClock()
+            self._window.tick(t)
+            return None
+        if self._renderer is None:
+            self._renderer = FrameRenderer()
+        if self.render_mode == "rgb_array":
+            return self._renderer.draw(self.scene())
+        self._window = self._window or HumanWindow(type(self).__name__)
+        if self._window.due(t):
+            self._window.show(self._renderer.draw(self.scene()), t)
+        return None
 
 
 class QuadrotorSARLEnv(QuadrotorEnv):

@@ -68,6 +68,7 @@ class QuadrotorVecEnv(VecEnv):
         explicit :meth:`reset`, never to an auto-reset (as in SB3's DummyVecEnv)."""
         if explicit and self._seeds[k] is not None:
             self._rngs[k] = seeding.np_random(self._seeds[k])[0]
+            self._core.backend.seed(k, self._seeds[k])  # the physics' noise too, as the gymnasium env
         self._core.reset_env(k, self._rngs[k], (self._options[k] or None) if explicit else None)
         self._steps[k] = 0
 

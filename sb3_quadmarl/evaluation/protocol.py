@@ -2,7 +2,9 @@
 
 100 starts with x0 uniform in a 0.5 m cube around x_d = 0, at rest and level, with an initial
 heading error psi0 against b1d = e1; 7 s at 200 Hz; no noise, no domain randomization. The
-starts depend only on ``seed``, so every method sees the same ones.
+starts depend only on ``seed``, so every method sees the same ones. ``goal_x`` and
+``goal_heading_deg`` move and turn the whole protocol (goal, start cube and initial headings):
+the same flights elsewhere, which a policy that sees goal-frame errors flies identically.
 """
 
 from __future__ import annotations
@@ -25,13 +27,19 @@ class Predictor(Protocol):
 class ProtocolConfig:
     """:param n_starts: starts per psi0. :param yaw0_deg: initial heading errors [deg].
     :param duration_s: episode length [s]. :param cube: edge of the start cube [m].
-    :param seed: seed of the starts."""
+    :param seed: seed of the starts, and of the physics' noise (PyBullet's sensors) unless
+        ``env_kwargs["physics_kwargs"]`` names a seed of its own.
+    :param goal_x: goal position x_d [m] (paper frame, e3 down); the start cube is centred on it.
+    :param goal_heading_deg: commanded heading b1d, as an angle about e3 from e1 [deg]; the
+        initial headings are psi0 from it."""
 
     n_starts: int = 100
     yaw0_deg: tuple[float, ...] = (30.0, 150.0)
     duration_s: float = 7.0
     cube: float = 0.5
     seed: int = 0
+    goal_x: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    goal_heading_deg: float = 0.0
 
 
 @dataclass
@@ -42,6 +50,8 @@ class ProtocolRow:
     flight bounds; smoothness: CAPS Sm of the motor thrusts scaled to [-1, 1];
     thrust_rate_N: mean |T_i(t+1) - T_i(t)| [N]; ex_final_cm, eb1_final_deg: ||e_x|| and |e_b1|
     at the last step, averaged over the starts that did not crash (None if all crashed).
+    trajectory (with ``record_start``): t [s], e_x [m], R (goal frame), e_b1 [rad] and thrusts [N]
+    of each flown step, and crash_t, the time of the crash (None if it flew the whole window).
     """
 
     yaw0_deg: float
@@ -65,10 +75,12 @@ class ProtocolRow:
 def protocol_starts(config: ProtocolConfig, yaw0_deg: float) -> list[dict]:
     """Reset options of the protocol's starts for one psi0 (same positions for every psi0)."""
     rng = np.random.default_rng(config.seed)
-    x0 = rng.uniform(-config.cube / 2, config.cube / 2, size=(config.n_starts, 3))
-    R0 = rotation_z(np.deg2rad(yaw0_deg))
-    goal = {"x": np.zeros(3), "b1": np.array([1.0, 0.0, 0.0])}
-    return [{"state": {"x": x, "v": np.zeros(3), "R": R0, "W": np.zeros(3)}, "goal": goal} for x in x0]
+    offsets = rng.uniform(-config.cube / 2, config.cube / 2, size=(config.n_starts, 3))
+    heading = np.deg2rad(config.goal_heading_deg)
+    R_goal, x_goal = rotation_z(heading), np.asarray(config.goal_x, dtype=float)
+    R0 = rotation_z(heading + np.deg2rad(yaw0_deg))
+    goal = {"x": x_goal, "b1": R_goal[:, 0]}
+    return [{"state": {"x": x_goal + R_goal @ dx, "v": np.zeros(3), "R": R0, "W": np.zeros(3)}, "goal": goal} for dx in offsets]
 
 
 def run_protocol(
@@ -85,6 +97,8 @@ def run_protocol(
     """
     kwargs = dict(env_kwargs or {})
     kwargs["domain_randomization"] = False
+    if kwargs.get("physics") == "pybullet":  # seeded noise: the same numbers on every run
+        kwargs["physics_kwargs"] = {"seed": config.seed, **kwargs.get("physics_kwargs", {})}
     dt = kwargs.get("dt", 0.005)
     steps = int(round(config.duration_s / dt))
     n = config.n_starts
@@ -101,7 +115,7 @@ def run_protocol(
             ex, eb1 = np.zeros((steps, n)), np.zeros((steps, n))
             thrusts = np.zeros((steps, n, 4))
             flown = np.zeros((steps, n), dtype=bool)
-            traj: dict[str, list] = {"t": [], "e_x": [], "R": [], "thrusts": []}
+            traj: dict[str, Any] = {"t": [], "e_x": [], "R": [], "e_b1": [], "thrusts": [], "crash_t": None}
             for t in range(steps):
                 action, _ = policy.predict(obs, deterministic=True)
                 obs, _, dones, infos = env.step(action)
@@ -113,7 +127,10 @@ def run_protocol(
                     traj["t"].append((t + 1) * dt)
                     traj["e_x"].append(core.true_err.e_x[record_start].tolist())
                     traj["R"].append(core.true_err.R_rel[record_start].tolist())
+                    traj["e_b1"].append(float(core.true_err.e_b1[record_start]))
                     traj["thrusts"].append(core.thrusts[record_start].tolist())
+                elif record_start is not None and alive[record_start] and dones[record_start]:
+                    traj["crash_t"] = (t + 1) * dt
                 alive &= ~dones
             scaled = 2.0 * (thrusts - lo) / (hi - lo) - 1.0
             smooth = [caps_smoothness(scaled[flown[:, k], k], 1.0 / dt) for k in range(n)]

@@ -73,6 +73,14 @@ class PhysicsBackend(ABC):
         """Whether :attr:`sensed_state` differs from :attr:`state`."""
         return False
 
+    def seed(self, index: int, seed: int) -> None:
+        """Seed the random effects of vehicle ``index`` (sensor noise, ...); the envs call this
+        from ``reset(seed=...)``. A backend without randomness ignores it.
+
+        :param index: the vehicle.
+        :param seed: a non-negative integer.
+        """
+
     def close(self) -> None:
         """Release simulator resources."""
 

@@ -22,6 +22,8 @@ from sb3_quadmarl.physics.base import PhysicsBackend, QuadrotorState
 URDF_PATH = Path(__file__).parent / "assets" / "quadrotor.urdf"
 FLIP = np.diag([1.0, -1.0, -1.0])  # paper frame <-> Bullet frame
 SPACING = 50.0  # m between vehicles simulated in one world: they never meet
+SENSOR_STREAM = 0x5E_11_50  # mixed into a vehicle's seed: its noise is not the env's own random stream
+GOAL_COLOR, HEADING_COLOR = (0.1, 0.1, 0.1), (1.0, 0.5, 0.05)
 
 
 @dataclass(frozen=True)
@@ -137,7 +139,8 @@ class PyBulletBackend(PhysicsBackend):
     :param dt: control period [s].
     :param preset: ``"realistic"`` (default) or ``"matched"``; see :data:`PRESETS`.
     :param gui: open Bullet's GUI instead of DIRECT (for watching a single vehicle).
-    :param seed: seed of the sensor noise.
+    :param seed: seed of the sensor noise of every vehicle (one stream, drawn vehicle after vehicle);
+        :meth:`seed` gives one vehicle a stream of its own.
     :param overrides: any :class:`GapModel` field.
     """
 
@@ -149,6 +152,8 @@ class PyBulletBackend(PhysicsBackend):
             raise ValueError(f"physics_hz={self.gap.physics_hz} must be a multiple of the control rate {1 / dt:g} Hz")
         self.substeps = int(round(substeps))
         self._rng = np.random.default_rng(seed)
+        self._rngs = [self._rng] * n_envs  # per vehicle: the shared stream until seed() is called
+        self._debug_items: dict[tuple[int, str], Any] = {}  # GUI lines drawn by show_goal, and what they show
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         c = self.client
         pb.setTimeStep(1.0 / self.gap.physics_hz, physicsClientId=c)
@@ -226,6 +231,34 @@ class PyBulletBackend(PhysicsBackend):
     def has_sensor_model(self) -> bool:
         return self.gap.has_sensor_model
 
+    def seed(self, index: int, seed: int) -> None:
+        """Give vehicle ``index`` a sensor-noise stream of its own, from ``seed``."""
+        self._rngs[index] = np.random.default_rng([int(seed), SENSOR_STREAM])
+
+    def show_goal(self, index: int, x_goal: np.ndarray, b1d: np.ndarray) -> None:
+        """In the GUI: mark vehicle ``index``'s goal (a vertical tick) and commanded heading b1d
+        (an orange line), and point the camera at the goal. Paper frame.
+
+        :param index: the vehicle.
+        :param x_goal: goal position x_d [m].
+        :param b1d: commanded heading (horizontal unit vector).
+        """
+        c, origin = self.client, self.origins[index]
+        centre = origin + FLIP @ np.asarray(x_goal, dtype=float)
+        drawn = np.concatenate([centre, np.asarray(b1d, dtype=float)])
+        if (index, "drawn") in self._debug_items and np.array_equal(self._debug_items[index, "drawn"], drawn):
+            return  # unchanged: leave the lines, and the camera where the user moved it
+        self._debug_items[index, "drawn"] = drawn
+        lines = {
+            "goal": (centre - [0.0, 0.0, 0.15], centre + [0.0, 0.0, 0.15], GOAL_COLOR),
+            "heading": (centre, centre + 0.5 * (FLIP @ np.asarray(b1d, dtype=float)), HEADING_COLOR),
+        }
+        for name, (start, end, color) in lines.items():
+            key = (index, name)
+            kwargs = {"replaceItemUniqueId": self._debug_items[key]} if key in self._debug_items else {}
+            self._debug_items[key] = pb.addUserDebugLine(start.tolist(), end.tolist(), color, lineWidth=3, physicsClientId=c, **kwargs)
+        pb.resetDebugVisualizerCamera(2.5, 40.0, -25.0, centre.tolist(), physicsClientId=c)
+
     def close(self) -> None:
         if pb.isConnected(self.client):
             pb.disconnect(self.client)
@@ -269,8 +302,9 @@ class PyBulletBackend(PhysicsBackend):
 
     def _sense(self, indices) -> None:
         """Sensed state of envs ``indices``: the oldest kept state plus sensor noise."""
-        g, rng, old, out = self.gap, self._rng, self._history[0], self._sensed
+        g, old, out = self.gap, self._history[0], self._sensed
         for k in indices:
+            rng = self._rngs[k]
             out.x[k] = old.x[k] + (rng.normal(0.0, g.position_noise, 3) if g.position_noise else 0.0)
             out.v[k] = old.v[k] + (rng.normal(0.0, g.velocity_noise, 3) if g.velocity_noise else 0.0)
             out.W[k] = old.W[k] + (rng.normal(0.0, g.rate_noise, 3) if g.rate_noise else 0.0)

@@ -1,0 +1,336 @@
+"""Pictures of a flight: ``rgb_array`` frames drawn with numpy and Pillow, and a live window.
+
+A frame shows the vehicle (arms, rotor discs, the front rotor in red), its body axes b1, b2, b3
+(red, green, blue), the goal x_d with the commanded heading b1d (an orange arrow), the flight
+bounds around the goal (a crash when the vehicle leaves them) with the vehicle's shadow on their
+floor, and a line of text with the time and the errors. The camera is fixed on the goal; up on
+the screen is -e3 (the paper's frame has e3 down). No window system and no OpenGL are needed; a frame
+takes a few milliseconds (the goal's part is drawn once and kept).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+Color = tuple[int, int, int]
+BACKGROUND: Color = (250, 250, 248)
+BOUNDS: Color = (190, 190, 190)
+GRID: Color = (225, 225, 222)
+SHADOW: Color = (200, 200, 198)
+AXIS_COLORS: tuple[Color, Color, Color] = ((214, 39, 40), (44, 160, 44), (31, 119, 180))
+ARM: Color = (60, 60, 60)
+ROTOR: Color = (120, 120, 120)
+FRONT_ROTOR: Color = (214, 39, 40)
+GOAL: Color = (40, 40, 40)
+HEADING: Color = (255, 127, 14)
+CRASH: Color = (200, 0, 0)
+ROTOR_RADIUS = 0.12  # m, drawn size of a rotor disc
+AXIS_LENGTH = 0.35  # m, drawn length of each body axis
+HEADING_LENGTH = 0.5  # m, drawn length of the commanded heading arrow
+NON_INTERACTIVE_BACKENDS = {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
+TO_Z_UP = np.diag([1.0, -1.0, -1.0])  # paper frame (e3 down) -> a z-up frame for the camera
+
+
+def has_display() -> bool:
+    """Whether a window can be opened here (always on macOS and Windows; on Linux an X11 or
+    Wayland display must be set)."""
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole camera looking at the goal.
+
+    :param width: frame width [px].
+    :param height: frame height [px].
+    :param azimuth_deg: camera direction about the vertical, from e1 [deg].
+    :param elevation_deg: camera height angle above the horizontal [deg].
+    :param distance: distance from the goal [m].
+    :param fov_deg: vertical field of view [deg].
+    :param supersample: draw at this many times the size, then shrink (smooth edges).
+    """
+
+    width: int = 400
+    height: int = 400
+    azimuth_deg: float = -50.0
+    elevation_deg: float = 22.0
+    distance: float = 3.9
+    fov_deg: float = 45.0
+    supersample: int = 2
+
+    def __post_init__(self) -> None:
+        if self.width < 16 or self.height < 16:
+            raise ValueError(f"camera frame must be at least 16 x 16 px, got {self.width} x {self.height}")
+        if not self.distance > 0 or not 0 < self.fov_deg < 180 or self.supersample < 1:
+            raise ValueError("camera distance must be positive, fov_deg in (0, 180) and supersample >= 1")
+
+
+@dataclass
+class Scene:
+    """What one frame shows, in the paper frame (e3 down), SI units.
+
+    :param x: vehicle position.
+    :param R: vehicle attitude, columns b1, b2, b3.
+    :param x_goal: goal position x_d.
+    :param R_goal: goal frame, first column the commanded heading b1d.
+    :param arm: distance from the centre to each rotor [m].
+    :param bounds: half-width of the flight bounds around the goal [m] (a crash beyond).
+    :param t: time since the episode began [s].
+    :param e_x: position error x - x_d [m].
+    :param e_b1: heading error [rad].
+    :param crashed: whether the last step left the flight bounds.
+    """
+
+    x: np.ndarray
+    R: np.ndarray
+    x_goal: np.ndarray
+    R_goal: np.ndarray
+    arm: float
+    bounds: float
+    t: float
+    e_x: np.ndarray
+    e_b1: float
+    crashed: bool = False
+
+
+class FrameRenderer:
+    """Draws :class:`Scene` s as RGB arrays (height, width, 3) of ``uint8``.
+
+    :param camera: where the camera looks from, and the frame size.
+    """
+
+    def __init__(self, camera: Camera | None = None) -> None:
+        self.camera = camera or Camera()
+        self._font = _font(max(10, self.camera.height // 30))
+        self._big_font = _font(max(10, self.camera.height // 30) * self.camera.supersample)
+        self._background: tuple[tuple, Image.Image] | None = None  # (goal and bounds, their picture)
+
+    # ---- projection ----------------------------------------------------------------------------
+
+    def _view(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Camera position and the world-to-camera rotation (rows: right, up, forward), z-up."""
+        c = self.camera
+        az, el = np.deg2rad(c.azimuth_deg), np.deg2rad(c.elevation_deg)
+        eye = target + c.distance * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        forward = (target - eye) / np.linalg.norm(target - eye)
+        right = np.cross(forward, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        return eye, np.stack([right, up, forward])
+
+    def _project(self, points: np.ndarray, eye: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Paper-frame points (..., 3) -> pixel coordinates (..., 2) on the supersampled canvas, and depth."""
+        c, s = self.camera, self.camera.supersample
+        cam = (points @ TO_Z_UP.T - eye) @ rot.T
+        depth = np.maximum(cam[..., 2], 1e-3)
+        focal = s * c.height / 2 / np.tan(np.deg2rad(c.fov_deg) / 2)
+        px = s * c.width / 2 + focal * cam[..., 0] / depth
+        py = s * c.height / 2 - focal * cam[..., 1] / depth
+        return np.stack([px, py], axis=-1), depth
+
+    # ---- drawing -------------------------------------------------------------------------------
+
+    def draw(self, scene: Scene) -> np.ndarray:
+        """The frame of ``scene``."""
+        s = self.camera.supersample
+        eye, rot = self._view(scene.x_goal @ TO_Z_UP.T)
+
+        def project(points) -> np.ndarray:
+            return self._project(np.asarray(points, dtype=float), eye, rot)[0]
+
+        image = self._static_layer(scene, project).copy()
+        pen = ImageDraw.Draw(image)
+        self._draw_shadow(pen, scene, project, s)
+        self._draw_goal(pen, scene, project, s)
+        self._draw_vehicle(pen, scene, eye, rot, s)
+        if s > 1:
+            image = image.reduce(s)
+        self._draw_text(ImageDraw.Draw(image), scene)
+        return np.asarray(image, dtype=np.uint8)
+
+    def _static_layer(self, scene: Scene, project) -> Image.Image:
+        """Bounds, grid and legend: drawn once per goal and kept (text is the slow part of a frame)."""
+        key = (scene.x_goal.tobytes(), scene.R_goal.tobytes(), scene.bounds)
+        if self._background is None or self._background[0] != key:
+            c, s = self.camera, self.camera.supersample
+            image = Image.new("RGB", (c.width * s, c.height * s), BACKGROUND)
+            pen = ImageDraw.Draw(image)
+            self._draw_bounds(pen, scene, project, s)
+            self._draw_legend(pen, s)
+            self._background = (key, image)
+        return self._background[1]
+
+    def _draw_bounds(self, pen: ImageDraw.ImageDraw, scene: Scene, project, s: int) -> None:
+        """The flight bounds: a grid on their floor (below the goal) and their edges."""
+        b, G, x_d = scene.bounds, scene.R_goal, scene.x_goal
+        ticks = np.linspace(-b, b, 5)
+        for u in ticks:  # floor grid, the floor at +e3 (down) in the goal frame
+            for a, z in (((u, -b, b), (u, b, b)), ((-b, u, b), (b, u, b))):
+                ends = project([x_d + G @ np.array(a), x_d + G @ np.array(z)])
+                pen.line([tuple(ends[0]), tuple(ends[1])], fill=GRID, width=s)
+        corners = np.array([[i, j, k] for i in (-b, b) for j in (-b, b) for k in (-b, b)])
+        pixels = project(x_d + corners @ G.T)
+        for i in range(8):
+            for j in range(i + 1, 8):
+                if np.count_nonzero(corners[i] != corners[j]) == 1:  # an edge of the cube
+                    pen.line([tuple(pixels[i]), tuple(pixels[j])], fill=BOUNDS, width=s)
+
+    def _draw_shadow(self, pen: ImageDraw.ImageDraw, scene: Scene, project, s: int) -> None:
+        """The vehicle's arms dropped straight down (along e3) onto the floor of the bounds."""
+        floor = (scene.x_goal + scene.R_goal @ np.array([0.0, 0.0, scene.bounds]))[2]
+        for tip in _rotor_centres(scene):
+            a, z = scene.x.copy(), tip.copy()
+            a[2] = z[2] = floor
+            ends = project([a, z])
+            pen.line([tuple(ends[0]), tuple(ends[1])], fill=SHADOW, width=3 * s)
+
+    def _draw_goal(self, pen: ImageDraw.ImageDraw, scene: Scene, project, s: int) -> None:
+        """The goal (a ring and a vertical tick) and the commanded heading b1d (an arrow)."""
+        x_d, b1d = scene.x_goal, scene.R_goal[:, 0]
+        centre = project(x_d)
+        r = 5 * s
+        pen.ellipse([centre[0] - r, centre[1] - r, centre[0] + r, centre[1] + r], outline=GOAL, width=s)
+        tip = x_d + HEADING_LENGTH * b1d
+        side = np.cross([0.0, 0.0, 1.0], b1d)
+        head = [tip, tip - 0.12 * b1d + 0.06 * side, tip - 0.12 * b1d - 0.06 * side]
+        line = project([x_d, tip])
+        pen.line([tuple(line[0]), tuple(line[1])], fill=HEADING, width=3 * s)
+        pen.polygon([tuple(p) for p in project(head)], fill=HEADING)
+
+    def _draw_vehicle(self, pen: ImageDraw.ImageDraw, scene: Scene, eye: np.ndarray, rot: np.ndarray, s: int) -> None:
+        """Arms, rotor discs and body axes, far parts first."""
+        x, R = scene.x, scene.R
+        items: list[tuple[float, str, np.ndarray, Color]] = []
+        angles = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
+        circle = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1) * ROTOR_RADIUS
+        for i, centre in enumerate(_rotor_centres(scene)):
+            disc = centre + circle @ R.T
+            pixels, depth = self._project(disc, eye, rot)
+            items.append((float(depth.mean()), "disc", pixels, FRONT_ROTOR if i == 0 else ROTOR))
+            pixels, depth = self._project(np.stack([x, centre]), eye, rot)
+            items.append((float(depth.mean()), "arm", pixels, ARM))
+        for k in range(3):
+            pixels, depth = self._project(np.stack([x, x + AXIS_LENGTH * R[:, k]]), eye, rot)
+            items.append((float(depth.mean()) - 0.05, "axis", pixels, AXIS_COLORS[k]))  # axes over the discs
+        for _, kind, pixels, color in sorted(items, key=lambda item: -item[0]):
+            points = [tuple(p) for p in pixels]
+            if kind == "disc":
+                pen.polygon(points, outline=color, width=2 * s)
+            else:
+                pen.line(points, fill=color, width=(3 if kind == "arm" else 2) * s)
+
+    def _draw_text(self, pen: ImageDraw.ImageDraw, scene: Scene) -> None:
+        """Time and errors at the top, and a crash notice."""
+        ex_cm = 100.0 * float(np.linalg.norm(scene.e_x))
+        text = f"t = {scene.t:5.2f} s   |e_x| = {ex_cm:5.1f} cm   e_b1 = {np.rad2deg(scene.e_b1):6.1f} deg"
+        pen.text((8, 6), text, fill=GOAL, font=self._font)
+        if scene.crashed:
+            pen.text((8, 10 + self._font.size), "CRASH: left the flight bounds", fill=CRASH, font=self._font)
+
+    def _draw_legend(self, pen: ImageDraw.ImageDraw, s: int) -> None:
+        """What each colour is, along the bottom edge (on the supersampled canvas)."""
+        font = self._big_font
+        y, x = s * self.camera.height - font.size - 8 * s, 8 * s
+        for label, color in (("b1", AXIS_COLORS[0]), ("b2", AXIS_COLORS[1]), ("b3", AXIS_COLORS[2]), ("b1d (goal heading)", HEADING)):
+            pen.text((x, y), label, fill=color, font=font)
+            x += int(pen.textlength(label, font=font)) + 12 * s
+
+
+def _rotor_centres(scene: Scene) -> list[np.ndarray]:
+    """Motor positions x + R (d axis): on +b1 (the front), +b2, -b1, -b2."""
+    R, d = scene.R, scene.arm
+    return [scene.x + d * R[:, 0], scene.x + d * R[:, 1], scene.x - d * R[:, 0], scene.x - d * R[:, 1]]
+
+
+def _font(size: int) -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
+    """Pillow's bundled font at ``size`` px (the bitmap one where FreeType is missing)."""
+    try:
+        return ImageFont.load_default(size=size)
+    except (TypeError, OSError):  # Pillow < 10.1 or no FreeType
+        return ImageFont.load_default()
+
+
+class HumanWindow:
+    """A live matplotlib window showing frames, paced to real time.
+
+    Frames come at the env's rate (200 Hz); the window redraws at most ``max_fps`` times a
+    second and sleeps so that simulated time does not run ahead of the wall clock.
+
+    :param title: window title.
+    :param max_fps: most redraws per second.
+    """
+
+    def __init__(self, title: str = "quadrotor", max_fps: float = 30.0) -> None:
+        if not has_display():
+            raise RuntimeError('render_mode="human" needs a display (DISPLAY or WAYLAND_DISPLAY is not set); '
+                               'use render_mode="rgb_array" and record a video instead')
+        import matplotlib.pyplot as plt
+
+        if plt.get_backend().lower() in NON_INTERACTIVE_BACKENDS:
+            raise RuntimeError(f"matplotlib's backend {plt.get_backend()!r} opens no window; set MPLBACKEND to an interactive one (e.g. TkAgg)")
+        self._plt = plt
+        self.max_fps = max_fps
+        self._figure = None
+        self._image = None
+        self._title = title
+        self._start_wall: float | None = None
+        self._last_draw = -np.inf
+
+    def due(self, sim_time: float) -> bool:
+        """Whether a frame at ``sim_time`` should be drawn (at most ``max_fps`` per second)."""
+        return sim_time == 0.0 or sim_time - self._last_draw >= 1.0 / self.max_fps
+
+    def show(self, frame: np.ndarray, sim_time: float) -> None:
+        """Display ``frame`` (taken at ``sim_time`` seconds into the episode), then wait for real time."""
+        plt = self._plt
+        if self._figure is None or not plt.fignum_exists(self._figure.number):
+            self._figure, ax = plt.subplots(num=self._title, figsize=(frame.shape[1] / 100, frame.shape[0] / 100))
+            ax.set_axis_off()
+            self._figure.subplots_adjust(0, 0, 1, 1)
+            self._image = ax.imshow(frame)
+            plt.show(block=False)
+        else:
+            self._image.set_data(frame)
+        self._last_draw = sim_time
+        self._figure.canvas.draw_idle()
+        self._figure.canvas.flush_events()
+        pace(self, sim_time)
+
+    def close(self) -> None:
+        """Close the window."""
+        if self._figure is not None:
+            self._plt.close(self._figure)
+            self._figure = None
+
+
+def pace(clock: HumanWindow | "RealTimeClock", sim_time: float) -> None:
+    """Sleep until the wall clock has caught up with ``sim_time`` (restarting at an episode's start).
+
+    :param clock: an object with a ``_start_wall`` attribute holding the wall time of sim time 0.
+    :param sim_time: seconds into the episode.
+    """
+    now = time.perf_counter()
+    if clock._start_wall is None or sim_time == 0.0:
+        clock._start_wall = now
+    ahead = clock._start_wall + sim_time - now
+    if ahead > 0:
+        time.sleep(ahead)
+
+
+class RealTimeClock:
+    """Paces a simulation that shows itself (PyBullet's GUI) to the wall clock."""
+
+    def __init__(self) -> None:
+        self._start_wall: float | None = None
+
+    def tick(self, sim_time: float) -> None:
+        """Wait until ``sim_time`` seconds of the episode have passed on the wall clock."""
+        pace(self, sim_time)
