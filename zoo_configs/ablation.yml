@@ -51,3 +51,18 @@ arms:
       noise_decay_steps: 5000000
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+  yaw_caps_si_kxabs3:
+    description: >-
+      released_sched_kxabs3 with the yaw agent's CAPS weights scaled to its action scale. The terms act on
+      actions in [-1, 1]; the released code maps the yaw action to +-1 N m, this env to the motors' 0.258
+      N m (docs/envs.md), so the same lambda weighs a given moment (0.258/1)^-2 = 15x as heavily. Here
+      lambda_t, lambda_s, lambda_m of the yaw agent are the released 0.6, 0.3, 0.4 times 0.258^2 = 0.0666.
+    hyperparams:
+      lambda_t: [0.6, 0.04]
+      lambda_s: [0.3, 0.02]
+      lambda_m: [0.4, 0.027]
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
