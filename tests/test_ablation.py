@@ -108,9 +108,9 @@ def test_the_ablation_table_gives_mean_sd_and_flags_collapsed_seeds():
     assert a["final"]["crashes"] == [0, 4]  # summed over the four conditions
     assert a["collapsed_seeds"] == [1]  # 7.0 > 1.25 * 4.0; seed 0's 5.0 <= 1.25 * 4.5
     assert a["wall_h"]["mean"] == pytest.approx(0.75)
-    assert rows["b"]["collapsed_seeds"] == [0] and rows["b"]["final"]["ex_cm_ode_30"]["sd"] == 0.0
+    assert rows["b"]["collapsed_seeds"] == [0] and rows["b"]["final"]["ex_cm_ode_30"]["sd"] is None  # one seed
     md = markdown_ablation(list(rows.values()), command="python benchmarks/reproduce.py --plan x")
-    assert "| a | CTDE | 2 | 6.00 ± 1.41 |" in md and "python benchmarks/reproduce.py --plan x" in md
+    assert "| a | CTDE | 2 | 6.00 ± 1.41 |" in md and "| b | CTDE | 1 | 30.00 |" in md and "python benchmarks/reproduce.py --plan x" in md
 
 
 def test_a_budget_or_an_arm_trains_a_named_recipe_of_config_files(tmp_path):

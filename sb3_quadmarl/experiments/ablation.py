@@ -32,12 +32,12 @@ def _stats(values: list[float | None]) -> dict:
     kept = [float(v) for v in values if v is not None]
     if not kept:
         return {"mean": None, "sd": None, "per_seed": values}
-    return {"mean": float(np.mean(kept)), "sd": float(np.std(kept, ddof=1)) if len(kept) > 1 else 0.0, "per_seed": values}
+    return {"mean": float(np.mean(kept)), "sd": float(np.std(kept, ddof=1)) if len(kept) > 1 else None, "per_seed": values}
 
 
 def ablation_rows(results: list[dict]) -> list[dict]:
     """A row per (arm, method): seeds, wall time, and per model (final, best_protocol) the mean,
-    s.d. and per-seed values of e_x and e_b1 (training env, 30 deg), e_x in PyBullet at 150 deg,
+    s.d. (None for one seed) and per-seed values of e_x and e_b1 (training env, 30 deg), e_x in PyBullet at 150 deg,
     the crashes over every condition, and whether any seed's final model collapsed."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for res in results:
@@ -65,6 +65,8 @@ def ablation_rows(results: list[dict]) -> list[dict]:
 def _fmt(stat: dict, digits: int = 1) -> str:
     if stat["mean"] is None:
         return "–"
+    if stat["sd"] is None:  # one seed: no spread to give
+        return f"{stat['mean']:.{digits}f}"
     return f"{stat['mean']:.{digits}f} ± {stat['sd']:.{digits}f}"
 
 
@@ -89,7 +91,7 @@ def markdown_ablation(rows: list[dict], arms: list[Arm] | None = None, command: 
     if arms:
         lines += ["", "Arms:", ""] + [f"- `{a.name}`: {a.description}" for a in arms]
     if command:
-        lines += ["", "Written by (re-run it to resume the runs, with `--report` to rewrite the table only):", "", f"    {command}"]
+        lines += ["", "Written by:", "", f"    {command}"]
     return "\n".join(lines)
 
 
