@@ -22,20 +22,22 @@ SCHEDULES = {
 @pytest.mark.parametrize("schedule", sorted(SCHEDULES))
 def test_load_with_a_zero_learning_rate(tmp_path, cls, env_id, schedule):
     env = gym.make(env_id)
-    model = cls("MlpPolicy", env, learning_starts=20, batch_size=16, seed=0, **SCHEDULES[schedule]).learn(40)
+    model = cls("MlpPolicy", env, buffer_size=1000, learning_starts=20, batch_size=16, seed=0, **SCHEDULES[schedule]).learn(40)
     model.save(tmp_path / "model")
     loaded = cls.load(tmp_path / "model", env=env, custom_objects=ZOO_CUSTOM_OBJECTS)
     assert loaded.learning_rate == 0.0 and loaded.lr_schedule(0.5) == 0.0
     obs = np.stack([env.observation_space.sample() for _ in range(5)])
     assert np.array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
-    before = [p.detach().clone() for p in loaded.policy.parameters()]
+    online = lambda: [*loaded.actor.parameters(), *loaded.critic.parameters()]  # (the targets still follow them)
+    before = [p.detach().clone() for p in online()]
     loaded.learning_starts = 0
     loaded.learn(30)  # a zero rate trains nothing (AdamW's decay is scaled by the rate too)
-    assert all(np.array_equal(a.numpy(), b.detach().numpy()) for a, b in zip(before, loaded.policy.parameters()))
+    assert loaded.actor.optimizer.param_groups[0]["lr"] == 0.0
+    assert all(np.array_equal(a.numpy(), b.detach().numpy()) for a, b in zip(before, online()))
 
 
 def test_a_loaded_model_keeps_its_sgdr_schedule(tmp_path):
     env = gym.make("QuadrotorSARL-v0")
-    CAPSTD3("MlpPolicy", env, learning_rate=1e-4, sgdr_kwargs={"eta_min": 1e-6}, learning_starts=20, batch_size=16).learn(30).save(tmp_path / "m")
+    CAPSTD3("MlpPolicy", env, learning_rate=1e-4, sgdr_kwargs={"eta_min": 1e-6}, buffer_size=1000, learning_starts=20, batch_size=16).learn(30).save(tmp_path / "m")
     loaded = CAPSTD3.load(tmp_path / "m", env=env)
     assert isinstance(loaded.learning_rate, SGDRSchedule) and loaded.lr_schedule(1.0) == pytest.approx(1e-4)

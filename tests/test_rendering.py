@@ -9,9 +9,11 @@ from sb3_quadmarl.dynamics import rotation_from_euler
 from sb3_quadmarl.envs.rendering import AXIS_COLORS, CRASH, FRONT_ROTOR, HEADING, has_display
 
 
-def _pixels_of(frame: np.ndarray, color) -> np.ndarray:
-    """(row, col) of the pixels within a small distance of ``color``."""
-    return np.argwhere(np.abs(frame.astype(int) - np.array(color)).sum(axis=-1) < 40)
+def _pixels_of(frame: np.ndarray, color, scene_only: bool = True) -> np.ndarray:
+    """(row, col) of the pixels within a small distance of ``color``; by default only in the
+    scene, between the text line at the top and the colour legend at the bottom."""
+    top, bottom = (40, frame.shape[0] - 30) if scene_only else (0, frame.shape[0])
+    return np.argwhere(np.abs(frame[top:bottom].astype(int) - np.array(color)).sum(axis=-1) < 40)
 
 
 def _start(env, yaw=0.0, x=(0.0, 0.0, 0.0), goal_b1=(1.0, 0.0, 0.0), tilt=0.0):
@@ -53,13 +55,13 @@ def test_frame_shows_the_commanded_heading(env):
 
 def test_frame_says_when_the_vehicle_crashed(env):
     _start(env, x=(0.95, 0.0, 0.0))
-    before = len(_pixels_of(env.render(), CRASH))
+    before = len(_pixels_of(env.render(), CRASH, scene_only=False))
     for _ in range(200):
         _, _, terminated, _, _ = env.step(np.array([1.0, 1.0, 0.0, 0.0, 0.0], dtype=np.float32))
         if terminated:
             break
     assert terminated
-    assert len(_pixels_of(env.render(), CRASH)) > before + 50
+    assert len(_pixels_of(env.render(), CRASH, scene_only=False)) > before + 50
 
 
 def test_render_modes_are_checked():
@@ -82,12 +84,10 @@ def test_human_mode_without_a_display_warns_and_flies():
 
 def test_gymnasium_record_video_writes_a_clip(tmp_path, env):
     recorder = RecordVideo(env, str(tmp_path), episode_trigger=lambda _: True, disable_logger=True)
-    recorder.reset(seed=0)
+    recorder.reset(seed=0, options={"state": {"x": np.array([0.2, 0.0, 0.0])}})  # at rest, 20 cm off the goal
     hover = env.unwrapped.nominal_action.astype(np.float32)
     for _ in range(40):
-        _, _, terminated, _, _ = recorder.step(hover)
-        if terminated:
-            recorder.reset()
+        assert not recorder.step(hover)[2]
     recorder.close()
     videos = list(tmp_path.glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 2000
