@@ -133,3 +133,16 @@ def test_a_budget_or_an_arm_trains_a_named_recipe_of_config_files(tmp_path):
     plan_file.write_text("budgets: {b: {n_timesteps: 10, seeds: [0], recipe: fast}}\n")
     with pytest.raises(ConfigError, match="unknown recipe 'fast'"):
         load_plan("b", plan_file)
+
+
+def test_the_precise_recipe_is_the_arm_that_was_measured():
+    from sb3_quadmarl.experiments.runs import run_hyperparams
+
+    (precise,) = load_plan("precise", methods=["ctde"], seeds=[0]).runs
+    (arm,) = load_plan("precision", ABLATION, methods=["ctde"], seeds=[0], arms=["released_sched_kxabs3"]).runs
+    assert precise.recipe == "precise" and precise.method.conf_path.name == "matd3_precise.yml"
+    ours, measured = run_hyperparams(precise), run_hyperparams(arm)
+    defaults = {"mixed_precision": False}  # the ablation budget sets it; the recipe leaves the default
+    for key in (set(ours) | set(measured)) - {"n_timesteps"}:  # the budget sets the steps of both
+        assert ours.get(key, defaults.get(key)) == measured.get(key, defaults.get(key)), key
+    assert precise.n_timesteps == arm.n_timesteps == 300_000

@@ -5,6 +5,8 @@ methods:
   ctde: {algo: matd3, env: QuadrotorMARL-v0, conf: matd3.yml}
   dtde: {algo: matd3, env: QuadrotorMARL-v0, conf: matd3_dtde.yml}
   sarl: {algo: caps_td3, env: QuadrotorSARL-v0, conf: caps_td3.yml}
+recipes:                           # beyond the paper: a zoo config per method; `paper` is the methods' own
+  precise: {ctde: matd3_precise.yml, dtde: matd3_dtde_precise.yml, sarl: caps_td3_precise.yml}
 budgets:
   paper:                           # the paper: 1.5M steps, 5 seeds (a bigger machine or a GPU)
     n_timesteps: 1500000
@@ -28,6 +30,10 @@ budgets:
       noise_decay_steps: 5000000
       buffer_size: 1000000
       mixed_precision: false
+  precise:                         # the issue's budget with the precise recipe (docs/results.md, "Toward precise flight")
+    n_timesteps: 300000
+    seeds: [0, 1, 2]
+    recipe: precise
 evaluation:
   eval_freq: 10000                 # eval return without noise, as the paper's learning curves
   n_eval_episodes: 5
