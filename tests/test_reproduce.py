@@ -42,6 +42,7 @@ def test_a_stopped_run_resumes_where_its_checkpoint_is(tmp_path):
     final = algo.load(run_dir / "QuadrotorMARL-v0.zip")
     assert final.num_timesteps == 1200  # continued, not restarted from 0
     assert result["eval_curve"]["timesteps"] == [200, 400, 600, 800, 1000, 1200]  # one curve across sittings
+    assert len(result["trained_by"]) == 2 and result["trained_by"][0] == result["code"]  # the code of each sitting
     assert not (run_dir / CHECKPOINT).exists()
     rows = result["protocol"]["final"]["ode"]
     assert [r["yaw0_deg"] for r in rows] == [30.0, 150.0] and all(r["n_starts"] == 2 for r in rows)

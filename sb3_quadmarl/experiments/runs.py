@@ -204,9 +204,10 @@ def code_version() -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
-def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) -> dict:
+def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None] | None = None) -> dict:
     """Protocol of the final, best-return and best-protocol models in every physics; writes
-    ``result.json``."""
+    ``result.json`` with ``code`` (this checkout) and ``trained_by`` (the code of each training
+    sitting)."""
     import rl_zoo3
 
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
@@ -221,7 +222,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float) ->
         trajectories.update(traj)
     result = {
         "method": spec.method.name, "arm": spec.arm, "recipe": spec.recipe, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
-        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "code": code_version(),
+        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "code": code_version(), "trained_by": trained_by or [],
         "evaluation": asdict(ev),
         "eval_curve": eval_curve(run_dir),
         "protocol": protocol,
@@ -271,13 +272,14 @@ def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: floa
         return json.loads((run_dir / RESULT).read_text())
     if threads:
         th.set_num_threads(threads)
-    wall_file = run_dir / "wall_s.json"  # training time summed over sittings
-    wall = json.loads(wall_file.read_text())["wall_s"] if wall_file.exists() else 0.0
-    start = time.time()
+    wall_file = run_dir / "wall_s.json"  # training time summed over sittings, and the code each sitting ran
+    record = json.loads(wall_file.read_text()) if wall_file.exists() else {"wall_s": 0.0}
+    code, start = code_version(), time.time()  # the code that trains, not the code at evaluation
     done = train_run(spec, run_dir, ev, deadline, stop_at_step)
-    wall += time.time() - start
+    record["wall_s"] += time.time() - start
+    record["code_per_sitting"] = [*record.get("code_per_sitting", []), code]
     run_dir.mkdir(parents=True, exist_ok=True)
-    wall_file.write_text(json.dumps({"wall_s": wall}))
+    wall_file.write_text(json.dumps(record))
     if not done:
         return None
-    return evaluate_run(spec, run_dir, ev, wall)
+    return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_sitting"])
