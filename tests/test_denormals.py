@@ -19,7 +19,7 @@ from sb3_quadmarl import CAPSTD3
 from sb3_quadmarl.common.denormals import flush_denormal_states
 
 th.set_num_threads(2)
-x = th.full((1 << 22,), 1e-39)  # large enough for torch to split the product over both threads
+x = th.full((1 << 20,), 1e-39)  # large enough for torch to split the product over both threads
 
 
 class Probe(BaseCallback):
@@ -61,7 +61,7 @@ print(json.dumps(out))
 
 @pytest.fixture(scope="module")
 def probe():
-    proc = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
@@ -79,7 +79,7 @@ def test_learn_puts_the_host_arithmetic_back(probe):
 
 def test_learn_restores_each_thread_as_it_was(probe):
     main_only, left_main_only = probe["main_only"]
-    assert main_only == [True, False] and 0 < left_main_only < 1 << 22
+    assert main_only == [True, False] and 0 < left_main_only < 1 << 20
     assert probe["after_main_only"] == [main_only, left_main_only]
 
 

@@ -30,7 +30,8 @@ def run(*args: str, cwd: Path, check: bool = True, env: dict | None = None) -> s
 def quickstart(tmp_path_factory) -> Path:
     """``python train.py`` with a few flags: the quickstart fills in the rest (CTDE, seed 0, TensorBoard in runs/)."""
     cwd = tmp_path_factory.mktemp("quickstart")
-    run(str(ROOT / "train.py"), "-n", "200", "--eval-freq", "100", "--eval-episodes", "1", "-params", "learning_starts:100", cwd=cwd)
+    # two eval episodes: the zoo's all_plots cannot average a single one
+    run(str(ROOT / "train.py"), "-n", "200", "--eval-freq", "100", "--eval-episodes", "2", "-params", "learning_starts:100", cwd=cwd)
     return cwd
 
 
