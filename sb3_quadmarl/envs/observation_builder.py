@@ -245,6 +245,20 @@ FIELDS = {
 }
 FIELD_SIZES = {"e_x": 3, "e_Ix": 3, "e_v": 3, "R": 9, "e_W": 3, "e_W3": 1, "b1": 3, "b3": 3, "e_w12": 3, "e_b1": 1, "e_Ib1": 1, "e_b3": 1}
 BOUNDED_FIELDS = ("e_x", "e_v", "e_W")  # leaving [-1, 1] in any of these is a crash
+FIELD_MEANINGS = {
+    "e_x": "G^T (x - x_d) / x_lim",
+    "e_Ix": "leaky integral of e_x [m s] (goal frame) / I_lim, clipped",
+    "e_v": "G^T (v - v_d) / v_lim",
+    "R": "G^T R, flattened column by column (b1, b2, b3 in the goal frame)",
+    "e_W": "(Omega - Omega_d) / W_lim (body frame)",
+    "e_W3": "(Omega_3 - Omega_d3) / W_lim",
+    "b1": "first column of G^T R",
+    "b3": "third column of G^T R",
+    "e_w12": "(e_W1 b1 + e_W2 b2) / W_lim, b1 and b2 columns of G^T R (the rate of b3)",
+    "e_b1": "signed angle from b1c = (I - b3 b3^T) e1 to b1 about b3 (goal frame) / pi",
+    "e_Ib1": "leaky integral of e_b1 [rad s] / I_lim, clipped",
+    "e_b3": "angle between b3 and e3 / pi",
+}
 
 
 class FeatureMatrix:

@@ -70,6 +70,8 @@ class QuadrotorTask:
     name: str
     layouts: tuple[ObservationLayout, ...]
     action_dim: int
+    # (name, unit, meaning) of each joint-action component in physical units (action_to_physical)
+    action_components: tuple[tuple[str, str, str], ...]
     agents: tuple[AgentSpec, ...]
     reward_weights: tuple[RewardWeights, ...]  # one per agent; the scalar reward is their mean
 
@@ -115,6 +117,7 @@ class SARLTask(QuadrotorTask):
 
     name = "sarl"
     action_dim = 4
+    action_components = tuple((f"T{i}", "N", f"thrust of motor {i}") for i in range(1, 5))
 
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         super().__init__(cfg)
@@ -145,6 +148,13 @@ class MARLTask(QuadrotorTask):
 
     name = "marl"
     action_dim = 5
+    action_components = (
+        ("f", "N", "total thrust along -b3"),
+        ("tau_1", "N m", "attitude moment tau, goal-frame axis 1"),
+        ("tau_2", "N m", "attitude moment tau, goal-frame axis 2"),
+        ("tau_3", "N m", "attitude moment tau, goal-frame axis 3"),
+        ("M3", "N m", "yaw moment about b3"),
+    )
 
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         super().__init__(cfg)

@@ -1,0 +1,15 @@
+"""Deploy trained agents: export each actor (observation -> action in physical units) as
+TorchScript or ONNX, with a manifest and the standalone observation builder.
+
+``python -m sb3_quadmarl.export`` is the command line; README.md, "Deploy", shows the vehicle side.
+"""
+
+from sb3_quadmarl.deploy.actors import ActionMap, ExportError, PhysicalActor, action_maps, physical_actors
+from sb3_quadmarl.deploy.exporter import export
+from sb3_quadmarl.deploy.sources import ExportSource, load_source
+from sb3_quadmarl.deploy.writers import FORMATS, load_export, onnx_available
+
+__all__ = [
+    "FORMATS", "ActionMap", "ExportError", "ExportSource", "PhysicalActor", "action_maps", "export", "load_export",
+    "load_source", "onnx_available", "physical_actors",
+]

@@ -1,0 +1,137 @@
+"""Write a :class:`~sb3_quadmarl.deploy.actors.PhysicalActor` as TorchScript or ONNX, and run
+an export back (numpy in, numpy out) the way a vehicle would."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from sb3_quadmarl.deploy.actors import ExportError, PhysicalActor
+
+SUFFIX = {"torchscript": ".pt", "onnx": ".onnx"}
+FORMATS = tuple(SUFFIX)
+EMBEDDED_MANIFEST = "manifest.json"  # TorchScript extra file / ONNX metadata key
+
+
+def onnx_available() -> bool:
+    """Whether the ``export`` extra (onnx, onnxscript for torch's exporter) is installed."""
+    try:
+        import onnx  # noqa: F401
+        import onnxscript  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def write_torchscript(actor: PhysicalActor, path: Path, manifest_text: str) -> None:
+    """Script ``actor`` and save it with the manifest as an extra file.
+
+    :param actor: the module to write. :param path: the ``.pt`` file.
+    :param manifest_text: the manifest JSON, embedded so the file describes itself.
+    """
+    import torch
+
+    with warnings.catch_warnings():  # torch 2.10+ marks TorchScript deprecated; it is what was asked for
+        warnings.simplefilter("ignore", DeprecationWarning)
+        scripted = torch.jit.script(actor)
+        torch.jit.save(scripted, str(path), _extra_files={EMBEDDED_MANIFEST: manifest_text})
+
+
+def write_onnx(actor: PhysicalActor, obs_dim: int, path: Path, manifest_text: str) -> int:
+    """Export ``actor`` with a dynamic batch axis; returns the ONNX opset used.
+
+    :param actor: the module to write. :param obs_dim: its observation size.
+    :param path: the ``.onnx`` file. :param manifest_text: the manifest JSON, stored as metadata.
+    """
+    if not onnx_available():
+        raise ExportError('ONNX export needs the export extra: pip install -e ".[export]" (onnx, onnxscript, onnxruntime)')
+    import onnx
+    import torch
+
+    example = torch.zeros(1, obs_dim)
+    batch = torch.export.Dim("batch", min=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        program = torch.onnx.export(actor, (example,), dynamo=True, input_names=["obs"], output_names=["action"],
+                                    dynamic_shapes=({0: batch},), verbose=False)
+    proto = program.model_proto
+    proto.metadata_props.add(key=EMBEDDED_MANIFEST, value=manifest_text)
+    onnx.checker.check_model(proto)
+    onnx.save(proto, str(path))
+    return max(op.version for op in proto.opset_import if op.domain in ("", "ai.onnx"))
+
+
+def write_actor(actor: PhysicalActor, obs_dim: int, fmt: str, path: Path, manifest_text: str) -> dict[str, Any]:
+    """Write ``actor`` in ``fmt``; returns format details for the manifest.
+
+    :param actor: the module. :param obs_dim: its observation size. :param fmt: a :data:`FORMATS` entry.
+    :param path: the file to write. :param manifest_text: the manifest to embed.
+    """
+    if fmt == "torchscript":
+        write_torchscript(actor, path, manifest_text)
+        return {}
+    if fmt == "onnx":
+        return {"opset": write_onnx(actor, obs_dim, path, manifest_text)}
+    raise ExportError(f"unknown format {fmt!r}; available: {list(FORMATS)}")
+
+
+# ---- running an export -------------------------------------------------------------------------
+
+
+def torchscript_runner(path: Path, threads: int | None = None) -> Callable[[np.ndarray], np.ndarray]:
+    """A function (B, obs_dim) or (obs_dim,) float32 -> physical action, from a ``.pt`` file.
+
+    :param path: the file. :param threads: torch's intra-op threads (process-wide), if given.
+    """
+    import torch
+
+    if threads is not None:
+        torch.set_num_threads(threads)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        module = torch.jit.load(str(path)).eval()
+
+    def run(obs: np.ndarray) -> np.ndarray:
+        x = torch.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))
+        with torch.inference_mode():
+            return module(x[None] if x.ndim == 1 else x).numpy()[0 if x.ndim == 1 else slice(None)]
+
+    return run
+
+
+def onnx_runner(path: Path, threads: int | None = None) -> Callable[[np.ndarray], np.ndarray]:
+    """A function (B, obs_dim) or (obs_dim,) float32 -> physical action, from an ``.onnx`` file
+    run by ONNX Runtime.
+
+    :param path: the file. :param threads: ONNX Runtime's intra- and inter-op threads, if given.
+    """
+    try:
+        import onnxruntime as ort
+    except ImportError as exc:
+        raise ExportError('running an ONNX export needs onnxruntime: pip install -e ".[export]"') from exc
+    options = ort.SessionOptions()
+    if threads is not None:
+        options.intra_op_num_threads = options.inter_op_num_threads = threads
+    session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+
+    def run(obs: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(obs, dtype=np.float32)
+        out = session.run(None, {"obs": x[None] if x.ndim == 1 else x})[0]
+        return out[0] if x.ndim == 1 else out
+
+    return run
+
+
+def load_export(folder: Path, threads: int | None = None) -> tuple[dict[str, Any], dict[str, Callable[[np.ndarray], np.ndarray]]]:
+    """An export's manifest and a runner per agent, by agent name (joint-action order).
+
+    :param folder: the export's output folder. :param threads: threads per runner.
+    """
+    folder = Path(folder)
+    manifest = json.loads((folder / "manifest.json").read_text())
+    make = {"torchscript": torchscript_runner, "onnx": onnx_runner}[manifest["format"]]
+    return manifest, {agent["name"]: make(folder / agent["file"], threads) for agent in manifest["agents"]}
