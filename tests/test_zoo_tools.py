@@ -28,10 +28,12 @@ def run(*args: str, cwd: Path, check: bool = True, env: dict | None = None) -> s
 
 @pytest.fixture(scope="module")
 def quickstart(tmp_path_factory) -> Path:
-    """``python train.py`` with a few flags: the quickstart fills in the rest (CTDE, seed 0, TensorBoard in runs/)."""
+    """``python train.py`` with a few flags: the quickstart fills in the rest (CTDE, seed 0, TensorBoard
+    in runs/); a second seed, as the zoo's plot_from_file compares runs (it fails on a single one)."""
     cwd = tmp_path_factory.mktemp("quickstart")
-    # two eval episodes: the zoo's all_plots cannot average a single one
-    run(str(ROOT / "train.py"), "-n", "200", "--eval-freq", "100", "--eval-episodes", "2", "-params", "learning_starts:100", cwd=cwd)
+    tiny = ["-n", "200", "--eval-freq", "100", "--eval-episodes", "2", "-params", "learning_starts:100"]  # all_plots averages episodes
+    run(str(ROOT / "train.py"), *tiny, cwd=cwd)
+    run(str(ROOT / "train.py"), *tiny, "--seed", "1", cwd=cwd)
     return cwd
 
 
@@ -49,13 +51,13 @@ def test_importing_the_package_registers_our_algorithms_with_the_zoo(tmp_path):
 
 def test_enjoy_flies_the_model_and_skips_the_window_without_a_display(quickstart):
     headless = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    proc = run("-m", "sb3_quadmarl.enjoy", "--algo", "matd3", "--env", "QuadrotorMARL-v0", "-n", "400", cwd=quickstart, env=headless)
+    proc = run("-m", "sb3_quadmarl.enjoy", "--algo", "matd3", "--env", "QuadrotorMARL-v0", "--exp-id", "1", "-n", "400", cwd=quickstart, env=headless)
     assert f"Loading {RUN / 'QuadrotorMARL-v0.zip'}" in proc.stdout  # -f logs filled in; SGDR loads with a zero rate
     assert "adding --no-render" in proc.stderr
 
 
 def test_record_video_writes_a_real_time_clip_of_the_vehicle(quickstart):
-    run("-m", "sb3_quadmarl.record_video", "--algo", "matd3", "--env", "QuadrotorMARL-v0", "-n", "60", "-o", "videos", cwd=quickstart)
+    run("-m", "sb3_quadmarl.record_video", "--algo", "matd3", "--env", "QuadrotorMARL-v0", "-n", "60", "-o", "videos", cwd=quickstart)  # the latest run
     videos = list((quickstart / "videos").glob("*.mp4"))
     assert len(videos) == 1
     reader = imageio.get_reader(videos[0], format="ffmpeg")
@@ -72,7 +74,7 @@ def test_zoo_plot_scripts_read_the_run(quickstart):
     run("-m", "rl_zoo3.plots.all_plots", "-a", "matd3", "-e", "QuadrotorMARL-v0", "-f", "logs", "--no-display", "-o", "results",
         cwd=quickstart, env=agg)
     results = pickle.loads((quickstart / "results.pkl").read_bytes())
-    assert "QuadrotorMARL-v0" in results and results["QuadrotorMARL-v0"]
+    assert len(results["QuadrotorMARL-v0"]["MATD3-logs"]["last_evals"]) == 2  # both seeds read
     run("-m", "rl_zoo3.plots.plot_from_file", "-i", "results.pkl", "-o", "curves", "--format", "png", "--no-million", cwd=quickstart, env=agg)
     figures = list(quickstart.glob("curves*.png"))
     assert figures and mpimg.imread(figures[0]).std() > 0.05
