@@ -61,7 +61,7 @@ def test_record_video_writes_a_real_time_clip_of_the_vehicle(quickstart):
     videos = list((quickstart / "videos").glob("*.mp4"))
     assert len(videos) == 1
     reader = imageio.get_reader(videos[0], format="ffmpeg")
-    frames = np.array(list(reader))
+    frames = np.array([frame for frame in reader.iter_data()])  # (not list(reader): its length is inf)
     assert reader.get_meta_data()["fps"] == pytest.approx(200)
     assert len(frames) >= 55 and frames.shape[1:] == (400, 400, 3)
     assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).max() > 100  # the vehicle moved
@@ -100,7 +100,8 @@ def test_evaluate_moves_and_turns_the_protocol(quickstart, tmp_path, capsys):
     evaluate = _evaluate_module()
     common = ["--algo", "matd3", "--env", "QuadrotorMARL-v0", "-f", str(quickstart / "logs"), "--n-starts", "2", "--duration", "0.3"]
     assert evaluate.main([*common, "--json", str(tmp_path / "here.json")]) == 0
-    assert "| matd3 |" in capsys.readouterr().out  # the table names the method, not a path
+    table = capsys.readouterr().out
+    assert "| matd3 (QuadrotorMARL-v0, ode) |" in table and ".zip" not in table  # the method, not a path
     assert evaluate.main([*common, "--goal-x", "1.5", "-2", "-0.5", "--goal-heading-deg", "120", "--json", str(tmp_path / "there.json")]) == 0
     here, there = (json.loads((tmp_path / f).read_text()) for f in ("here.json", "there.json"))
     assert there["goal_x"] == [1.5, -2.0, -0.5] and there["goal_heading_deg"] == 120.0
