@@ -35,7 +35,7 @@ def write_torchscript(actor: PhysicalActor, path: Path, manifest_text: str) -> N
     """
     import torch
 
-    with warnings.catch_warnings():  # torch 2.10+ marks TorchScript deprecated; it is what was asked for
+    with warnings.catch_warnings():  # torch 2.13 warns that torch.jit is deprecated; the files still load
         warnings.simplefilter("ignore", DeprecationWarning)
         scripted = torch.jit.script(actor)
         torch.jit.save(scripted, str(path), _extra_files={EMBEDDED_MANIFEST: manifest_text})
