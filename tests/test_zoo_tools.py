@@ -75,9 +75,8 @@ def test_zoo_plot_scripts_read_the_run(quickstart):
         cwd=quickstart, env=agg)
     results = pickle.loads((quickstart / "results.pkl").read_bytes())
     assert len(results["QuadrotorMARL-v0"]["MATD3-logs"]["last_evals"]) == 2  # both seeds read
-    run("-m", "rl_zoo3.plots.plot_from_file", "-i", "results.pkl", "-o", "curves", "--format", "png", "--no-million", cwd=quickstart, env=agg)
-    figures = list(quickstart.glob("curves*.png"))
-    assert figures and mpimg.imread(figures[0]).std() > 0.05
+    run("-m", "rl_zoo3.plots.plot_from_file", "-i", "results.pkl", "-o", "curves.png", "--format", "png", "--no-million", cwd=quickstart, env=agg)
+    assert mpimg.imread(quickstart / "curves.png").std() > 0.05
 
 
 def _evaluate_module():
