@@ -96,6 +96,10 @@ def model_path(args: argparse.Namespace) -> Path:
 
 
 def load_policy(args: argparse.Namespace, env: gym.Env):
+    """The policy to fly and its name: the baseline, or the model checked against --algo and the env.
+
+    :param args: the parsed flags. :param env: the env built from --env and --env-kwargs.
+    """
     if args.baseline is not None:
         return BASELINES[args.baseline](env), args.baseline
     path = model_path(args)

@@ -48,7 +48,11 @@ def run_dirs(log_folder: Path, algo: str, env_id: str) -> list[Path]:
 
 
 def _new_figure(width: float, height: float, rows: int = 1, cols: int = 1, **kwargs) -> tuple[Figure, np.ndarray]:
-    """A figure on the Agg canvas and its axes (an array)."""
+    """A figure on the Agg canvas and its axes (an array).
+
+    :param width: figure width [in]. :param height: figure height [in].
+    :param rows: rows of axes. :param cols: columns of axes. :param kwargs: for ``Figure.subplots``.
+    """
     fig = Figure(figsize=(width, height))
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, cols, squeeze=False, **kwargs)
@@ -56,13 +60,20 @@ def _new_figure(width: float, height: float, rows: int = 1, cols: int = 1, **kwa
 
 
 def _save(fig: Figure, out: Path) -> Path:
+    """Write ``fig`` to ``out`` (folders made as needed); returns ``out``.
+
+    :param fig: the figure. :param out: the PNG path.
+    """
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)
     return out
 
 
 def _seed_curves(dirs: list[Path], weight: float) -> tuple[np.ndarray, np.ndarray]:
-    """Timesteps and EMA-smoothed mean eval return per seed (seeds, evals), cut to the shortest run."""
+    """Timesteps and EMA-smoothed mean eval return per seed (seeds, evals), cut to the shortest run.
+
+    :param dirs: zoo run folders, one per seed. :param weight: EMA weight.
+    """
     curves = []
     for d in dirs:
         f = d / "evaluations.npz"
@@ -130,6 +141,7 @@ def draw_learning_curves(runs: dict[str, list[Path]], weight: float = 0.8, title
 
 
 def _color_cycle():
+    """matplotlib's colour cycle, repeated for ever."""
     from matplotlib import rcParams
 
     while True:

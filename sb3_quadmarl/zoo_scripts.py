@@ -18,12 +18,18 @@ from sb3_quadmarl.zoo import DEFAULT_ALGO, DEFAULT_ENV
 
 
 def _given(argv: Sequence[str], *flags: str) -> bool:
-    """Whether any of ``flags`` is on the command line (as ``--flag value`` or ``--flag=value``)."""
+    """Whether any of ``flags`` is on the command line (as ``--flag value`` or ``--flag=value``).
+
+    :param argv: the command line. :param flags: the spellings of one flag.
+    """
     return any(arg in flags or arg.split("=", 1)[0] in flags for arg in argv)
 
 
 def _value(argv: Sequence[str], *flags: str) -> str | None:
-    """The value given to the first of ``flags`` found on the command line, if any."""
+    """The value given to the first of ``flags`` found on the command line, if any.
+
+    :param argv: the command line. :param flags: the spellings of one flag.
+    """
     for i, arg in enumerate(argv):
         name, _, inline = arg.partition("=")
         if name in flags:

@@ -18,8 +18,10 @@ SCHEDULES = {
 }
 
 
-@pytest.mark.parametrize("cls, env_id", [(MATD3, "QuadrotorMARL-v0"), (CAPSTD3, "QuadrotorSARL-v0")], ids=["matd3", "caps_td3"])
-@pytest.mark.parametrize("schedule", sorted(SCHEDULES))
+CASES = [(MATD3, "QuadrotorMARL-v0", name) for name in sorted(SCHEDULES)] + [(CAPSTD3, "QuadrotorSARL-v0", "sgdr_progress")]  # one shared _setup_model
+
+
+@pytest.mark.parametrize("cls, env_id, schedule", CASES, ids=[f"{c.__name__}-{name}" for c, _, name in CASES])
 def test_load_with_a_zero_learning_rate(tmp_path, cls, env_id, schedule):
     env = gym.make(env_id)
     model = cls("MlpPolicy", env, buffer_size=1000, learning_starts=20, batch_size=16, seed=0, **SCHEDULES[schedule]).learn(40)

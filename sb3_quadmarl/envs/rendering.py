@@ -116,7 +116,10 @@ class FrameRenderer:
     # ---- projection ----------------------------------------------------------------------------
 
     def _view(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Camera position and the world-to-camera rotation (rows: right, up, forward), z-up."""
+        """Camera position and the world-to-camera rotation (rows: right, up, forward), z-up.
+
+        :param target: the point looked at, in the z-up frame.
+        """
         c = self.camera
         az, el = np.deg2rad(c.azimuth_deg), np.deg2rad(c.elevation_deg)
         eye = target + c.distance * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
@@ -127,7 +130,11 @@ class FrameRenderer:
         return eye, np.stack([right, up, forward])
 
     def _project(self, points: np.ndarray, eye: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Paper-frame points (..., 3) -> pixel coordinates (..., 2) on the supersampled canvas, and depth."""
+        """Paper-frame points (..., 3) -> pixel coordinates (..., 2) on the supersampled canvas, and depth.
+
+        :param points: points in the paper frame. :param eye: camera position (z-up frame).
+        :param rot: world-to-camera rotation from :meth:`_view`.
+        """
         c, s = self.camera, self.camera.supersample
         cam = (points @ TO_Z_UP.T - eye) @ rot.T
         depth = np.maximum(cam[..., 2], 1e-3)
@@ -139,7 +146,10 @@ class FrameRenderer:
     # ---- drawing -------------------------------------------------------------------------------
 
     def draw(self, scene: Scene) -> np.ndarray:
-        """The frame of ``scene``."""
+        """The frame of ``scene``.
+
+        :param scene: what to draw.
+        """
         s = self.camera.supersample
         eye, rot = self._view(scene.x_goal @ TO_Z_UP.T)
 
@@ -157,7 +167,10 @@ class FrameRenderer:
         return np.asarray(image, dtype=np.uint8)
 
     def _static_layer(self, scene: Scene, project) -> Image.Image:
-        """Bounds, grid and legend: drawn once per goal and kept (text is the slow part of a frame)."""
+        """Bounds, grid and legend: drawn once per goal and kept (text is the slow part of a frame).
+
+        :param scene: the frame's scene (its goal and bounds matter). :param project: points -> pixels.
+        """
         key = (scene.x_goal.tobytes(), scene.R_goal.tobytes(), scene.bounds)
         if self._background is None or self._background[0] != key:
             c, s = self.camera, self.camera.supersample
@@ -167,6 +180,8 @@ class FrameRenderer:
             self._draw_legend(pen, s)
             self._background = (key, image)
         return self._background[1]
+
+    # the _draw_* helpers take the pen, the scene, a points -> pixels function and the supersampling factor
 
     def _draw_bounds(self, pen: ImageDraw.ImageDraw, scene: Scene, project, s: int) -> None:
         """The flight bounds: a grid on their floor (below the goal) and their edges."""
@@ -245,13 +260,19 @@ class FrameRenderer:
 
 
 def _rotor_centres(scene: Scene) -> list[np.ndarray]:
-    """Motor positions x + R (d axis): on +b1 (the front), +b2, -b1, -b2."""
+    """Motor positions x + R (d axis): on +b1 (the front), +b2, -b1, -b2.
+
+    :param scene: the vehicle's pose and arm length.
+    """
     R, d = scene.R, scene.arm
     return [scene.x + d * R[:, 0], scene.x + d * R[:, 1], scene.x - d * R[:, 0], scene.x - d * R[:, 1]]
 
 
 def _font(size: int) -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
-    """Pillow's bundled font at ``size`` px (the bitmap one where FreeType is missing)."""
+    """Pillow's bundled font at ``size`` px (the bitmap one where FreeType is missing).
+
+    :param size: font size [px].
+    """
     try:
         return ImageFont.load_default(size=size)
     except (TypeError, OSError):  # Pillow < 10.1 or no FreeType
