@@ -8,6 +8,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from sb3_quadmarl.dynamics.params import QuadrotorParams
+from sb3_quadmarl.envs.observation_builder import ObservationConfig
 
 
 @dataclass(frozen=True)
@@ -80,11 +81,12 @@ class QuadrotorEnvConfig:
     :param dt: control period [s] (200 Hz).
     """
 
-    x_lim: float = 1.0
-    v_lim: float = 2.0
-    W_lim: float = 2.0 * math.pi
-    I_lim: float = 10.0
-    alpha: float = 0.01
+    # the observation's scales and integrals: the standalone builder's defaults, one source for both
+    x_lim: float = ObservationConfig.x_lim
+    v_lim: float = ObservationConfig.v_lim
+    W_lim: float = ObservationConfig.W_lim
+    I_lim: float = ObservationConfig.I_lim
+    alpha: float = ObservationConfig.alpha
     k_x: float = 7.0
     k_x_abs: float = 0.0
     k_Ix: float = 0.04
