@@ -66,3 +66,16 @@ arms:
       noise_decay_steps: 5000000
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+  w128_yaw_si_kxabs3:
+    description: >-
+      yaw_caps_si_kxabs3 with 128-wide critics: 1.9x the training speed of 256 here (docs/benchmarks/
+      recipe_speed.json), the lever toward 1 h per seed. The anchor (Eschmann et al.) trains 64-wide critics.
+    hyperparams:
+      lambda_t: [0.6, 0.04]
+      lambda_s: [0.3, 0.02]
+      lambda_m: [0.4, 0.027]
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
