@@ -4,6 +4,8 @@ Importing the package registers ``QuadrotorSARL-v0`` and ``QuadrotorMARL-v0`` wi
 ``caps_td3`` and ``matd3`` (with our config names and optuna samplers) with rl_zoo3.
 """
 
+from sb3_quadmarl import jit as _jit  # noqa: F401  (first: numba caches keyed on every inlined source)
+
 import gymnasium as gym
 
 from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy

@@ -1,0 +1,96 @@
+"""numba's on-disk cache, keyed on every source a kernel can inline.
+
+numba stamps a cached kernel with its own file's mtime and size only. ``rk4_step`` inlines
+``thrusts_to_wrench`` from ``mixer.py`` and the SO(3) helpers from ``so3.py``; ``compute_errors``
+is compiled in ``errors.py`` from ``observation_builder.py``. An edit to an inlined function left
+the cached caller as it was, so physics and test results could silently be the old ones.
+
+Here every ``cache=True`` kernel under a registered package root is stamped with a hash of the
+contents of all the Python files in that root's kernel folders: any edit there recompiles every
+kernel of the package once (seconds), and an unedited install keeps using its cache. The
+locators are numba's own (the user's ``NUMBA_CACHE_DIR``, the in-tree ``__pycache__``, the
+user-wide cache), with the stamp replaced; functions outside the roots are cached as numba does.
+Importing this module (``sb3_quadmarl/__init__.py`` does it first) installs them, before any
+kernel is decorated.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from functools import lru_cache
+from pathlib import Path
+
+from numba.core import caching
+
+PACKAGE_ROOT = Path(__file__).resolve().parent
+# every folder whose files the package's kernels import (dynamics/ and envs/ hold all of them)
+KERNEL_DIRS = ("dynamics", "envs")
+
+_ROOTS: dict[Path, tuple[str, ...]] = {}
+
+
+def register_kernel_package(root: Path, kernel_dirs: tuple[str, ...] = (".",)) -> None:
+    """Stamp the cached kernels of every file under ``root`` with the sources of ``kernel_dirs``.
+
+    :param root: a package folder; its kernels must be decorated after this call.
+    :param kernel_dirs: folders (relative to ``root``) holding every file those kernels inline.
+    """
+    _ROOTS[Path(root).resolve()] = tuple(kernel_dirs)
+    sources_stamp.cache_clear()
+
+
+def _root_of(py_file: str) -> Path | None:
+    path = Path(py_file).resolve()
+    return next((root for root in _ROOTS if path.is_relative_to(root)), None)
+
+
+@lru_cache(maxsize=None)
+def sources_stamp(root: Path) -> str:
+    """SHA-256 of the names and contents of the ``.py`` files in ``root``'s kernel folders.
+
+    :param root: a root given to :func:`register_kernel_package`.
+    """
+    digest = hashlib.sha256()
+    for folder in _ROOTS[root]:
+        for path in sorted((root / folder).rglob("*.py")):
+            digest.update(str(path.relative_to(root)).encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+class _PackageStamp:
+    """Mixin for numba's source-file locators: the stamp covers the whole package's kernel sources."""
+
+    _py_file: str
+
+    def get_source_stamp(self) -> str:
+        return sources_stamp(_root_of(self._py_file))
+
+    @classmethod
+    def from_function(cls, py_func, py_file):  # noqa: ANN001, ANN206 - numba's signature
+        if _root_of(py_file) is None:
+            return None
+        return super().from_function(py_func, py_file)
+
+
+class PackageUserProvidedLocator(_PackageStamp, caching.UserProvidedCacheLocator):
+    """``NUMBA_CACHE_DIR``, stamped on the package's sources."""
+
+
+class PackageInTreeLocator(_PackageStamp, caching.InTreeCacheLocator):
+    """The package's ``__pycache__`` folders, stamped on the package's sources."""
+
+
+class PackageUserWideLocator(_PackageStamp, caching.UserWideCacheLocator):
+    """The user-wide cache (a read-only install), stamped on the package's sources."""
+
+
+def install() -> None:
+    """Put the package locators ahead of numba's own (idempotent)."""
+    ours = [PackageUserProvidedLocator, PackageInTreeLocator, PackageUserWideLocator]
+    rest = [cls for cls in caching.CacheImpl._locator_classes if cls not in ours]
+    caching.CacheImpl._locator_classes = [*ours, *rest]
+
+
+register_kernel_package(PACKAGE_ROOT, KERNEL_DIRS)
+install()
