@@ -79,3 +79,17 @@ arms:
       noise_decay_steps: 5000000
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+  w128_yaw_si_anneal_kxabs3:
+    description: >-
+      w128_yaw_si_kxabs3 with the learning rate annealed over the run, 3e-4 -> 3e-5 by a cosine: at a
+      constant 3e-4 its short protocol's final e_x swung between 4.5 and 50 cm from one evaluation to the
+      next after 150k steps, so the final model was a draw.
+    hyperparams:
+      lambda_t: [0.6, 0.04]
+      lambda_s: [0.3, 0.02]
+      lambda_m: [0.4, 0.027]
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 3.0e-5, t0_fraction: 1.0}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
