@@ -12,13 +12,16 @@ Prints the paper-style table (mean e_x [cm], mean e_b1 [deg], crashes, smoothnes
 heading error, writes it as JSON with --json, and with --plot the e_x(t), e_b1(t), tilt(t)
 figure of start --plot-start. --goal-x and --goal-heading-deg move and turn the whole protocol
 (goal, start cube and initial headings). A model whose class or spaces do not match --algo and
---env (with --env-kwargs) is refused with the reason.
+--env (with --env-kwargs) is refused with the reason, as are a file that is not a complete model
+.zip, flags out of their range (sb3_quadmarl/validation.py: --duration 0, --yaw0 nan) and --json
+or --plot paths that cannot be written, all before anything flies.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -28,9 +31,11 @@ from rl_zoo3.utils import StoreDict
 import rl_zoo3
 from stable_baselines3.common.save_util import load_from_zip_file
 
-from sb3_quadmarl import zoo
+from sb3_quadmarl import validation, zoo
+from sb3_quadmarl.common.model_files import saved_algorithm, saved_policy_class
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.evaluation import ProtocolConfig, format_table, run_protocol
+from sb3_quadmarl.evaluation.protocol import protocol_steps
 from sb3_quadmarl.plots import run_dirs, trajectory_figure
 
 TASK_OF_ENV = zoo.TASK_OF_ENV
@@ -67,14 +72,43 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error("give either --baseline or a model (--algo/--model), not both")
     if args.baseline is None and args.algo is None:
         args.baseline = "geometric"
-    if args.n_starts < 1:
-        parser.error(f"--n-starts must be >= 1, got {args.n_starts}")
+    for flag, key, value in (("--n-starts", "n_starts", args.n_starts), ("--yaw0", "yaw0_deg", args.yaw0),
+                             ("--duration", "duration_s", args.duration), ("--seed", "seed", args.seed),
+                             ("--goal-x", "goal_x", args.goal_x), ("--goal-heading-deg", "goal_heading_deg", args.goal_heading_deg)):
+        try:  # the protocol's ranges: sb3_quadmarl/validation.py, section "protocol"
+            validation.check("protocol", key, value, label=flag)
+        except ValueError as exc:
+            parser.error(str(exc))
     if not 0 <= args.plot_start < args.n_starts:
         parser.error(f"--plot-start must be in [0, {args.n_starts}), got {args.plot_start}")
-    for out in (args.json, args.plot):
-        if out is not None and out.exists() and not args.overwrite:
-            parser.error(f"{out} exists; pass --overwrite to replace it")
+    for flag, out in (("--json", args.json), ("--plot", args.plot)):
+        if out is not None:  # before the protocol runs, not after it
+            problem = output_problem(out, args.overwrite)
+            if problem:
+                parser.error(f"{flag} {out}: {problem}")
     return args
+
+
+def output_problem(path: Path, overwrite: bool) -> str | None:
+    """Why ``path`` cannot be written (a folder, an existing file without ``overwrite``, a parent
+    that is a file or not writable), or ``None`` when it can.
+
+    :param path: the output file. :param overwrite: whether an existing file may be replaced.
+    """
+    if path.is_dir():
+        return "is a directory; give a file name"
+    if path.exists():
+        if not overwrite:
+            return "exists; pass --overwrite to replace it"
+        return None if os.access(path, os.W_OK) else "exists and is not writable"
+    parent = path.parent
+    while not parent.exists():  # the folders still to make are made later, under the nearest existing one
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"cannot be created: {parent} is a file, not a folder"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"cannot be created: {parent} is not writable"
+    return None
 
 
 def model_path(args: argparse.Namespace) -> Path:
@@ -92,6 +126,8 @@ def model_path(args: argparse.Namespace) -> Path:
         path = by_id[exp_id] / ("best_model.zip" if args.load_best else f"{args.env}.zip")
     if not path.exists():
         raise FileNotFoundError(f"model file {path} does not exist")
+    if path.is_dir():
+        raise ValueError(f"--model {path} is a directory; give the model .zip (e.g. {path}/{args.env}.zip or {path}/best_model.zip)")
     return path
 
 
@@ -109,14 +145,12 @@ def load_policy(args: argparse.Namespace, env: gym.Env):
 
 def algo_of_model(path: Path) -> str | None:
     """The zoo algorithm whose policy class saved the model at ``path`` (the most specific
-    match), or ``None`` for a policy none of them uses.
+    match), or ``None`` for a policy none of them uses; ``ValueError`` for a file that is not
+    a complete model .zip (a folder, truncated, corrupt).
 
     :param path: a model .zip saved by SB3.
     """
-    data, _, _ = load_from_zip_file(path, load_data=True, print_system_info=False)
-    policy = data["policy_class"]
-    matches = [name for name in zoo.CLI_ALGOS if issubclass(policy, rl_zoo3.ALGOS[name].policy_aliases["MlpPolicy"])]
-    return min(matches, key=lambda name: policy.__mro__.index(rl_zoo3.ALGOS[name].policy_aliases["MlpPolicy"]), default=None)
+    return saved_algorithm(saved_policy_class(path), {name: rl_zoo3.ALGOS[name] for name in zoo.CLI_ALGOS})
 
 
 def check_model_matches(path: Path, algo: str, env_id: str, env: gym.Env) -> None:
@@ -128,9 +162,8 @@ def check_model_matches(path: Path, algo: str, env_id: str, env: gym.Env) -> Non
     """
     saved_by = algo_of_model(path)
     if saved_by != algo:
-        data, _, _ = load_from_zip_file(path, load_data=True, print_system_info=False)
         hint = f"; pass --algo {saved_by}" if saved_by else ""
-        raise ValueError(f"model {path} was saved by {saved_by or 'another algorithm'} (policy {data['policy_class'].__name__}), not {algo}{hint}")
+        raise ValueError(f"model {path} was saved by {saved_by or 'another algorithm'} (policy {saved_policy_class(path).__name__}), not {algo}{hint}")
     data, _, _ = load_from_zip_file(path, load_data=True, print_system_info=False)
     for what in ("observation_space", "action_space"):
         mine, theirs = data[what], getattr(env, what)
@@ -145,13 +178,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.physics == "pybullet":  # run_protocol seeds the sensor noise with --seed
         env_kwargs["physics_kwargs"] = {"preset": args.preset}
     try:
+        config = ProtocolConfig(n_starts=args.n_starts, yaw0_deg=tuple(args.yaw0), duration_s=args.duration, seed=args.seed,
+                                goal_x=tuple(args.goal_x), goal_heading_deg=args.goal_heading_deg)
         env = gym.make(args.env, **env_kwargs)
+        protocol_steps(config, env.unwrapped.config.dt)  # --duration of at least one control step
         policy, name = load_policy(args, env)
     except (FileNotFoundError, TypeError, ValueError) as exc:
         print(f"evaluate.py: error: {exc}", file=sys.stderr)
         return 2
-    config = ProtocolConfig(n_starts=args.n_starts, yaw0_deg=tuple(args.yaw0), duration_s=args.duration, seed=args.seed,
-                            goal_x=tuple(args.goal_x), goal_heading_deg=args.goal_heading_deg)
     rows = run_protocol(policy, TASK_OF_ENV[args.env], config, env_kwargs=env_kwargs, record_start=args.plot_start if args.plot else None)
     physics = args.physics if args.physics == "ode" else f"pybullet {args.preset}"
     print(format_table(rows, f"{name} ({args.env}, {physics})"))

@@ -19,6 +19,7 @@ from stable_baselines3 import TD3
 from stable_baselines3.common.noise import NormalActionNoise
 
 import sb3_quadmarl  # noqa: F401  (registers the envs)
+from sb3_quadmarl import validation
 from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy
 from sb3_quadmarl.common.schedules import SGDRSchedule
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
@@ -141,7 +142,12 @@ def load_config(path: Path, env_id: str) -> dict[str, Any]:
 
 
 def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str) -> None:
-    """Build the env's configuration from ``env_kwargs`` (our envs only), naming bad options."""
+    """Build the env's configuration from ``env_kwargs`` (our envs only), naming bad options:
+    unknown ones, and values out of their range (:data:`sb3_quadmarl.validation.RANGES`).
+
+    :param env_id: the env id. :param env_kwargs: the env options given. :param where: as for
+        :func:`check_hyperparams`.
+    """
     if env_id in QUADROTOR_ENVS and env_kwargs:
         try:
             QuadrotorEnvConfig.from_kwargs(**env_kwargs)
@@ -150,7 +156,12 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str)
 
 
 def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> None:
-    """Refuse unknown keys, numbers PyYAML read as strings, and bad policy_kwargs."""
+    """Refuse unknown keys, numbers PyYAML read as strings, values out of their range
+    (:data:`sb3_quadmarl.validation.RANGES`) and bad policy_kwargs, each as one ``ConfigError`` line.
+
+    :param algo: a zoo algorithm name. :param hyperparams: the merged config entry and overrides.
+    :param where: what the error names as the source (file and env id).
+    """
     cls = rl_zoo3.ALGOS[algo]
     accepted = _accepted_kwargs(cls) - {"env", "policy", "_init_setup_model"}
     unknown = sorted(set(hyperparams) - accepted - ZOO_KEYS)
@@ -161,9 +172,11 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
     for key, value in hyperparams.items():
         if isinstance(value, str) and _looks_numeric(value):
             raise ConfigError(f"{where}: {key} = {value!r} is read as a string; write it with a decimal point (e.g. 1.0e-4) so YAML reads a number")
-    lr = hyperparams.get("learning_rate")
-    if isinstance(lr, str) and not (lr.startswith("lin_") and _looks_numeric(lr[4:])):
-        raise ConfigError(f"{where}: learning_rate must be a number or 'lin_<value>', got {lr!r}")
+    for key, value in hyperparams.items():  # each value in its range: sb3_quadmarl/validation.py, section "hyperparameter"
+        try:
+            validation.check("hyperparameter", key, value)
+        except ValueError as exc:
+            raise ConfigError(f"{where}: {exc}") from exc
     kwargs = hyperparams.get("policy_kwargs")
     if isinstance(kwargs, str):
         try:

@@ -71,13 +71,13 @@ def test_reset_sets_exact_state_and_goal():
     env = gym.make("QuadrotorSARL-v0", domain_randomization=False)
     R0 = rotation_from_euler(0.1, -0.2, 0.3)
     state = {"x": [0.1, -0.2, 0.3], "v": [0.5, 0.0, -0.1], "R": R0, "W": [0.1, 0.2, 0.3]}
-    env.reset(seed=0, options={"state": state, "goal": {"x": [0.2, 0.0, -1.0], "b1": [0.0, 1.0, 0.0]}})
+    env.reset(seed=0, options={"state": state, "goal": {"x": [0.2, 0.0, -0.5], "b1": [0.0, 1.0, 0.0]}})  # 0.8 m up: in bounds
     s, u = env.unwrapped.state, env.unwrapped
     np.testing.assert_allclose(s.x, state["x"])
     np.testing.assert_allclose(s.v, state["v"])
     np.testing.assert_allclose(s.R, R0, atol=1e-12)
     np.testing.assert_allclose(s.W, state["W"])
-    np.testing.assert_allclose(u.goal.x, [0.2, 0.0, -1.0])
+    np.testing.assert_allclose(u.goal.x, [0.2, 0.0, -0.5])
     np.testing.assert_allclose(u.goal.b1, [0.0, 1.0, 0.0])
     assert u.params == QuadrotorParams()
     assert u.params.T_max == pytest.approx(2.2 * 2.15 * 9.81 / 4)

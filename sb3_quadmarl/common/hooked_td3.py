@@ -7,7 +7,9 @@ bit-identical weights to ``stable_baselines3.TD3`` for the same seed (tested).
 
 from __future__ import annotations
 
+import io
 from contextlib import nullcontext
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
@@ -20,6 +22,7 @@ from stable_baselines3.common.utils import polyak_update, update_learning_rate
 from torch.nn import functional as F
 
 from sb3_quadmarl.common.denormals import flush_denormal_scope
+from sb3_quadmarl.common.model_files import check_loads_as
 from sb3_quadmarl.common.optim import clip_grad_norm, frozen
 from sb3_quadmarl.common.schedules import SGDRSchedule, linear_decay, noise_progress_remaining
 
@@ -134,6 +137,20 @@ class HookedTD3(TD3):
         )
         if _init_setup_model:
             self._setup_model()
+
+    @classmethod
+    def load(cls, path: str | Path | io.BufferedIOBase, *args: Any, **kwargs: Any):
+        """SB3's ``load``, after checking that ``path`` holds a model this class saved: a
+        folder, a truncated zip or another algorithm's model (a CAPSTD3 zip given to MATD3)
+        raises one ``ValueError`` line naming the file and the class that saved it.
+
+        :param path: the model .zip (with or without the suffix), or an open file (not checked).
+        :param args: SB3's positional arguments (``env``, ``device``, ...).
+        :param kwargs: SB3's keyword arguments (``custom_objects``, ...).
+        """
+        if isinstance(path, (str, Path)):
+            check_loads_as(cls, path)
+        return super().load(path, *args, **kwargs)
 
     def _setup_model(self) -> None:
         # a rate of 0 freezes the weights, as rl_zoo3's enjoy loads (custom_objects={"learning_rate": 0.0}):

@@ -1,4 +1,5 @@
-"""Every number that defines the envs, in one place, with its meaning and unit."""
+"""Every number that defines the envs, in one place, with its meaning and unit; the valid range
+of each is in :data:`sb3_quadmarl.validation.RANGES`, checked when a configuration is built."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from sb3_quadmarl import validation
 from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.observation_builder import ObservationConfig
 
@@ -39,9 +41,7 @@ class InitialStateDistribution:
     integral_heading: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("integral_position", "integral_heading"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"init option {name} must be >= 0 (a half-width), got {getattr(self, name)!r}")
+        validation.check_fields("init", self)  # the ranges: sb3_quadmarl/validation.py, section "init"
 
 
 @dataclass(frozen=True)
@@ -114,15 +114,13 @@ class QuadrotorEnvConfig:
             object.__setattr__(self, "init", _build(InitialStateDistribution, self.init, "init"))
         if isinstance(self.nominal, dict):
             object.__setattr__(self, "nominal", QuadrotorParams(**self.nominal))
-        for name in ("x_lim", "v_lim", "W_lim", "I_lim", "dt", "tau_max"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"env option {name} must be positive, got {getattr(self, name)!r}")
-        if self.M3_max is not None and not self.M3_max > 0:
-            raise ValueError(f"env option M3_max must be positive or None, got {self.M3_max!r}")
-        if self.alpha < 0:
-            raise ValueError(f"env option alpha must be >= 0, got {self.alpha}")
-        if not self.k_x_abs >= 0:
-            raise ValueError(f"env option k_x_abs must be >= 0, got {self.k_x_abs!r}")
+        # the ranges: sb3_quadmarl/validation.py, section "env"; init and nominal check their own
+        validation.check_fields("env", self)
+        if not isinstance(self.init, InitialStateDistribution):
+            raise ValueError(f"env option init must be a dict of init options or an InitialStateDistribution, got {self.init!r}")
+        if not isinstance(self.nominal, QuadrotorParams):
+            raise ValueError(f"env option nominal must be a QuadrotorParams or a dict of its fields, got {self.nominal!r}")
+        validation.check_below("init", self.init, self)  # training starts inside the flight bounds
 
     @property
     def yaw_moment_scale(self) -> float:

@@ -8,7 +8,9 @@ import numpy as np
 from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState, advance_integrals, compute_errors
-from sb3_quadmarl.envs.initial_states import OPTION_KEYS, Goal, parse_goal, parse_state, sample_integrals, sample_state
+from sb3_quadmarl.envs.initial_states import (
+    OPTION_KEYS, Goal, check_start_in_bounds, parse_goal, parse_state, sample_integrals, sample_state,
+)
 from sb3_quadmarl.envs.observation_builder import carry_integral
 from sb3_quadmarl.envs.observations import FeatureMatrix
 from sb3_quadmarl.envs.rewards import RewardMatrix
@@ -16,9 +18,29 @@ from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask
 from sb3_quadmarl.physics.base import QuadrotorState, make_backend
 
 
+ROTATION_TOL = 1e-6  # max |R^T R - I|: RK4 and one Newton-Schulz step keep it near 1e-15
+
+
+def invalid_states(state: QuadrotorState) -> np.ndarray:
+    """Per env: a non-finite x, v, R or W, or an R that is no longer a rotation (a body rate so
+    large that the integrator's step leaves SO(3), e.g. with a relaxed ``W_lim``)."""
+    finite = np.isfinite(state.x).all(axis=-1) & np.isfinite(state.v).all(axis=-1) & np.isfinite(state.W).all(axis=-1)
+    finite &= np.isfinite(state.R).all(axis=(-2, -1))
+    RtR = np.einsum("nji,njk->nik", state.R, state.R)
+    orthonormal = np.abs(RtR - np.eye(3)).max(axis=(-2, -1)) <= ROTATION_TOL
+    return ~(finite & orthonormal)
+
+
 def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
-    """Actions as float64 clipped to [-1, 1]; wrong shapes and NaN/inf raise ``ValueError``."""
-    a = np.asarray(action, dtype=np.float64)
+    """Actions as float64 clipped to [-1, 1]; wrong shapes, NaN/inf and non-real dtypes (complex,
+    bool, strings, objects) raise ``ValueError``.
+
+    :param action: the action(s) given to ``step``. :param shape: the shape they must have.
+    """
+    raw = np.asarray(action)
+    if raw.dtype.kind not in "iuf":  # a float64 cast would drop a complex action's imaginary part
+        raise ValueError(f"action must be real numbers (float or int), got dtype {raw.dtype} (shape {raw.shape})")
+    a = raw.astype(np.float64, copy=False)
     if a.shape != shape:
         raise ValueError(f"action must have shape {shape}, got {a.shape}")
     if not np.isfinite(a).all():
@@ -50,6 +72,7 @@ class QuadrotorCore:
         self._obs_columns = self.features.columns_of(self.task.layouts)
         self._rewards = RewardMatrix(self.task.reward_weights, self.features.columns, self.features.values.shape[1])
         self.obs = np.zeros((n, self.task.obs_dim))
+        self.invalid = np.zeros(n, dtype=bool)  # state not finite, or R no rotation: the episode ends
 
     # ---- resets and goals --------------------------------------------------------------------
 
@@ -73,6 +96,7 @@ class QuadrotorCore:
             raise ValueError(f"reset option params must be a QuadrotorParams, got {type(params).__name__}")
         if options.get("state") is not None:  # an exact start (evaluation): zero integrals
             state, (I_x, I_b1) = parse_state(options["state"], goal), (0.0, 0.0)
+            check_start_in_bounds(state, goal, self.cfg)  # else it crashes on its first step
         else:
             state = sample_state(self.cfg.init, goal, rng)
             I_x, I_b1 = sample_integrals(self.cfg.init, rng)
@@ -107,12 +131,15 @@ class QuadrotorCore:
         commanded = self.task.commanded_thrusts(actions, err, self.backend.sensed_state.W)
         np.minimum(np.maximum(commanded, self.T_min), self.T_max, out=self.thrusts)  # the motors' true limits
         self.backend.step(self.thrusts)
+        self.invalid = invalid_states(self.backend.state)
         self._compute_errors()
         advance_integrals(err, self._e_x_prev, self._e_b1_prev, cfg.alpha, cfg.dt)
         obs = self._observe()
         agent_rewards = self._rewards(self.features.values)
         reward = agent_rewards.mean(axis=1)
-        crashed = self.features.out_of_bounds()
+        crashed = self.features.out_of_bounds() | self.invalid
+        if self.invalid.any():  # NaN would poison the replay buffer, even times a done of 1
+            obs[self.invalid] = 0.0
         if crashed.any():
             reward[crashed] = -cfg.crash_penalty
             agent_rewards[crashed] = -cfg.crash_penalty

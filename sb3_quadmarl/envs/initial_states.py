@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sb3_quadmarl.dynamics.so3 import is_rotation, project_to_so3, rotation_from_euler
-from sb3_quadmarl.envs.config import InitialStateDistribution, as_vector
+from sb3_quadmarl.envs.config import InitialStateDistribution, QuadrotorEnvConfig, as_vector
 from sb3_quadmarl.envs.observation_builder import heading_frame, horizontal_heading
 from sb3_quadmarl.physics.base import QuadrotorState
 
@@ -69,6 +69,22 @@ def parse_state(spec: dict, goal: Goal) -> QuadrotorState:
         R=R,
         W=as_vector(spec.get("W"), "state W", (0.0, 0.0, 0.0)),
     )
+
+
+def check_start_in_bounds(state: QuadrotorState, goal: Goal, cfg: QuadrotorEnvConfig) -> None:
+    """Refuse an exact start outside the flight bounds, naming the reset option: the env would
+    call it a crash on the first step (a goal-frame error component at or past its bound).
+
+    :param state: the start (reset option ``state``). :param goal: the goal it is flown to.
+    :param cfg: the env configuration (its ``x_lim``, ``v_lim``, ``W_lim``).
+    """
+    G = goal.frame
+    errors = (("x", G.T @ (state.x - goal.x), "x_lim"), ("v", G.T @ (state.v - goal.v), "v_lim"), ("W", state.W - goal.W, "W_lim"))
+    for key, error, bound in errors:  # e_x, e_v in the goal frame and e_W as the env computes them
+        limit = getattr(cfg, bound)
+        if np.abs(error).max() >= limit:
+            raise ValueError(f"reset option state {key} = {getattr(state, key).tolist()} is outside the flight bounds: its error "
+                             f"from the goal, {np.round(error, 6).tolist()} (goal frame), must stay under {bound} = {limit} per axis")
 
 
 def sample_state(dist: InitialStateDistribution, goal: Goal, rng: np.random.Generator) -> QuadrotorState:

@@ -14,6 +14,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from sb3_quadmarl import validation
 from sb3_quadmarl.dynamics.so3 import rotation_z
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.metrics import caps_smoothness
@@ -40,6 +41,9 @@ class ProtocolConfig:
     seed: int = 0
     goal_x: tuple[float, float, float] = (0.0, 0.0, 0.0)
     goal_heading_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        validation.check_fields("protocol", self)  # the ranges: sb3_quadmarl/validation.py, section "protocol"
 
 
 @dataclass
@@ -83,6 +87,17 @@ def protocol_starts(config: ProtocolConfig, yaw0_deg: float) -> list[dict]:
     return [{"state": {"x": x_goal + R_goal @ dx, "v": np.zeros(3), "R": R0, "W": np.zeros(3)}, "goal": goal} for dx in offsets]
 
 
+def protocol_steps(config: ProtocolConfig, dt: float) -> int:
+    """Control steps in one protocol episode; ``ValueError`` when ``duration_s`` is under one step.
+
+    :param config: the protocol. :param dt: the env's control period [s].
+    """
+    steps = int(round(config.duration_s / dt))
+    if steps < 1:
+        raise ValueError(f"protocol duration_s = {config.duration_s} s is shorter than one control step (dt = {dt} s)")
+    return steps
+
+
 def run_protocol(
     policy: Predictor,
     task: str,
@@ -100,7 +115,7 @@ def run_protocol(
     if kwargs.get("physics") == "pybullet":  # seeded noise: the same numbers on every run
         kwargs["physics_kwargs"] = {"seed": config.seed, **kwargs.get("physics_kwargs", {})}
     dt = kwargs.get("dt", 0.005)
-    steps = int(round(config.duration_s / dt))
+    steps = protocol_steps(config, dt)
     n = config.n_starts
     # one step of slack so that no episode is truncated (and auto-reset) inside the window
     env = QuadrotorVecEnv(task, n, max_episode_steps=steps + 1, **kwargs)

@@ -1,0 +1,309 @@
+"""The valid range of every env option, initial-state option, protocol setting and
+hyperparameter: one table, :data:`RANGES`, and the check that reads it.
+
+Everything is checked at the door, before anything runs, from this table only:
+
+- ``gym.make`` (and ``QuadrotorVecEnv``) build a :class:`~sb3_quadmarl.envs.config.QuadrotorEnvConfig`,
+  whose ``__post_init__`` checks its fields (section ``"env"``) and those of its
+  ``InitialStateDistribution`` (section ``"init"``);
+- train.py's and benchmarks/reproduce.py's pre-check (:func:`sb3_quadmarl.zoo.check_hyperparams`,
+  :func:`~sb3_quadmarl.zoo.check_env_kwargs`) checks the hyperparameters (section ``"hyperparameter"``)
+  and builds the same env configuration;
+- :class:`~sb3_quadmarl.evaluation.ProtocolConfig` and evaluate.py's flags check section ``"protocol"``.
+
+A refusal is one ``ValueError`` line naming the option, its range and the bad value, e.g.
+``env option k_x must be a finite number >= 0 (a reward weight), got nan``.
+
+Numbers are ints or floats (numpy's too), never bools and never strings: ``"7"`` is refused, not
+read as 7, so a YAML number written as ``1e-4`` (a string to PyYAML) cannot slip through.
+Options absent from a section (``policy_kwargs``, ``callback``, ...) have structure rather than
+a range; their own checks (zoo.check_hyperparams, the classes they build) name them.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+LABELS = {"env": "env option", "init": "init option", "hyperparameter": "hyperparameter", "protocol": "protocol option"}
+
+
+@dataclass(frozen=True)
+class Range:
+    """What one option accepts.
+
+    :param kind: ``"real"`` (a finite int or float), ``"int"`` (a whole number, int or integral
+        float), ``"bool"``, ``"str"``, ``"dict"``, ``"choice"`` (one of ``choices``) or
+        ``"nested"`` (a dict of options that its own section checks).
+    :param low: lower bound (``None``: none); :param low_open: whether ``low`` itself is excluded.
+    :param high: upper bound (``None``: none); :param high_open: whether ``high`` itself is excluded.
+    :param none_ok: ``None`` is accepted too (the option's "off").
+    :param extra: values accepted besides the range (``gradient_steps=-1``).
+    :param choices: the names a ``"choice"`` accepts, or a function returning them (a registry).
+    :param items: ``"one"`` (one value), ``"per_agent"`` (one value, or a list of them: one per
+        agent), ``"list"`` (a non-empty list of values) or a number n (exactly n values).
+    :param with_unit: a ``(n, unit)`` pair is accepted too, the unit one of these (``train_freq``).
+    :param schedule: a callable, or a string ``"lin_<value>"`` with the value in range, is
+        accepted too (a learning-rate schedule, as rl_zoo3 reads it).
+    :param below: name of an env option the value must stay under (an init half-width against
+        the flight bound it starts in); QuadrotorEnvConfig checks it.
+    :param note: what the value is, quoted in the error.
+    """
+
+    kind: str = "real"
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    none_ok: bool = False
+    extra: tuple = ()
+    choices: tuple[str, ...] | Callable[[], list[str]] = ()
+    items: str | int = "one"
+    with_unit: tuple[str, ...] = ()
+    schedule: bool = False
+    below: str | None = None
+    note: str = ""
+
+    def describe(self) -> str:
+        """The accepted values in words, e.g. ``a finite number in (0, 1]``."""
+        if self.kind in ("real", "int"):
+            text = "a finite number" if self.kind == "real" else "an integer"
+            if self.low is not None and self.high is not None:
+                text += f" in {'(' if self.low_open else '['}{_num(self.low)}, {_num(self.high)}{')' if self.high_open else ']'}"
+            elif self.low is not None:
+                text += f" {'>' if self.low_open else '>='} {_num(self.low)}"
+            elif self.high is not None:
+                text += f" {'<' if self.high_open else '<='} {_num(self.high)}"
+        else:
+            text = {"bool": "true or false", "str": "a string", "dict": "a dict", "nested": "a dict of options",
+                    "choice": f"one of {self.choice_list()}"}[self.kind]
+        if self.items == "per_agent":
+            text += ", or a list of such (one per agent)"
+        elif self.items == "list":
+            text = f"a non-empty list of {_plural(text)}"
+        elif isinstance(self.items, int):
+            text = f"{self.items} {_plural(text)}"
+        alternatives = [repr(v) for v in self.extra] + (["None"] if self.none_ok else [])
+        if self.schedule:
+            alternatives.append("'lin_<value>'")
+        if self.with_unit:
+            alternatives.append(f"a pair (n, unit) with unit one of {list(self.with_unit)}")
+        return text + "".join(f" or {a}" for a in alternatives)
+
+    def choice_list(self) -> list[str]:
+        """The names a ``"choice"`` accepts now."""
+        return list(self.choices()) if callable(self.choices) else list(self.choices)
+
+    def accepts(self, value: Any) -> bool:
+        """Whether ``value`` is in range (items, alternatives and all)."""
+        if value is None:
+            return self.none_ok
+        if any(_same(value, v) for v in self.extra):
+            return True
+        if self.schedule and (callable(value) or self._scalar_ok(_lin_value(value))):
+            return True
+        if self.with_unit and isinstance(value, (list, tuple)) and len(value) == 2:
+            return self._scalar_ok(value[0]) and value[1] in self.with_unit
+        if self.items == "one":
+            return self._scalar_ok(value)
+        is_list = isinstance(value, (list, tuple)) or (hasattr(value, "ndim") and getattr(value, "ndim", 0) == 1)
+        if self.items == "per_agent":
+            return self._scalar_ok(value) or (is_list and len(value) > 0 and all(self._scalar_ok(v) for v in value))
+        if not is_list or len(value) == 0 or (isinstance(self.items, int) and len(value) != self.items):
+            return False
+        return all(self._scalar_ok(v) for v in value)
+
+    def check(self, value: Any, name: str, label: str) -> None:
+        """Raise a one-line ``ValueError`` naming ``label name`` when ``value`` is out of range.
+
+        :param value: the value given. :param name: the option's name.
+        :param label: what the option is (``"env option"``), or a flag's spelling alone
+            (``"--duration"``) with an empty ``name``.
+        """
+        if self.accepts(value):
+            return
+        who = f"{label} {name}".strip()
+        if self.kind == "choice" and isinstance(value, str):  # "unknown physics backend 'warp'", as the registry says it
+            raise ValueError(f"{who}: unknown {self.note or 'value'} {value!r}; available: {self.choice_list()}")
+        note = f" ({self.note})" if self.note else ""
+        raise ValueError(f"{who} must be {self.describe()}{note}, got {value!r}")
+
+    def _scalar_ok(self, value: Any) -> bool:
+        if self.kind == "bool":
+            return isinstance(value, (bool, np.bool_))
+        if self.kind == "str":
+            return isinstance(value, str)
+        if self.kind in ("dict", "nested"):
+            return isinstance(value, Mapping) or (self.kind == "nested" and hasattr(value, "__dataclass_fields__"))
+        if self.kind == "choice":
+            return isinstance(value, str) and value in self.choice_list()
+        x = _number(value)
+        if x is None or not math.isfinite(x) or (self.kind == "int" and x != int(x)):
+            return False
+        if self.low is not None and (x < self.low or (self.low_open and x == self.low)):
+            return False
+        return self.high is None or not (x > self.high or (self.high_open and x == self.high))
+
+
+def _number(value: Any) -> float | None:
+    """``value`` as a float when it is an int or float (numpy's too, not bools nor strings), else None."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return None
+    return float(value)
+
+
+def _lin_value(value: Any) -> float | None:
+    """The number of rl_zoo3's linear schedule ``"lin_<number>"``, else None."""
+    if not (isinstance(value, str) and value.startswith("lin_")):
+        return None
+    try:
+        return float(value[4:])
+    except ValueError:
+        return None
+
+
+def _same(a: Any, b: Any) -> bool:
+    return _number(a) is not None and _number(a) == _number(b)
+
+
+def _num(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() else repr(x)
+
+
+def _plural(text: str) -> str:
+    return text.replace("a finite number", "finite numbers").replace("an integer", "integers")
+
+
+def _backend_names() -> list[str]:
+    from sb3_quadmarl.physics import backend_names  # the registry: a backend registered later counts
+
+    return backend_names()
+
+
+_POSITIVE = dict(low=0.0, low_open=True)
+_WEIGHT = Range(low=0.0, note="a reward weight")
+_HALF_WIDTH = dict(low=0.0)
+_COUNT = Range("int", low=1)
+
+# ---- the table --------------------------------------------------------------------------------
+RANGES: dict[str, dict[str, Range]] = {
+    # QuadrotorEnvConfig (gym.make keywords); meanings and units in its docstring
+    "env": {
+        "x_lim": Range(**_POSITIVE, note="position bound and scale [m]"),
+        "v_lim": Range(**_POSITIVE, note="velocity bound and scale [m/s]"),
+        "W_lim": Range(**_POSITIVE, note="body-rate bound and scale [rad/s]"),
+        "I_lim": Range(**_POSITIVE, note="integral scale [m s, rad s]"),
+        "alpha": Range(low=0.0, note="leak of the integrals [1/s]"),
+        **{k: _WEIGHT for k in ("k_x", "k_x_abs", "k_Ix", "k_v", "k_b1", "k_Ib1", "k_b3", "k_W", "k_W3", "k_w12")},
+        # the crash step's reward is -crash_penalty, so a penalty is >= 0
+        "crash_penalty": Range(low=0.0, note="a penalty: the crash step's reward is -crash_penalty"),
+        "tau_max": Range(**_POSITIVE, note="action scale of tau [N m]"),
+        "M3_max": Range(**_POSITIVE, none_ok=True, note="action scale of M3 [N m]; None: the vehicle's capacity"),
+        "heading_error_obs": Range("bool"),
+        "domain_randomization": Range("bool"),
+        # m (1 - spread) must stay positive
+        "randomization_spread": Range(low=0.0, high=1.0, high_open=True, note="relative half-width of domain randomization"),
+        "nominal": Range("nested", note="QuadrotorParams or a dict of its fields, which it checks"),
+        "init": Range("nested", note="the init options, section 'init'"),
+        "physics": Range("choice", choices=_backend_names, note="physics backend"),
+        "physics_kwargs": Range("dict", note="keywords of the physics backend, which it checks"),
+        "dt": Range(**_POSITIVE, note="control period [s]"),
+    },
+    # InitialStateDistribution (the env option init): training starts around the goal
+    "init": {
+        "hover_probability": Range(low=0.0, high=1.0, note="a probability"),
+        "position": Range(**_HALF_WIDTH, below="x_lim", note="a half-width [m]"),
+        "velocity": Range(**_HALF_WIDTH, below="v_lim", note="a half-width [m/s]"),
+        "tilt_deg": Range(**_HALF_WIDTH, high=180.0, note="a half-width [deg]"),
+        "body_rate": Range(**_HALF_WIDTH, below="W_lim", note="a half-width [rad/s]"),
+        "yaw_error_deg": Range(**_HALF_WIDTH, high=180.0, note="a half-width [deg]; 180 is a uniform heading"),
+        "integral_position": Range(**_HALF_WIDTH, note="a half-width [m s]"),
+        "integral_heading": Range(**_HALF_WIDTH, note="a half-width [rad s]"),
+    },
+    # the evaluation protocol (ProtocolConfig; evaluate.py's flags)
+    "protocol": {
+        "n_starts": Range("int", low=1, note="starts per initial heading error"),
+        "yaw0_deg": Range(items="list", note="initial heading errors [deg]"),
+        "duration_s": Range(**_POSITIVE, note="episode length [s]"),
+        "cube": Range(low=0.0, note="edge of the start cube [m]"),
+        "seed": Range("int", low=0, note="seed of the starts"),
+        "goal_x": Range(items=3, note="goal position [m]"),
+        "goal_heading_deg": Range(note="commanded heading [deg]"),
+    },
+    # algorithm keywords (TD3, CAPSTD3, MATD3) and the zoo's own keys, as a config file gives them
+    "hyperparameter": {
+        "n_timesteps": Range("int", **_POSITIVE, note="env steps to train"),
+        "learning_rate": Range(**_POSITIVE, schedule=True, note="the initial learning rate"),
+        "gamma": Range(low=0.0, high=1.0, low_open=True, note="the discount factor"),
+        "tau": Range(low=0.0, high=1.0, low_open=True, note="the Polyak coefficient of the target update"),
+        "buffer_size": _COUNT,
+        "batch_size": _COUNT,
+        "learning_starts": Range("int", low=0, note="env steps before the first update"),
+        "policy_delay": _COUNT,
+        "train_freq": Range("int", low=1, with_unit=("step", "episode")),
+        "gradient_steps": Range("int", low=1, extra=(-1,), note="-1: as many as env steps"),
+        "n_steps": _COUNT,
+        "target_policy_noise": Range(low=0.0, note="a standard deviation"),
+        "target_noise_clip": Range(low=0.0),
+        "noise_type": Range("choice", choices=("normal", "ornstein-uhlenbeck"), note="noise type"),
+        "noise_std": Range(low=0.0, note="a standard deviation"),
+        "final_action_noise": Range(low=0.0, none_ok=True, note="a standard deviation"),
+        "noise_decay_steps": Range("int", low=1, none_ok=True),
+        "max_grad_norm": Range(**_POSITIVE, none_ok=True),
+        "lambda_t": Range(low=0.0, items="per_agent", note="a regularizer weight"),
+        "lambda_s": Range(low=0.0, items="per_agent", note="a regularizer weight"),
+        "lambda_m": Range(low=0.0, items="per_agent", note="a regularizer weight"),
+        "caps_sigma": Range(low=0.0, note="a standard deviation"),
+        "mode": Range("choice", choices=("ctde", "dtde"), note="MATD3 mode"),
+        "mixed_precision": Range("bool"),
+        "flush_denormal": Range("bool"),
+        "optimize_memory_usage": Range("bool"),
+        "sgdr_kwargs": Range("dict", none_ok=True),
+        "n_envs": _COUNT,
+        "frame_stack": _COUNT,
+        "stats_window_size": _COUNT,
+        "verbose": Range("int", low=0),
+        "seed": Range("int", low=0, none_ok=True),
+    },
+}
+
+
+def check(section: str, name: str, value: Any, label: str | None = None) -> None:
+    """Check one option against its row; an option the section has no row for passes.
+
+    :param section: a key of :data:`RANGES`. :param name: the option. :param value: its value.
+    :param label: how the error names the option instead of ``"<section label> <name>"``
+        (a command-line flag, e.g. ``"--duration"``).
+    """
+    row = RANGES[section].get(name)
+    if row is not None:
+        row.check(value, "" if label else name, label or LABELS[section])
+
+
+def check_fields(section: str, obj: Any) -> None:
+    """Check every field of the dataclass instance ``obj`` against ``section``, in field order.
+
+    :param section: a key of :data:`RANGES`. :param obj: a dataclass instance (QuadrotorEnvConfig, ...).
+    """
+    for f in fields(obj):
+        check(section, f.name, getattr(obj, f.name))
+
+
+def check_below(section: str, obj: Any, bounds: Any) -> None:
+    """Check the rows of ``section`` with a ``below`` bound: ``obj``'s value < ``bounds``' value.
+
+    :param section: a key of :data:`RANGES`. :param obj: the instance holding the values (the init options).
+    :param bounds: the instance holding the bounds (the env configuration).
+    """
+    for name, row in RANGES[section].items():
+        if row.below is not None and not getattr(obj, name) < getattr(bounds, row.below):
+            raise ValueError(f"{LABELS[section]} {name} must be < env option {row.below} = {getattr(bounds, row.below)!r} "
+                             f"(a start at or past the flight bound crashes on its first step), got {getattr(obj, name)!r}")
+
+
+__all__ = ["LABELS", "RANGES", "Range", "check", "check_below", "check_fields"]
