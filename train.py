@@ -21,13 +21,16 @@ fails before saving a model leaves no folder behind.
 from __future__ import annotations
 
 import argparse
-import shutil
+import json
 import sys
+import time
+from dataclasses import replace
 from pathlib import Path
 
 from rl_zoo3.utils import StoreDict
 
 from sb3_quadmarl import validation, zoo
+from sb3_quadmarl.resume import checkpoint_info
 
 # what a run without --algo gets for each flag it leaves out (the quickstart); -P/--progress is
 # added too when a terminal shows it
@@ -155,13 +158,52 @@ def prepare(argv: list[str], interactive: bool | None = None) -> list[str]:
     return argv
 
 
+def _run_control(argv: list[str]) -> tuple[list[str], zoo.TrainingControl]:
+    """Take ``--resume RUN`` and ``--checkpoint-freq N`` out of ``argv``; with ``--resume``, the
+    argv is the run's own (kept in ``<run>/<env>/train_argv.json``).
+
+    :param argv: command-line arguments, without the program name.
+    """
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--resume", type=Path, default=None)
+    parser.add_argument("--checkpoint-freq", default=None)
+    ours, rest = parser.parse_known_args(argv)
+    control = zoo.TrainingControl()
+    if ours.checkpoint_freq is not None:
+        if not ours.checkpoint_freq.isdigit():
+            raise zoo.ConfigError(f"--checkpoint-freq must be an integer >= 0, got {ours.checkpoint_freq!r}")
+        control.checkpoint.save_freq = int(ours.checkpoint_freq)
+    if ours.resume is None:
+        return rest, control
+    if rest:
+        raise zoo.ConfigError(f"--resume continues the run with its own flags; leave out {rest}")
+    commands = sorted(ours.resume.glob(f"*/{zoo.COMMAND_FILE}"))
+    if not ours.resume.is_dir() or not commands:
+        raise zoo.ConfigError(f"--resume {ours.resume}: not a run folder made by train.py (no */{zoo.COMMAND_FILE})")
+    info = checkpoint_info(ours.resume)
+    if info is None:
+        raise zoo.ConfigError(f"--resume {ours.resume}: the run has no checkpoint (it finished, or stopped before its first one)")
+    control.resume_from = ours.resume.resolve()
+    print(f"resuming {ours.resume} at step {info['num_timesteps']}")
+    return json.loads(commands[0].read_text()), control
+
+
+def _mark_failed(run: Path, exc: BaseException) -> None:
+    """Keep a failed run's folder, with ``FAILED`` saying why (nothing it made is deleted)."""
+    (run / "FAILED").write_text(f"{time.strftime('%Y-%m-%d %H:%M:%S')}: {type(exc).__name__}: {exc}\n")
+    print(f"train.py: the run failed; its folder {run} is kept (see {run / 'FAILED'})", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Train with the zoo; returns the exit status (2 for a config or flag that cannot train).
+    """Train with the zoo; returns the exit status (2 for a config or flag that cannot train, 130
+    for a run stopped by Ctrl-C at a checkpoint: ``--resume`` continues it).
 
     :param argv: command-line arguments, without the program name (default: ``sys.argv[1:]``).
     """
     try:
-        argv = prepare(sys.argv[1:] if argv is None else argv)
+        argv, control = _run_control(sys.argv[1:] if argv is None else argv)
+        if control.resume_from is None:
+            argv = prepare(argv)
     except zoo.ConfigError as exc:
         print(f"train.py: error: {exc}", file=sys.stderr)
         return 2
@@ -174,13 +216,20 @@ def main(argv: list[str] | None = None) -> int:
         rl_zoo3.train.train()  # prints the zoo's flags and exits
     algo_dir = Path(args.log_folder) / args.algo
     before = set(algo_dir.glob("*")) if algo_dir.exists() else set()
+    zoo.CONTROL, zoo.LAST_EXPERIMENT = replace(control, argv=argv), None
     try:
         rl_zoo3.train.train()
-    except BaseException:
-        for run in set(algo_dir.glob("*")) - before:  # a run that never saved a model
-            if run.is_dir() and not any(run.rglob("*.zip")):
-                shutil.rmtree(run)
+    except Exception as exc:
+        runs = [control.resume_from] if control.resume_from else [r for r in set(algo_dir.glob("*")) - before if r.is_dir()]
+        for run in runs:
+            _mark_failed(run, exc)
         raise
+    finally:
+        zoo.CONTROL = zoo.TrainingControl()
+    exp = zoo.LAST_EXPERIMENT
+    if exp is not None and exp.interrupted is not None:
+        print(f"train.py: stopped at step {getattr(exp.interrupted, 'step', '?')}; continue with: python train.py --resume {exp.save_path}")
+        return 130
     return 0
 
 

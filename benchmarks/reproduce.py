@@ -27,10 +27,12 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
 from rl_zoo3.utils import StoreDict
 
 from sb3_quadmarl.experiments.plan import PLAN_FILE, Plan, RunSpec, load_plan
-from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, eval_curve, run_hyperparams, run_job
+from sb3_quadmarl.experiments.runs import RESULT, eval_curve, run_hyperparams, run_job
+from sb3_quadmarl.resume import checkpoint_info
 from sb3_quadmarl.zoo import ConfigError
 
 
@@ -79,14 +81,40 @@ def state_of(run_dir: Path) -> str:
     """done / checkpoint at N steps / not started, with the latest eval return."""
     if (run_dir / RESULT).exists():
         state = "done"
-    elif (run_dir / CHECKPOINT / "state.json").exists():
-        state = f"checkpoint at {json.loads((run_dir / CHECKPOINT / 'state.json').read_text())['num_timesteps']} steps"
+    elif checkpoint_info(run_dir) is not None:
+        state = f"checkpoint at {checkpoint_info(run_dir)['num_timesteps']} steps"
     else:
         state = "not started"
     curve = eval_curve(run_dir)
     if curve is not None:
         state += f" (eval return {curve['mean_return'][-1]:.0f} at {curve['timesteps'][-1]} steps)"
     return state
+
+
+def restore_published(runs: list[RunSpec], root: Path, out: Path) -> list[str]:
+    """Runs missing from ``root`` whose results are published in ``out`` (``runs.json``, per arm in
+    ``out/<arm>/``): write their ``result.json`` (and the eval curve as ``evaluations.npz``), so a
+    fresh checkout goes on from the committed results instead of training them again. A result
+    counts only if its method, arm, seed, steps and overrides are the run's; returns their names."""
+    restored = []
+    for spec in runs:
+        run_dir = root / spec.name
+        published = out / (spec.arm or "") / "runs.json"
+        if (run_dir / RESULT).exists() or not published.exists():
+            continue
+        key = (spec.method.name, spec.arm, spec.seed, spec.n_timesteps, json.loads(json.dumps(spec.hyperparams)))
+        match = [r for r in json.loads(published.read_text())
+                 if (r["method"], r.get("arm"), r["seed"], r["train_steps"], r["hyperparams"]) == key]
+        if not match:
+            continue
+        run_dir.mkdir(parents=True, exist_ok=True)
+        curve = match[0].get("eval_curve")
+        if curve and not (run_dir / "evaluations.npz").exists():  # per-eval means: what the learning curves draw
+            np.savez(run_dir / "evaluations.npz", timesteps=np.array(curve["timesteps"]),
+                     results=np.array(curve["mean_return"])[:, None], ep_lengths=np.zeros((len(curve["timesteps"]), 1)))
+        (run_dir / RESULT).write_text(json.dumps({**match[0], "restored_from": str(published)}, indent=1))
+        restored.append(spec.name)
+    return restored
 
 
 def invocation(argv: list[str] | None) -> str:
@@ -110,6 +138,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"reproduce.py: error: {exc}", file=sys.stderr)
         return 2
     root, out = output_dirs(args)
+    restored = restore_published(plan.runs, root, out)
+    if restored:
+        print(f"{len(restored)} run(s) restored from the published results in {out}: {', '.join(restored)}")
     if args.list:
         for i, spec in enumerate(plan.runs):
             print(f"{i:3d}  {spec.name:30s} {spec.n_timesteps:>8d} steps  {state_of(root / spec.name)}")

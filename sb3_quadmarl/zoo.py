@@ -4,6 +4,11 @@ namespace, optuna samplers, and a check of hyperparameter files before anything 
 from __future__ import annotations
 
 import inspect
+import json
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +21,8 @@ import rl_zoo3.train
 import torch as th
 import yaml
 from stable_baselines3 import TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise
 
 import sb3_quadmarl  # noqa: F401  (registers the envs)
@@ -24,6 +31,7 @@ from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy
 from sb3_quadmarl.common.schedules import SGDRSchedule
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.matd3 import MATD3, MATD3Policy
+from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingCheckpoint, TrainingInterrupted, checkpoint_dir, restore_checkpoint
 
 OUR_ALGOS = {"caps_td3": CAPSTD3, "matd3": MATD3}
 CLI_ALGOS = ("caps_td3", "matd3", "td3")
@@ -73,26 +81,136 @@ def convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _create_callbacks_with_protocol_path(self: rl_zoo3.exp_manager.ExperimentManager) -> None:
-    """The zoo's callbacks, then the run folder for every ProtocolEvalCallback that has no path
-    of its own, so its protocol-selected model lands beside the zoo's ``best_model.zip``."""
+@dataclass
+class TrainingControl:
+    """How zoo runs in this process checkpoint and resume (train.py sets it from its flags; an
+    ExperimentManager's own ``checkpoint_options`` / ``resume_from`` attributes take precedence).
+
+    :param checkpoint: when runs write ``<run>/checkpoint`` (:mod:`sb3_quadmarl.resume`).
+    :param resume_from: a run folder to continue in place, from its checkpoint; None starts anew.
+    :param argv: the command line that made the run, kept beside its config for ``--resume``.
+    """
+
+    checkpoint: CheckpointOptions = field(default_factory=CheckpointOptions)
+    resume_from: Path | None = None
+    argv: list[str] | None = None
+
+
+CONTROL = TrainingControl()
+LAST_EXPERIMENT: rl_zoo3.exp_manager.ExperimentManager | None = None  # the last one that learned (train.py reads it)
+COMMAND_FILE = "train_argv.json"  # in <run>/<env>/, beside the zoo's config.yml and args.yml
+
+
+def _resume_from(exp: rl_zoo3.exp_manager.ExperimentManager) -> Path | None:
+    run = getattr(exp, "resume_from", CONTROL.resume_from)
+    return None if run is None else Path(run)
+
+
+def _off_policy(exp: rl_zoo3.exp_manager.ExperimentManager) -> bool:
+    return issubclass(rl_zoo3.ALGOS[exp.algo], OffPolicyAlgorithm)
+
+
+def _create_callbacks(self: rl_zoo3.exp_manager.ExperimentManager) -> None:
+    """The zoo's callbacks; then the run folder for every ProtocolEvalCallback that has no path
+    of its own (its protocol-selected model lands beside the zoo's ``best_model.zip``), and, for
+    off-policy algorithms, a :class:`~sb3_quadmarl.resume.TrainingCheckpoint` last."""
     from sb3_quadmarl.callbacks import ProtocolEvalCallback
 
-    _zoo_create_callbacks(self)
+    _zoo["create_callbacks"](self)
     for cb in self.callbacks:
         if isinstance(cb, ProtocolEvalCallback) and cb.best_model_save_path is None:
             cb.best_model_save_path = self.save_path
+    if _off_policy(self) and not self.optimize_hyperparameters:
+        options = getattr(self, "checkpoint_options", CONTROL.checkpoint)
+        self.callbacks.append(TrainingCheckpoint(self.save_path, options, self.callbacks))
 
 
-_zoo_create_callbacks = getattr(rl_zoo3.exp_manager.ExperimentManager.create_callbacks, "zoo_original",
-                                rl_zoo3.exp_manager.ExperimentManager.create_callbacks)
-_create_callbacks_with_protocol_path.zoo_original = _zoo_create_callbacks
+def _setup_experiment(self: rl_zoo3.exp_manager.ExperimentManager) -> tuple[Any, dict] | None:
+    """The zoo's setup; to resume, in the run's own folder from its checkpoint (model, replay
+    buffer, then the rest of the training state)."""
+    run = _resume_from(self)
+    if run is not None:
+        folder = checkpoint_dir(run)
+        if folder is None:
+            raise ConfigError(f"{run} has no checkpoint to resume from")
+        self.save_path, self.params_path = str(run), str(run / self.env_name)
+        self.trained_agent, self.continue_training = str(folder / "model.zip"), True
+    out = _zoo["setup_experiment"](self)
+    if run is not None and out is not None:
+        restore_checkpoint(out[0], self.callbacks, run)
+    return out
+
+
+def _save_config(self: rl_zoo3.exp_manager.ExperimentManager, saved_hyperparams: dict) -> None:
+    """The zoo's config.yml and args.yml, and the command line; a resumed run keeps its own."""
+    if _resume_from(self) is not None:
+        return
+    _zoo["_save_config"](self, saved_hyperparams)
+    if CONTROL.argv is not None:
+        (Path(self.params_path) / COMMAND_FILE).write_text(json.dumps(CONTROL.argv))
+
+
+def _learn(self: rl_zoo3.exp_manager.ExperimentManager, model: BaseAlgorithm) -> None:
+    """The zoo's learn, continuing a resumed run's step count and schedules to its ``-n``; a
+    checkpoint stop (Ctrl-C, deadline, stop step) is kept in ``self.interrupted``."""
+    global LAST_EXPERIMENT
+    LAST_EXPERIMENT, self.interrupted = self, None
+    if not any(isinstance(cb, TrainingCheckpoint) for cb in self.callbacks):
+        _zoo["learn"](self, model)
+        return
+    kwargs: dict[str, Any] = {"callback": self.callbacks}
+    if self.log_interval > -1:
+        kwargs["log_interval"] = self.log_interval
+    elif self.log_interval < -1:
+        kwargs["log_interval"] = None
+    resumed = _resume_from(self) is not None
+    try:
+        model.learn(self.n_timesteps - model.num_timesteps if resumed else self.n_timesteps, reset_num_timesteps=not resumed, **kwargs)
+    except TrainingInterrupted as exc:
+        self.interrupted = exc
+    except KeyboardInterrupt as exc:  # a second Ctrl-C: the last checkpoint stands
+        self.interrupted = exc
+    finally:
+        self.callbacks[0].on_training_end()
+        try:
+            model.env.close()
+        except EOFError:
+            pass
+
+
+def _save_trained_model(self: rl_zoo3.exp_manager.ExperimentManager, model: BaseAlgorithm) -> None:
+    """The zoo's final save; if it fails, the model goes to a fallback folder that is printed.
+    A finished run's checkpoint is then removed (the final model supersedes it)."""
+    try:
+        _zoo["save_trained_model"](self, model)
+    except OSError as exc:
+        fallback = Path(tempfile.gettempdir()) / f"sb3_quadmarl-rescued-{Path(self.save_path).name}-{int(time.time())}"
+        fallback.mkdir(parents=True, exist_ok=True)
+        model.save(fallback / self.env_name)
+        if hasattr(model, "save_replay_buffer"):
+            model.save_replay_buffer(fallback / "replay_buffer.pkl")
+        print(f"error: could not save the model to {self.save_path} ({exc}); saved it to {fallback} instead")
+        self.rescued_to = fallback
+        return
+    if getattr(self, "interrupted", None) is None:
+        for name in (CHECKPOINT, f"{CHECKPOINT}.old"):
+            shutil.rmtree(Path(self.save_path) / name, ignore_errors=True)
+
+
+_PATCHES = {"create_callbacks": _create_callbacks, "setup_experiment": _setup_experiment, "_save_config": _save_config,
+            "learn": _learn, "save_trained_model": _save_trained_model}
+# the zoo's own methods (kept across re-imports of this module)
+_zoo = {name: getattr(getattr(rl_zoo3.exp_manager.ExperimentManager, name), "zoo_original", getattr(rl_zoo3.exp_manager.ExperimentManager, name))
+        for name in _PATCHES}
+for _name, _patch in _PATCHES.items():
+    _patch.zoo_original = _zoo[_name]
 
 
 def register() -> None:
     """Make the zoo know our algorithms, config names and samplers (idempotent)."""
     rl_zoo3.ALGOS.update(OUR_ALGOS)
-    rl_zoo3.exp_manager.ExperimentManager.create_callbacks = _create_callbacks_with_protocol_path
+    for name, patch in _PATCHES.items():
+        setattr(rl_zoo3.exp_manager.ExperimentManager, name, patch)
     for module in (rl_zoo3.train, rl_zoo3.exp_manager):
         module.ALGOS = rl_zoo3.ALGOS
     vars(rl_zoo3.exp_manager).update(CONFIG_NAMESPACE)

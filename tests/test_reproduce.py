@@ -182,3 +182,22 @@ def test_a_changed_plan_never_writes_over_the_published_outputs(argv, expected, 
     cli = _reproduce_module()
     _, out = cli.output_dirs(cli.parse_args(argv))
     assert out == Path(expected)
+
+
+def test_published_results_stand_in_for_runs_a_fresh_checkout_lacks(tmp_path):
+    """A committed runs.json whose run matches (method, arm, seed, steps, overrides) becomes that
+    run's result.json; a run that differs in any of them is left to train."""
+    restore_published = _reproduce_module().restore_published
+    plan = load_plan("quick", methods=["ctde"], seeds=[0, 1], n_timesteps=600, hyperparams={"learning_starts": 200})
+    mine, other = plan.runs
+    published = {"method": "ctde", "arm": None, "seed": 0, "train_steps": 600, "hyperparams": dict(mine.hyperparams),
+                 "eval_curve": {"timesteps": [200, 400], "mean_return": [5.0, 7.0]}, "protocol": {}}
+    out = tmp_path / "out"
+    out.mkdir()
+    wrong_steps = {**published, "seed": 1, "train_steps": 900}
+    (out / "runs.json").write_text(json.dumps([published, wrong_steps]))
+    assert restore_published(plan.runs, tmp_path / "runs", out) == [mine.name]
+    result = json.loads((tmp_path / "runs" / mine.name / RESULT).read_text())
+    assert result["eval_curve"] == published["eval_curve"] and result["restored_from"] == str(out / "runs.json")
+    assert not (tmp_path / "runs" / other.name / RESULT).exists()
+    assert restore_published(plan.runs, tmp_path / "runs", out) == []  # already there

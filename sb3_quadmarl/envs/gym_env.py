@@ -16,13 +16,15 @@ from sb3_quadmarl.physics.base import QuadrotorState
 
 
 def step_info(core: QuadrotorCore, k: int, agent_rewards: np.ndarray | None, crashed: bool) -> dict[str, Any]:
-    """The info dict of env ``k``: commanded motor thrusts, true errors [m, rad], crash flag
-    and, for more than one agent, ``agent_rewards``."""
+    """The info dict of env ``k``: commanded motor thrusts, true errors [m, rad], crash flag,
+    ``invalid_state`` (the crash was a non-finite state or an R off SO(3)) and, for more than
+    one agent, ``agent_rewards``."""
     info = {
         "motor_thrusts": core.thrusts[k].copy(),
         "e_x": core.true_err.e_x[k].copy(),
         "e_b1": float(core.true_err.e_b1[k]),
         "crashed": bool(crashed),
+        "invalid_state": bool(core.invalid[k]),
     }
     if agent_rewards is not None and agent_rewards.shape[1] > 1:
         info["agent_rewards"] = agent_rewards[k].copy()

@@ -192,8 +192,9 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
         trajectories = {}
         for method in METHOD_ORDER[:-1]:
             mine = sorted((r for r in results if r["method"] == method), key=lambda r: r["seed"])
-            if mine:
-                traj = json.loads((run_dir_of(mine[0], run_root) / TRAJECTORIES).read_text())
+            path = run_dir_of(mine[0], run_root) / TRAJECTORIES if mine else None
+            if path is not None and path.exists():  # a run restored from published results has none
+                traj = json.loads(path.read_text())
                 if traj.get(physics) and traj[physics]["t"]:
                     trajectories[f"{method.upper()} (seed {mine[0]['seed']})"] = traj[physics]
         trajectories["geometric"] = geo_traj[physics]

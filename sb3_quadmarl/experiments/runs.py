@@ -4,13 +4,11 @@ A run folder is the zoo's layout (``<run>/<env>.zip``, ``best_model.zip``, ``eva
 ``<env>/config.yml``) plus ``checkpoint/`` while training and ``result.json`` once done:
 
 - ``result.json`` present: the run is done and is skipped.
-- ``checkpoint/`` present: training resumes from it (model, replay buffer, eval history),
-  continuing the same schedules (``reset_num_timesteps=False``).
-- neither: the run starts from scratch.
-
-Resuming is exact in what is learned from (buffer, weights, optimizer state, step count, learning
-rate and noise schedules); the random streams restart from the seed, so a resumed run is not
-bit-identical to an uninterrupted one.
+- ``checkpoint/`` present: training resumes from it exactly (:mod:`sb3_quadmarl.resume`: the
+  whole training state, random streams included), so a run split over sittings gives the bytes
+  of one that never stopped.
+- neither: the run starts from scratch (a folder left by a run that died before its first
+  checkpoint is moved aside to ``<run>.failed-<time>``, never deleted).
 """
 
 from __future__ import annotations
@@ -30,53 +28,15 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from sb3_quadmarl import zoo
 from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
+from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupted, checkpoint_dir
 
-CHECKPOINT = "checkpoint"
 RESULT = "result.json"
 TRAJECTORIES = "trajectories.json"
-
-
-class ResumableCheckpoint(BaseCallback):
-    """Every ``save_freq`` steps, write model and replay buffer to ``<run>/checkpoint`` (each file
-    replaced atomically); stop training cleanly, after a checkpoint, once ``deadline`` (a
-    ``time.time()`` value) or ``stop_at_step`` is reached.
-
-    :param run_dir: the run folder. :param save_freq: env steps between checkpoints.
-    :param deadline: wall-clock time after which the run checkpoints and stops.
-    :param stop_at_step: step count at which the run checkpoints and stops (for sittings of a
-        fixed length, and for tests of resuming).
-    """
-
-    def __init__(self, run_dir: Path, save_freq: int, deadline: float | None = None, stop_at_step: int | None = None) -> None:
-        super().__init__(verbose=0)
-        self.dir = Path(run_dir) / CHECKPOINT
-        self.save_freq, self.deadline, self.stop_at_step = save_freq, deadline, stop_at_step
-        self.stopped_early = False
-
-    def save(self) -> None:
-        self.dir.mkdir(parents=True, exist_ok=True)
-        for name, write in (("model.zip", self.model.save), ("replay_buffer.pkl", self.model.save_replay_buffer)):
-            tmp = self.dir / f"tmp_{name}"
-            write(tmp)
-            os.replace(tmp, self.dir / name)
-        (self.dir / "state.json").write_text(json.dumps({"num_timesteps": self.model.num_timesteps, "time": time.time()}))
-
-    def _on_step(self) -> bool:
-        n = self.model.num_timesteps
-        out_of_time = self.deadline is not None and time.time() >= self.deadline
-        at_stop = self.stop_at_step is not None and n >= self.stop_at_step
-        if n % self.save_freq == 0 or out_of_time or at_stop:
-            self.save()
-        if out_of_time or at_stop:
-            self.stopped_early = True
-            return False
-        return True
 
 
 def eval_curve(run_dir: Path) -> dict[str, list] | None:
@@ -95,21 +55,6 @@ def best_protocol_step(run_dir: Path) -> int | None:
     """The step of the run's protocol-selected model, or None if none was kept."""
     path = Path(run_dir) / BEST_PROTOCOL_INFO
     return json.loads(path.read_text())["num_timesteps"] if path.exists() else None
-
-
-def _restore_eval_history(callback: EvalCallback, run_dir: Path, up_to: int) -> None:
-    """Put the evaluations made before the checkpoint back into the zoo's EvalCallback, so
-    ``evaluations.npz`` keeps the whole curve (later ones are redone)."""
-    path = run_dir / "evaluations.npz"
-    if not path.exists():
-        return
-    data = np.load(path)
-    keep = data["timesteps"] <= up_to
-    callback.evaluations_timesteps = data["timesteps"][keep].tolist()
-    callback.evaluations_results = data["results"][keep].tolist()
-    callback.evaluations_length = data["ep_lengths"][keep].tolist()
-    if keep.any():
-        callback.best_mean_reward = float(np.max(np.mean(data["results"][keep], axis=1)))
 
 
 def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
@@ -140,34 +85,33 @@ def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str
 
 
 def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | None = None, stop_at_step: int | None = None) -> bool:
-    """Train (or resume) one run to ``spec.n_timesteps``; True when the final model is saved."""
+    """Train (or resume, exactly) one run to ``spec.n_timesteps``; True when the final model is saved."""
     run_dir = Path(run_dir)
     final = run_dir / f"{spec.method.env}.zip"
     if final.exists():
         return True
-    ckpt = run_dir / CHECKPOINT / "model.zip"
-    resumed = ckpt.exists()
-    if not resumed and run_dir.exists():  # a run that died before its first checkpoint: start over
-        shutil.rmtree(run_dir)
-    exp = _experiment(spec, run_dir, ev, str(ckpt) if resumed else "")  # the zoo loads replay_buffer.pkl beside it
+    resumed = checkpoint_dir(run_dir) is not None
+    if not resumed and run_dir.exists():  # it died before its first checkpoint: keep what it made, start over
+        aside = run_dir.with_name(f"{run_dir.name}.failed-{time.strftime('%Y%m%d-%H%M%S')}")
+        os.replace(run_dir, aside)
+        print(f"{run_dir} had no checkpoint: moved to {aside}, starting over")
+    exp = _experiment(spec, run_dir, ev, "")
+    exp.checkpoint_options = CheckpointOptions(max(ev.checkpoint_freq, 1), deadline, stop_at_step)
+    exp.resume_from = run_dir if resumed else None
     model, _ = exp.setup_experiment()
-    callbacks = list(exp.callbacks)
-    if resumed:
-        for cb in callbacks:
-            cb.n_calls = model.num_timesteps  # keep evaluating at multiples of eval_freq (one training env)
-            if isinstance(cb, EvalCallback):
-                _restore_eval_history(cb, run_dir, model.num_timesteps)
-    saver = ResumableCheckpoint(run_dir, max(ev.checkpoint_freq, 1), deadline, stop_at_step)
     remaining = spec.n_timesteps - model.num_timesteps
     if remaining > 0:
         try:
-            model.learn(remaining, callback=[*callbacks, saver], reset_num_timesteps=not resumed, tb_log_name=spec.method.name)
+            model.learn(remaining, callback=exp.callbacks, reset_num_timesteps=not resumed, tb_log_name=spec.method.name)
+        except TrainingInterrupted:
+            return False
         finally:
             model.env.close()
-    if saver.stopped_early and model.num_timesteps < spec.n_timesteps:
-        return False
-    model.save(final)
-    shutil.rmtree(run_dir / CHECKPOINT, ignore_errors=True)  # the replay buffer is the bulk of it
+    tmp = run_dir / f"tmp_{final.name}"
+    model.save(tmp)
+    os.replace(tmp, final)
+    for name in (CHECKPOINT, f"{CHECKPOINT}.old"):
+        shutil.rmtree(run_dir / name, ignore_errors=True)  # the replay buffer is the bulk of it
     return True
 
 
