@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
+import os
 import shlex
 import sys
 import time
@@ -91,6 +92,19 @@ def state_of(run_dir: Path) -> str:
     return state
 
 
+def unwritable(folder: Path) -> str | None:
+    """Why ``folder`` cannot take outputs (None if it can): it is a file, or it or its first
+    existing parent is not writable."""
+    if folder.exists() and not folder.is_dir():
+        return "is a file, not a folder"
+    parent = folder
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"cannot be created: {parent} is a file"
+    return None if os.access(parent, os.W_OK) else f"{parent} is not writable"
+
+
 def restore_published(runs: list[RunSpec], root: Path, out: Path) -> list[str]:
     """Runs missing from ``root`` whose results are published in ``out`` (``runs.json``, per arm in
     ``out/<arm>/``): write their ``result.json`` (and the eval curve as ``evaluations.npz``), so a
@@ -138,6 +152,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"reproduce.py: error: {exc}", file=sys.stderr)
         return 2
     root, out = output_dirs(args)
+    for folder, what in ((root, "--runs-dir"), (out, "--out")):  # before hours of training, not after
+        problem = unwritable(folder)
+        if problem:
+            print(f"reproduce.py: error: {what} {folder}: {problem}", file=sys.stderr)
+            return 2
     restored = restore_published(plan.runs, root, out)
     if restored:
         print(f"{len(restored)} run(s) restored from the published results in {out}: {', '.join(restored)}")

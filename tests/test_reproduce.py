@@ -201,3 +201,13 @@ def test_published_results_stand_in_for_runs_a_fresh_checkout_lacks(tmp_path):
     assert result["eval_curve"] == published["eval_curve"] and result["restored_from"] == str(out / "runs.json")
     assert not (tmp_path / "runs" / other.name / RESULT).exists()
     assert restore_published(plan.runs, tmp_path / "runs", out) == []  # already there
+
+
+def test_output_folders_are_checked_before_any_training(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "reproduce.py"), "--budget", "quick", "--methods", "ctde", "--seeds", "0",
+           "--runs-dir", str(tmp_path / "runs"), "--out", str(blocker / "out")]
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and f"--out {blocker / 'out'}: cannot be created: {blocker} is a file" in proc.stderr
+    assert not (tmp_path / "runs").exists()
