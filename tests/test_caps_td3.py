@@ -82,7 +82,8 @@ def test_nominal_action_defaults_to_hover_and_converts_physical_units():
     default = CAPSTD3("MlpPolicy", env, seed=0)
     hover = env.unwrapped.params.hover_thrust
     np.testing.assert_allclose(default.nominal_action_scaled, env.unwrapped.physical_to_action(np.full(4, hover)), atol=1e-6)
-    assert -0.2 < default.nominal_action_scaled[0] < -0.1  # hover sits below mid-range
+    # paper T_bar = mg/4 on the affine [T_min, T_max] -> [-1, 1] scale, typed in: -0.14005
+    assert default.nominal_action_scaled == pytest.approx(np.full(4, 2 * (2.15 * 9.81 / 4 - 0.5) / (2.2 * 2.15 * 9.81 / 4 - 0.5) - 1), abs=1e-6)
     given = CAPSTD3("MlpPolicy", env, seed=0, nominal_action=np.full(4, hover))
     np.testing.assert_allclose(given.nominal_action_scaled, default.nominal_action_scaled, atol=1e-6)
     with pytest.raises(ValueError, match="action shape"):

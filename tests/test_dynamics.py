@@ -12,6 +12,7 @@ from sb3_quadmarl.dynamics import (
     mixer_matrix,
     project_to_so3,
     rotation_from_euler,
+    rotation_z,
     vee,
     wrench_matrix,
 )
@@ -53,15 +54,19 @@ def test_zero_thrust_falls_at_g_along_plus_e3(params):
 
 
 def test_pure_yaw_moment_leaves_b3_unchanged(params):
+    """J3 Omega3_dot = M3 (paper eq. decoup_W3_dot): from rest, Omega = (0, 0, M3 t / J3) with a
+    positive rate for a positive M3, and R = R0 Rz(psi), psi = M3 t^2 / (2 J3), b3 fixed."""
     R0 = rotation_from_euler(0.3, -0.2, 1.0)
     backend = make_backend(rest_state(R=R0), params)
-    thrusts = mixer_matrix(params.d, params.c_tf) @ np.array([4 * params.hover_thrust, 0.0, 0.0, 0.2])
+    M3, t = 0.2, 2.0
+    thrusts = mixer_matrix(params.d, params.c_tf) @ np.array([4 * params.hover_thrust, 0.0, 0.0, M3])
     for _ in range(400):
         backend.step(thrusts[None])
     R = backend.state.R[0]
     np.testing.assert_allclose(R[:, 2], R0[:, 2], atol=1e-10)
-    assert abs(backend.state.W[0, 2]) > 1.0  # it really yawed
-    assert np.arccos(np.clip(R[:, 0] @ R0[:, 0], -1, 1)) > 0.5
+    np.testing.assert_allclose(backend.state.W[0], [0.0, 0.0, M3 * t / params.J[2, 2]], rtol=1e-12, atol=1e-12)
+    # RK4 at 5 ms on a rate reaching 11 rad/s: 3e-7 off the closed form after 400 steps
+    np.testing.assert_allclose(R, R0 @ rotation_z(0.5 * M3 / params.J[2, 2] * t**2), atol=1e-6)
 
 
 def test_rk4_agrees_with_tight_reference_within_1mm_after_1s(params):
@@ -114,6 +119,9 @@ def test_domain_randomization_stays_within_5_percent(params):
     J = np.array([p.J for p in draws])
     ratio = J[:, [0, 2], [0, 2]] / params.J[[0, 2], [0, 2]]
     assert ratio.min() >= 0.95 and ratio.max() <= 1.05
+    assert np.all(ratio.min(axis=0) < 0.96) and np.all(ratio.max(axis=0) > 1.04)  # J1 and J3 both spread
+    np.testing.assert_allclose(ratio.std(axis=0), 0.05 / np.sqrt(3), rtol=0.06)  # uniform: half-width / sqrt(3)
+    assert abs(np.corrcoef(ratio.T)[0, 1]) < 0.1  # independent draws (4.5 sigma at n = 2000)
     np.testing.assert_array_equal(J[:, 0, 0], J[:, 1, 1])  # J1 = J2 keeps the yaw decoupling
     assert all(p.g == params.g and p.T_min == params.T_min for p in draws)
 
@@ -148,7 +156,11 @@ def test_saturation_sacrifices_yaw_before_translation(params):
     wanted = np.array([4 * params.hover_thrust, 0.3, -0.2, 1.0])  # M3 = 1 N m is infeasible
     got = _alloc(wanted, params)[0] @ B.T
     np.testing.assert_allclose(got[:3], wanted[:3], atol=1e-10)  # f, M1, M2 kept
-    assert 0 < got[3] < 0.3  # yaw clipped to what remains, same sign
+    # yaw clipped to what remains, same sign: the (T1, T3) pair at a = f/4 - M3/4c may not go
+    # below T_min + |M2|/2d, nor the (T2, T4) pair at b = f/4 + M3/4c above T_max - |M1|/2d
+    h = params.hover_thrust
+    cap = 4 * params.c_tf * min(h - params.T_min - 0.2 / (2 * params.d), params.T_max - 0.3 / (2 * params.d) - h)
+    assert got[3] == pytest.approx(cap, rel=1e-10) and 0.23 < cap < 0.24
     # the clipped yaw is the largest feasible one: one motor sits at a limit
     T = _alloc(wanted, params)[0]
     assert np.isclose(T, params.T_min).any() or np.isclose(T, params.T_max).any()

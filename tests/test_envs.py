@@ -188,7 +188,8 @@ def test_env_integral_observation_accumulates_position_error():
     for _ in range(200):
         obs, *_ = env.step(hover)
     # 1 s at e_x = 0.2 m with leak 0.01: e_Ix ~ 0.2 m s, observed / I_lim = 10
-    assert obs[3] == pytest.approx(0.2 * (1 - np.exp(-0.01)) / 0.01 / 10.0, rel=1e-3)
+    # trapezoid for a constant error: e (1 - rho^200) / alpha, rho^200 = exp(-0.01) to 1e-12; float32 obs
+    assert obs[3] == pytest.approx(0.2 * (1 - np.exp(-0.01)) / 0.01 / 10.0, rel=1e-6)
 
 
 def test_training_starts_draw_the_integrals_when_widened_and_exact_starts_do_not():
@@ -314,7 +315,8 @@ def test_marl_saturates_each_motor_and_gives_up_yaw_first():
     assert T.min() >= p.T_min and T.max() <= p.T_max
     f, M1, M2, M3 = wrench_matrix(p.d, p.c_tf) @ T
     assert f == pytest.approx(env.unwrapped.action_to_physical(np.array([-0.14, 0, 0, 0, 0]))[0])
-    assert 0.2 < M3 < 0.31  # clipped to the motors' yaw capacity
+    # clipped to the motors' yaw capacity at this f with M1 = M2 = 0: pairs a = f/4 - M3/4c >= T_min
+    assert M3 == pytest.approx(4 * p.c_tf * (f / 4 - p.T_min), rel=1e-10) and 0.25 < M3 < 0.26
 
 
 def _random_actions(n_envs, dim, steps, seed=0):
