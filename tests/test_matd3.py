@@ -17,8 +17,11 @@ OFF = dict(lambda_t=0.0, lambda_s=0.0, lambda_m=0.0)
 
 class SumTarget(gym.Env):
     """Cooperative toy task: both agents see a target t and own one action each; the shared
-    reward 1 - |a1 + a2 - t| needs both, since |t| reaches 1.6 while each |a_i| <= 1."""
+    reward 1 - |a1 + a2 - t| needs both, since |t| reaches 1.6 while each |a_i| <= 1. The target
+    holds for an episode of ``HORIZON`` steps that ends in a time-out (truncated, not
+    terminated), so the critics must discount and bootstrap across steps and across the time-out."""
 
+    HORIZON = 5
     observation_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
     action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
     agents = (
@@ -28,12 +31,13 @@ class SumTarget(gym.Env):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        self._t = self.np_random.uniform(-1.6, 1.6)
+        self._t, self._k = self.np_random.uniform(-1.6, 1.6), 0
         return np.full(2, self._t / 2, np.float32), {}
 
     def step(self, action):
+        self._k += 1
         r = 1.0 - abs(float(action[0] + action[1]) - self._t)
-        return np.full(2, self._t / 2, np.float32), r, True, False, {"agent_rewards": np.array([r, r])}
+        return np.full(2, self._t / 2, np.float32), r, False, self._k >= self.HORIZON, {"agent_rewards": np.array([r, r])}
 
 
 def test_one_agent_is_bit_identical_to_sb3_td3():
@@ -216,6 +220,17 @@ def test_learns_a_cooperative_toy_task_quickly():
     after, actions = miss(model)
     assert after < 0.15 and after < before / 3
     assert np.abs(actions).max(axis=0).min() > 0.5  # both agents contribute
+    buf = model.replay_buffer  # every 5th transition ends its episode by a time-out: it bootstraps (done * (1 - timeout) = 0)
+    n = buf.pos
+    assert np.array_equal(buf.dones[:n], buf.timeouts[:n].astype(buf.dones.dtype))
+    assert np.array_equal(np.flatnonzero(buf.timeouts[:n, 0]), np.arange(SumTarget.HORIZON - 1, n, SumTarget.HORIZON))
+    # the values bootstrap across the time-outs. The observation does not show the step, so a critic
+    # that stopped at the time-out would learn the mean return-to-go of the 5 steps, (5+4+3+2+1)/5 r <= 3;
+    # bootstrapped, Q climbs toward r / (1 - gamma) ~ 100 r (about 5 after these 3000 steps)
+    obs = th.as_tensor(np.array([[0.4, 0.4]], np.float32))
+    with th.no_grad():
+        q = model.critic(obs, model.actor(obs))
+    assert float(q.min()) > 4.0, q.flatten()
 
 
 @pytest.mark.parametrize("batched", [True, False])
