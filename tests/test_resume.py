@@ -134,3 +134,53 @@ def test_resume_refuses_what_it_cannot_continue(tmp_path: Path, runs) -> None:
     assert train.main(["--resume", str(tmp_path)]) == 2  # not a run folder
     assert train.main(["--resume", str(parts)]) == 2  # finished: no checkpoint
     assert train.main(["--resume", str(parts), "-n", "5"]) == 2  # the run's own flags only
+
+
+class FailAtStep(BaseCallback):
+    """Raise at ``step``: a run that dies late, after its folder exists."""
+
+    def __init__(self, step: int = 60) -> None:
+        super().__init__()
+        self.step = step
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps == self.step:
+            raise RuntimeError("the run dies here")
+        return True
+
+
+class BlockFinalSave(BaseCallback):
+    """At the end of training, move the run folder away and leave a file in its place: the final
+    save into it fails."""
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        run = Path(self.model.logger.get_dir()).parents[2] / RUN
+        if run.is_dir():  # called twice: by SB3 and by the zoo
+            run.rename(run.with_name("moved"))
+            run.write_text("not a folder")
+
+
+def _tiny(folder: Path, callback: str) -> list[str]:
+    return ["--algo", "matd3", "--env", "QuadrotorMARL-v0", "-n", "120", "--seed", "0", "--threads", "1", "-f", str(folder / "logs"),
+            "-tb", str(folder / "tb"), "--eval-freq", "0", "-params", "learning_starts:50", "batch_size:16",
+            "policy_kwargs:dict(critic_net_arch=[16,16])", f"callback:[{{'{callback}':{{}}}}]"]
+
+
+def test_a_run_that_fails_keeps_its_folder_marked_failed(tmp_path: Path) -> None:
+    with pytest.raises(RuntimeError, match="the run dies here"):
+        _train(tmp_path, _tiny(tmp_path, "test_resume.FailAtStep"))
+    run = tmp_path / RUN
+    assert (run / "0.monitor.csv").exists() and (run / "QuadrotorMARL-v0" / "config.yml").exists()
+    assert "RuntimeError: the run dies here" in (run / "FAILED").read_text()
+
+
+def test_a_final_save_that_fails_goes_to_a_fallback_it_names(tmp_path: Path, capsys) -> None:
+    assert _train(tmp_path, _tiny(tmp_path, "test_resume.BlockFinalSave")) == 0
+    out = capsys.readouterr().out
+    assert "could not save the model to" in out
+    fallback = Path(out.split("saved it to ")[1].split(" instead")[0])
+    model = MATD3.load(fallback / "QuadrotorMARL-v0.zip")
+    assert model.num_timesteps == 120
