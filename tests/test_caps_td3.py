@@ -195,6 +195,7 @@ def test_quadrotor_run_logs_every_term_to_tensorboard(tmp_path):
     assert noise[-1] < noise[0]
 
 
+@pytest.mark.slow
 def test_learns_pendulum_quickly():
     model = CAPSTD3(
         "MlpPolicy", gym.make("Pendulum-v1"), learning_rate=1e-3, gamma=0.98, learning_starts=1000, seed=0,
@@ -206,6 +207,7 @@ def test_learns_pendulum_quickly():
     assert mean_return > -500  # random actions score about -1200
 
 
+@pytest.mark.slow
 def test_fused_adamw_is_the_default_and_mixed_precision_learns_as_well():
     model = CAPSTD3(
         "MlpPolicy", gym.make("Pendulum-v1"), learning_rate=1e-3, gamma=0.98, learning_starts=1000, seed=0, mixed_precision=True,

@@ -10,6 +10,8 @@ import matplotlib.image as mpimg
 import pytest
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+pytestmark = pytest.mark.slow  # trains models or runs the CLIs end to end
+
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ["-n", "300", "--eval-freq", "150", "--eval-episodes", "1", "-tb", "tb", "--seed", "0", "-params", "learning_starts:100"]
 PROTOCOL_CB = "callback:[{'sb3_quadmarl.callbacks.ProtocolEvalCallback':{'eval_freq':150,'n_starts':2}}]"

@@ -204,6 +204,7 @@ def test_quadrotor_run_logs_per_agent_terms(tmp_path, mode):
     assert expected <= tags, expected - tags
 
 
+@pytest.mark.slow
 def test_learns_a_cooperative_toy_task_quickly():
     env = SumTarget()
     model = MATD3(

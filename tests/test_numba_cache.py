@@ -15,6 +15,8 @@ from sb3_quadmarl import jit
 from sb3_quadmarl.dynamics import eom, mixer
 from sb3_quadmarl.envs import errors, tasks
 
+pytestmark = pytest.mark.slow  # trains models or runs the CLIs end to end
+
 JIT_FILE = Path(jit.__file__)
 
 # a two-module package as the dynamics are: the caller inlines a kernel of another file

@@ -16,6 +16,8 @@ from sb3_quadmarl.experiments.report import table_rows, target_checks
 from sb3_quadmarl.experiments.runs import CHECKPOINT, RESULT, run_job, run_lock
 from sb3_quadmarl.zoo import ConfigError
 
+pytestmark = pytest.mark.slow  # trains models or runs the CLIs end to end
+
 ROOT = Path(__file__).resolve().parent.parent
 TINY_EVAL = {"eval_freq": 200, "checkpoint_freq": 400, "protocol_starts": 2, "n_eval_episodes": 1}
 

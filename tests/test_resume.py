@@ -18,6 +18,8 @@ import train
 from sb3_quadmarl.matd3 import MATD3
 from sb3_quadmarl.resume import CHECKPOINT, checkpoint_info
 
+pytestmark = pytest.mark.slow  # trains models or runs the CLIs end to end
+
 STEPS, STOP = 700, 437  # the stop falls mid-episode, between evaluations and after learning starts
 RUN = Path("logs") / "matd3" / "QuadrotorMARL-v0_1"
 

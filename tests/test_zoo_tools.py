@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
+pytestmark = pytest.mark.slow  # trains models or runs the CLIs end to end
+
 ROOT = Path(__file__).resolve().parent.parent
 RUN = Path("logs") / "matd3" / "QuadrotorMARL-v0_1"
 
