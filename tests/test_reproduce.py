@@ -19,6 +19,7 @@ from sb3_quadmarl.zoo import ConfigError
 pytestmark = pytest.mark.slow  # trains models or runs the CLIs end to end
 
 ROOT = Path(__file__).resolve().parent.parent
+FAST = {"mixed_precision": False}  # bf16 is emulated, 20x slower, on CPUs without AVX-512 BF16 (an AMD EPYC here)
 TINY_EVAL = {"eval_freq": 200, "checkpoint_freq": 400, "protocol_starts": 2, "n_eval_episodes": 1}
 
 
@@ -30,7 +31,7 @@ def reproduce(*args, cwd):
 
 
 def test_a_stopped_run_resumes_where_its_checkpoint_is(tmp_path):
-    plan = load_plan("quick", methods=["ctde"], seeds=[0], n_timesteps=1200, hyperparams={"learning_starts": 200},
+    plan = load_plan("quick", methods=["ctde"], seeds=[0], n_timesteps=1200, hyperparams={"learning_starts": 200, **FAST},
                      evaluation={**TINY_EVAL, "physics": ["ode"]})
     spec, ev = plan.runs[0], plan.evaluation
     run_dir = tmp_path / spec.name
@@ -68,7 +69,7 @@ def test_a_run_in_use_by_another_process_is_left_alone(tmp_path):
 
 def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):
     args = ["--budget", "quick", "--methods", "ctde", "sarl", "--seeds", "0", "--steps", "600", "--jobs", "2",
-            "--runs-dir", "runs", "--out", "out", "-params", "learning_starts:200",
+            "--runs-dir", "runs", "--out", "out", "-params", "learning_starts:200", "mixed_precision:False",
             "--eval", *(f"{k}:{v}" for k, v in TINY_EVAL.items())]
     reproduce(*args, cwd=tmp_path)
     out = tmp_path / "out"
