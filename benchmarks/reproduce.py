@@ -82,8 +82,8 @@ def state_of(run_dir: Path) -> str:
     """done / checkpoint at N steps / not started, with the latest eval return."""
     if (run_dir / RESULT).exists():
         state = "done"
-    elif checkpoint_info(run_dir) is not None:
-        state = f"checkpoint at {checkpoint_info(run_dir)['num_timesteps']} steps"
+    elif (info := checkpoint_info(run_dir)) is not None:
+        state = f"checkpoint at {info['num_timesteps']} steps"
     else:
         state = "not started"
     curve = eval_curve(run_dir)

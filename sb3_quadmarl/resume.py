@@ -88,6 +88,12 @@ def checkpoint_dir(run_dir: Path) -> Path | None:
     return None
 
 
+def remove_checkpoint(run_dir: Path) -> None:
+    """Delete the run's checkpoint folders (once its final model supersedes them)."""
+    for name in (CHECKPOINT, f"{CHECKPOINT}.old"):
+        shutil.rmtree(Path(run_dir) / name, ignore_errors=True)
+
+
 def checkpoint_info(run_dir: Path) -> dict | None:
     """``state.json`` of the run's checkpoint (num_timesteps, time, reason), or None."""
     folder = checkpoint_dir(run_dir)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import inspect
 import json
-import shutil
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -31,7 +30,7 @@ from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy
 from sb3_quadmarl.common.schedules import SGDRSchedule
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.matd3 import MATD3, MATD3Policy
-from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingCheckpoint, TrainingInterrupted, checkpoint_dir, restore_checkpoint
+from sb3_quadmarl.resume import MODEL, CheckpointOptions, TrainingCheckpoint, TrainingInterrupted, checkpoint_dir, remove_checkpoint, restore_checkpoint
 
 OUR_ALGOS = {"caps_td3": CAPSTD3, "matd3": MATD3}
 CLI_ALGOS = ("caps_td3", "matd3", "td3")
@@ -134,7 +133,7 @@ def _setup_experiment(self: rl_zoo3.exp_manager.ExperimentManager) -> tuple[Any,
         if folder is None:
             raise ConfigError(f"{run} has no checkpoint to resume from")
         self.save_path, self.params_path = str(run), str(run / self.env_name)
-        self.trained_agent, self.continue_training = str(folder / "model.zip"), True
+        self.trained_agent, self.continue_training = str(folder / MODEL), True
     out = _zoo["setup_experiment"](self)
     if run is not None and out is not None:
         restore_checkpoint(out[0], self.callbacks, run)
@@ -193,8 +192,7 @@ def _save_trained_model(self: rl_zoo3.exp_manager.ExperimentManager, model: Base
         self.rescued_to = fallback
         return
     if getattr(self, "interrupted", None) is None:
-        for name in (CHECKPOINT, f"{CHECKPOINT}.old"):
-            shutil.rmtree(Path(self.save_path) / name, ignore_errors=True)
+        remove_checkpoint(self.save_path)
 
 
 _PATCHES = {"create_callbacks": _create_callbacks, "setup_experiment": _setup_experiment, "_save_config": _save_config,

@@ -17,7 +17,6 @@ import argparse
 import fcntl
 import json
 import os
-import shutil
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -33,7 +32,7 @@ from sb3_quadmarl import zoo
 from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
-from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupted, checkpoint_dir
+from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupted, checkpoint_dir, remove_checkpoint  # noqa: F401  (CHECKPOINT: re-exported for the scripts)
 
 RESULT = "result.json"
 TRAJECTORIES = "trajectories.json"
@@ -110,8 +109,7 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | No
     tmp = run_dir / f"tmp_{final.name}"
     model.save(tmp)
     os.replace(tmp, final)
-    for name in (CHECKPOINT, f"{CHECKPOINT}.old"):
-        shutil.rmtree(run_dir / name, ignore_errors=True)  # the replay buffer is the bulk of it
+    remove_checkpoint(run_dir)  # the replay buffer is the bulk of it
     return True
 
 
