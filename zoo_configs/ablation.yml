@@ -93,3 +93,33 @@ arms:
       noise_decay_steps: 5000000
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+  w128_yaw_si_anneal_nols_kxabs3:
+    description: >-
+      w128_yaw_si_anneal_kxabs3 without the spatial term (lambda_s 0 for both agents), as the released
+      actors were trained (ACC24's L_S perturbs the action, so it is inert). Ours perturbs the observation
+      by caps_sigma 0.05 of its scale: 5 cm of position error (x_lim 1 m) and 9 deg of heading (pi), the
+      size of the 5 cm / 6 deg floors the annealed arm settles at; a ridge on the policy's gain below them.
+    hyperparams:
+      lambda_t: [0.6, 0.04]
+      lambda_s: [0.0, 0.0]
+      lambda_m: [0.4, 0.027]
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 3.0e-5, t0_fraction: 1.0}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+  w128_yaw_si_anneal_sigma01_kxabs3:
+    description: >-
+      w128_yaw_si_anneal_kxabs3 with the spatial term kept but its observation noise caps_sigma 0.05 -> 0.01
+      (1 cm of position, 1.8 deg of heading): smooth over large changes of state, free to act on the
+      last centimetres.
+    hyperparams:
+      lambda_t: [0.6, 0.04]
+      lambda_s: [0.3, 0.02]
+      lambda_m: [0.4, 0.027]
+      caps_sigma: 0.01
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 3.0e-5, t0_fraction: 1.0}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
