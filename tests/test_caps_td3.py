@@ -77,6 +77,24 @@ def test_spatial_term_perturbs_the_observation(warm_model):
     assert perturb(th.zeros(4096, 3), 0.05).std().item() == pytest.approx(0.05, rel=0.05)
 
 
+def test_spatial_term_is_a_ridge_on_the_policys_gain():
+    """For a linear policy a = K s + b, E[L_S] = sigma^2 |K|^2 / n_actions, whatever the state: it
+    shrinks the gain, so errors well below sigma (in observation units) get no action
+    (docs/results.md, "Toward precise flight")."""
+    from sb3_quadmarl.common.regularizers import CAPSGroup, caps_penalty
+
+    th.manual_seed(0)
+    actor = th.nn.Linear(6, 2)
+    with th.no_grad():
+        actor.weight.copy_(th.tensor([[4.0, 0, 0, 1, 0, 0], [0, 0, -2, 0, 0, 0.5]]))
+    obs = th.rand(200_000, 6)
+    group = CAPSGroup("", slice(0, 2), lambda_t=0.0, lambda_s=1.0, lambda_m=0.0)
+    for sigma in (0.05, 0.01):
+        _, logs = caps_penalty(actor, obs, obs, actor(obs), th.zeros(2), sigma, [group])
+        ridge = sigma**2 * actor.weight.pow(2).sum().item() / 2
+        assert logs["train/caps_spatial"] == pytest.approx(ridge, rel=0.02)
+
+
 def test_nominal_action_defaults_to_hover_and_converts_physical_units():
     env = gym.make("QuadrotorSARL-v0")
     default = CAPSTD3("MlpPolicy", env, seed=0)
