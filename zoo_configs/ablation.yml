@@ -123,3 +123,17 @@ arms:
       noise_decay_steps: 5000000
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+  w128_yaw_si_anneal1e4_kxabs3:
+    description: >-
+      w128_yaw_si_anneal_kxabs3 with the cosine ending at 1e-4 instead of 3e-5. In every annealed run so
+      far the heading error grew once the rate fell below about 5e-5 (seed 1: 2.1 deg at 170k, 6.6 deg at
+      300k; lambda_s 0: 0.5 deg at 220k, 10 deg at 290k) while constant-rate runs ended at 0.8-1.8 deg.
+    hyperparams:
+      lambda_t: [0.6, 0.04]
+      lambda_s: [0.3, 0.02]
+      lambda_m: [0.4, 0.027]
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 1.0e-4, t0_fraction: 1.0}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
