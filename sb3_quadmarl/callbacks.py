@@ -1,5 +1,5 @@
 """Callbacks: the evaluation protocol during training, logged to TensorBoard, and the model it
-selects."""
+selects; an average of the actor's recent weights for the final model."""
 
 from __future__ import annotations
 
@@ -8,7 +8,9 @@ import os
 from dataclasses import fields
 from pathlib import Path
 
+import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.utils import polyak_update
 
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, ProtocolRow, run_protocol
 
@@ -94,3 +96,54 @@ class ProtocolEvalCallback(BaseCallback):
         os.replace(tmp, folder / BEST_PROTOCOL_MODEL)
         info = {"num_timesteps": self.model.num_timesteps, "score": score, "rows": [r.to_dict() for r in rows]}
         self._info_path().write_text(json.dumps(info, indent=1))
+
+
+class ActorAveragingCallback(BaseCallback):
+    """An exponential moving average of the actor's weights over the late part of training; at the
+    end of ``learn`` the actor takes the average, so the final model (and its saved zip) flies it.
+
+    With a fixed or slowly falling learning rate, the short protocol's final error swings by a
+    factor of 2-3 from one evaluation to the next (docs/results.md, "Toward precise flight"): the
+    last update picks one point of an oscillation. Averaging the weights of one run's recent
+    actors (Polyak & Juditsky 1992; Nikishin et al. 2018) flies its centre. Training itself uses
+    the raw actor throughout; ``best_model.zip`` and ``best_protocol_model.zip`` stay raw
+    snapshots. An interrupted run (``TrainingInterrupted``) never reaches the end of ``learn``,
+    so its checkpoint keeps the raw actor and the average (this callback's state) apart.
+
+    :param halflife_steps: env steps over which an actor's weight in the average halves.
+    :param start_fraction: the average starts from the actor at this fraction of the run's total
+        env steps (fixed at the first ``learn``, so a resumed run keeps it).
+    """
+
+    def __init__(self, halflife_steps: int = 15_000, start_fraction: float = 0.5, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        if not halflife_steps > 0:
+            raise ValueError(f"halflife_steps must be > 0, got {halflife_steps}")
+        if not 0.0 <= start_fraction < 1.0:
+            raise ValueError(f"start_fraction must lie in [0, 1), got {start_fraction}")
+        self.halflife_steps, self.start_fraction = halflife_steps, start_fraction
+        self.start_step: int | None = None
+        self.average: list[th.Tensor] | None = None
+
+    def _on_training_start(self) -> None:
+        if self.start_step is None:
+            self.start_step = int(self.start_fraction * self.model._total_timesteps)
+
+    def _on_step(self) -> bool:
+        if self.model.num_timesteps < self.start_step:
+            return True
+        params = list(self.model.actor.parameters())
+        if self.average is None:
+            self.average = [p.detach().clone() for p in params]
+        else:
+            polyak_update(params, self.average, 1.0 - 0.5 ** (self.training_env.num_envs / self.halflife_steps))
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.average is None:
+            return
+        with th.no_grad():
+            for p, a in zip(self.model.actor.parameters(), self.average, strict=True):
+                p.copy_(a)
+        if self.verbose:
+            print(f"ActorAveragingCallback: the actor is the average since step {self.start_step}")

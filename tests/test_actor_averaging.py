@@ -1,0 +1,66 @@
+"""ActorAveragingCallback: the final actor is the exponential average of the late actors."""
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+from sb3_quadmarl import CAPSTD3
+from sb3_quadmarl.callbacks import ActorAveragingCallback
+
+
+class RecordActor(BaseCallback):
+    """Every step, the actor's flattened weights, after the averaging callback has seen them."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.steps: list[int] = []
+        self.weights: list[np.ndarray] = []
+
+    def _on_step(self) -> bool:
+        self.steps.append(self.model.num_timesteps)
+        self.weights.append(th.cat([p.detach().flatten() for p in self.model.actor.parameters()]).double().numpy())
+        return True
+
+    def _on_training_end(self) -> None:  # after the averaging callback's own end (list order)
+        self.at_end = th.cat([p.detach().flatten() for p in self.model.actor.parameters()]).double().numpy()
+
+
+def _flat(actor) -> np.ndarray:
+    return th.cat([p.detach().flatten() for p in actor.parameters()]).double().numpy()
+
+
+def test_the_final_actor_is_the_exponential_average_since_the_start_step(tmp_path):
+    model = CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=50, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, seed=0,
+                    policy_kwargs=dict(net_arch=[16, 16], optimizer_class=th.optim.Adam), learning_rate=3e-3)
+    averaging, record = ActorAveragingCallback(halflife_steps=40, start_fraction=0.5), RecordActor()
+    model.learn(300, callback=CallbackList([averaging, record]))
+    assert averaging.start_step == 150
+    tau = 1.0 - 0.5 ** (1 / 40)
+    expected = None
+    for step, w in zip(record.steps, record.weights):
+        if step >= 150:
+            expected = w.copy() if expected is None else (1 - tau) * expected + tau * w
+    final = _flat(model.actor)
+    np.testing.assert_allclose(final, expected, rtol=1e-5, atol=1e-6)
+    # the actor kept learning over the window, so the average is not its last point
+    assert np.abs(record.weights[-1] - final).max() > 100 * np.abs(final - expected).max()
+    model.save(tmp_path / "m")
+    np.testing.assert_array_equal(_flat(CAPSTD3.load(tmp_path / "m").actor), final.astype(np.float32).astype(np.float64))
+
+
+def test_a_run_that_ends_before_the_start_keeps_its_actor():
+    model = CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=50, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, seed=0,
+                    policy_kwargs=dict(net_arch=[16, 16], optimizer_class=th.optim.Adam))
+    averaging, record = ActorAveragingCallback(halflife_steps=40, start_fraction=0.9), RecordActor()
+    averaging.start_step = 10_000  # as a resumed run's restored state would say
+    model.learn(120, callback=CallbackList([averaging, record]))
+    assert averaging.start_step == 10_000 and averaging.average is None
+    np.testing.assert_array_equal(_flat(model.actor), record.at_end)
+    assert np.abs(record.at_end - record.weights[0]).max() > 0  # it did train
+
+
+@pytest.mark.parametrize("kwargs, message", [(dict(halflife_steps=0), "halflife_steps"), (dict(start_fraction=1.0), "start_fraction")])
+def test_bad_settings_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ActorAveragingCallback(**kwargs)
