@@ -16,6 +16,7 @@ from sb3_quadmarl.evaluation.protocol import ProtocolConfig, ProtocolRow, run_pr
 
 BEST_PROTOCOL_MODEL = "best_protocol_model.zip"
 BEST_PROTOCOL_INFO = "best_protocol.json"
+RAW_FINAL_MODEL = "final_raw_model.zip"
 
 
 def protocol_score(rows: list[ProtocolRow]) -> float | None:
@@ -106,22 +107,26 @@ class ActorAveragingCallback(BaseCallback):
     factor of 2-3 from one evaluation to the next (docs/results.md, "Toward precise flight"): the
     last update picks one point of an oscillation. Averaging the weights of one run's recent
     actors (Polyak & Juditsky 1992; Nikishin et al. 2018) flies its centre. Training itself uses
-    the raw actor throughout; ``best_model.zip`` and ``best_protocol_model.zip`` stay raw
-    snapshots. An interrupted run (``TrainingInterrupted``) never reaches the end of ``learn``,
+    the raw actor throughout (the callback only reads it), so a run with it trains exactly as one
+    without; ``best_model.zip`` and ``best_protocol_model.zip`` stay raw snapshots, and with
+    ``raw_model_save_path`` the raw final model is saved there as ``final_raw_model.zip`` before
+    the swap (rl_zoo3 runs get the run folder, as for :class:`ProtocolEvalCallback`). An interrupted run (``TrainingInterrupted``) never reaches the end of ``learn``,
     so its checkpoint keeps the raw actor and the average (this callback's state) apart.
 
     :param halflife_steps: env steps over which an actor's weight in the average halves.
     :param start_fraction: the average starts from the actor at this fraction of the run's total
         env steps (fixed at the first ``learn``, so a resumed run keeps it).
+    :param raw_model_save_path: folder for the raw final model; None keeps none.
     """
 
-    def __init__(self, halflife_steps: int = 15_000, start_fraction: float = 0.5, verbose: int = 0) -> None:
+    def __init__(self, halflife_steps: int = 15_000, start_fraction: float = 0.5, raw_model_save_path: str | None = None, verbose: int = 0) -> None:
         super().__init__(verbose)
         if not halflife_steps > 0:
             raise ValueError(f"halflife_steps must be > 0, got {halflife_steps}")
         if not 0.0 <= start_fraction < 1.0:
             raise ValueError(f"start_fraction must lie in [0, 1), got {start_fraction}")
         self.halflife_steps, self.start_fraction = halflife_steps, start_fraction
+        self.raw_model_save_path = raw_model_save_path
         self.start_step: int | None = None
         self.average: list[th.Tensor] | None = None
 
@@ -142,6 +147,9 @@ class ActorAveragingCallback(BaseCallback):
     def _on_training_end(self) -> None:
         if self.average is None:
             return
+        if self.raw_model_save_path is not None:
+            Path(self.raw_model_save_path).mkdir(parents=True, exist_ok=True)
+            self.model.save(Path(self.raw_model_save_path) / RAW_FINAL_MODEL)
         with th.no_grad():
             for p, a in zip(self.model.actor.parameters(), self.average, strict=True):
                 p.copy_(a)

@@ -6,7 +6,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from sb3_quadmarl import CAPSTD3
-from sb3_quadmarl.callbacks import ActorAveragingCallback
+from sb3_quadmarl.callbacks import RAW_FINAL_MODEL, ActorAveragingCallback
 
 
 class RecordActor(BaseCallback):
@@ -30,11 +30,15 @@ def _flat(actor) -> np.ndarray:
     return th.cat([p.detach().flatten() for p in actor.parameters()]).double().numpy()
 
 
+def _pendulum(**kwargs) -> CAPSTD3:
+    return CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=50, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, seed=0,
+                   policy_kwargs=dict(net_arch=[16, 16], optimizer_class=th.optim.Adam), **kwargs)
+
+
 def test_the_final_actor_is_the_exponential_average_since_the_start_step(tmp_path):
-    model = CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=50, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, seed=0,
-                    policy_kwargs=dict(net_arch=[16, 16], optimizer_class=th.optim.Adam), learning_rate=3e-3)
-    averaging, record = ActorAveragingCallback(halflife_steps=40, start_fraction=0.5), RecordActor()
-    model.learn(300, callback=CallbackList([averaging, record]))
+    model = _pendulum(learning_rate=3e-3)
+    record, averaging = RecordActor(), ActorAveragingCallback(halflife_steps=40, start_fraction=0.5, raw_model_save_path=str(tmp_path))
+    model.learn(300, callback=CallbackList([record, averaging]))  # record's end: the raw actor, before the swap
     assert averaging.start_step == 150
     tau = 1.0 - 0.5 ** (1 / 40)
     expected = None
@@ -44,14 +48,18 @@ def test_the_final_actor_is_the_exponential_average_since_the_start_step(tmp_pat
     final = _flat(model.actor)
     np.testing.assert_allclose(final, expected, rtol=1e-5, atol=1e-6)
     # the actor kept learning over the window, so the average is not its last point
-    assert np.abs(record.weights[-1] - final).max() > 100 * np.abs(final - expected).max()
+    assert np.abs(record.at_end - final).max() > 100 * np.abs(final - expected).max()
     model.save(tmp_path / "m")
     np.testing.assert_array_equal(_flat(CAPSTD3.load(tmp_path / "m").actor), final.astype(np.float32).astype(np.float64))
+    # the raw final model is kept, and the callback only read the actor: training without it is the same
+    np.testing.assert_array_equal(_flat(CAPSTD3.load(tmp_path / RAW_FINAL_MODEL).actor), record.at_end)
+    plain = _pendulum(learning_rate=3e-3)
+    plain.learn(300)
+    np.testing.assert_array_equal(_flat(plain.actor), record.at_end)
 
 
 def test_a_run_that_ends_before_the_start_keeps_its_actor():
-    model = CAPSTD3("MlpPolicy", "Pendulum-v1", learning_starts=50, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, seed=0,
-                    policy_kwargs=dict(net_arch=[16, 16], optimizer_class=th.optim.Adam))
+    model = _pendulum()
     averaging, record = ActorAveragingCallback(halflife_steps=40, start_fraction=0.9), RecordActor()
     averaging.start_step = 10_000  # as a resumed run's restored state would say
     model.learn(120, callback=CallbackList([averaging, record]))

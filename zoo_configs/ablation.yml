@@ -137,3 +137,22 @@ arms:
       noise_decay_steps: 5000000
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+  w128_yaw_si_anneal1e4_avg_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_kxabs3 whose final actor is the exponential average of its actors since
+      150k steps (half-life 25k steps; sb3_quadmarl.callbacks.ActorAveragingCallback). The short
+      protocol's final error still swings 3-16 cm between evaluations 10k steps apart; the average
+      flies the centre of that swing. Training is the same as without it: the raw final model is
+      kept as final_raw_model.zip and evaluated beside the average.
+    hyperparams:
+      lambda_t: [0.6, 0.04]
+      lambda_s: [0.3, 0.02]
+      lambda_m: [0.4, 0.027]
+      learning_rate: 3.0e-4
+      sgdr_kwargs: {eta_min: 1.0e-4, t0_fraction: 1.0}
+      noise_decay_steps: 5000000
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+      callback:
+        - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+        - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 25000, start_fraction: 0.5}

@@ -29,7 +29,7 @@ import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_quadmarl import zoo
-from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL
+from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL, RAW_FINAL_MODEL
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
 from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupted, checkpoint_dir, remove_checkpoint  # noqa: F401  (CHECKPOINT: re-exported for the scripts)
@@ -147,7 +147,8 @@ def code_version() -> str | None:
 
 
 def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None] | None = None) -> dict:
-    """Protocol of the final, best-return and best-protocol models in every physics; writes
+    """Protocol of the final, best-return and best-protocol models (and the raw final one of a run
+    whose final actor is an average, ``final_raw``) in every physics; writes
     ``result.json`` with ``code`` (this checkout) and ``trained_by`` (the code of each training
     sitting)."""
     import rl_zoo3
@@ -155,7 +156,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
     cls = rl_zoo3.ALGOS[spec.method.algo]
     protocol, trajectories = {}, {}
-    for which, fname in (("final", f"{spec.method.env}.zip"), ("best", "best_model.zip"), ("best_protocol", BEST_PROTOCOL_MODEL)):
+    for which, fname in (("final", f"{spec.method.env}.zip"), ("best", "best_model.zip"), ("best_protocol", BEST_PROTOCOL_MODEL), ("final_raw", RAW_FINAL_MODEL)):
         path = run_dir / fname
         if not path.exists():
             continue
