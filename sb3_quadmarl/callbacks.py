@@ -110,8 +110,9 @@ class ActorAveragingCallback(BaseCallback):
     the raw actor throughout (the callback only reads it), so a run with it trains exactly as one
     without; ``best_model.zip`` and ``best_protocol_model.zip`` stay raw snapshots, and with
     ``raw_model_save_path`` the raw final model is saved there as ``final_raw_model.zip`` before
-    the swap (rl_zoo3 runs get the run folder, as for :class:`ProtocolEvalCallback`). An interrupted run (``TrainingInterrupted``) never reaches the end of ``learn``,
-    so its checkpoint keeps the raw actor and the average (this callback's state) apart.
+    the swap (rl_zoo3 runs get the run folder, as for :class:`ProtocolEvalCallback`). An
+    interrupted run (``TrainingInterrupted``) never reaches the end of ``learn``, so its
+    checkpoint keeps the raw actor and the average (this callback's state) apart.
 
     :param halflife_steps: env steps over which an actor's weight in the average halves.
     :param start_fraction: the average starts from the actor at this fraction of the run's total

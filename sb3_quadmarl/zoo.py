@@ -112,8 +112,8 @@ def _off_policy(exp: rl_zoo3.exp_manager.ExperimentManager) -> bool:
 def _create_callbacks(self: rl_zoo3.exp_manager.ExperimentManager) -> None:
     """The zoo's callbacks; then the run folder for every ProtocolEvalCallback and
     ActorAveragingCallback that has no path of its own (their models land beside the zoo's
-    ``best_model.zip``), and, for
-    off-policy algorithms, a :class:`~sb3_quadmarl.resume.TrainingCheckpoint` last."""
+    ``best_model.zip``), and, for off-policy algorithms, a
+    :class:`~sb3_quadmarl.resume.TrainingCheckpoint` last."""
     from sb3_quadmarl.callbacks import ActorAveragingCallback, ProtocolEvalCallback
 
     _zoo["create_callbacks"](self)

@@ -9,8 +9,14 @@ from sb3_quadmarl import CAPSTD3
 from sb3_quadmarl.callbacks import RAW_FINAL_MODEL, ActorAveragingCallback
 
 
+def _flat(actor) -> np.ndarray:
+    return th.cat([p.detach().flatten() for p in actor.parameters()]).double().numpy()
+
+
 class RecordActor(BaseCallback):
-    """Every step, the actor's flattened weights, after the averaging callback has seen them."""
+    """The actor's flattened weights at every step (the averaging callback only reads them, so
+    the order in a CallbackList does not change them), and at the end of training (before the
+    swap when this callback comes first in the list, after it otherwise)."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -19,15 +25,11 @@ class RecordActor(BaseCallback):
 
     def _on_step(self) -> bool:
         self.steps.append(self.model.num_timesteps)
-        self.weights.append(th.cat([p.detach().flatten() for p in self.model.actor.parameters()]).double().numpy())
+        self.weights.append(_flat(self.model.actor))
         return True
 
-    def _on_training_end(self) -> None:  # after the averaging callback's own end (list order)
-        self.at_end = th.cat([p.detach().flatten() for p in self.model.actor.parameters()]).double().numpy()
-
-
-def _flat(actor) -> np.ndarray:
-    return th.cat([p.detach().flatten() for p in actor.parameters()]).double().numpy()
+    def _on_training_end(self) -> None:
+        self.at_end = _flat(self.model.actor)
 
 
 def _pendulum(**kwargs) -> CAPSTD3:
