@@ -2,6 +2,8 @@
 # Every arm trains the reproduction's methods (zoo_configs/reproduce.yml) from their paper configs, with the
 # budget's overrides, then the arm's; runs go to <runs-dir>/<arm>/<method>_seed<k>, and the report writes a
 # table of mean +- s.d. per arm (ablation.md / ablation.json). docs/results.md says what each arm gave.
+# An arm's hyperparams are the arm it names first (YAML anchor `&name`, merge key `<<: *name`) with the
+# lines it lists replaced: what each arm changes is exactly what it writes out.
 budgets:
   precision:                       # the issue's budget: at most 300k env steps, 3 seeds
     n_timesteps: 300000
@@ -23,7 +25,7 @@ arms:
     description: >-
       fp32_w256 with the released code's schedules in steps (SGDR period 3.5M updates: the rate stays
       near 3e-4; noise 0.3 -> 0.05 over 5M steps: 0.285 at 300k) and a linear position term k_x_abs 3.
-    hyperparams:
+    hyperparams: &released
       learning_rate: 3.0e-4
       sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}
       noise_decay_steps: 5000000
@@ -34,65 +36,42 @@ arms:
       released_sched_kxabs3 with gamma 0.995: a 1 s horizon at 200 Hz instead of 0.5 s. Settling a 20 cm
       offset pays over 1-2 s, while the tilt it needs is charged at once by the linear k_b3 |e_b3| term.
     hyperparams:
+      <<: *released
       gamma: 0.995
-      learning_rate: 3.0e-4
-      sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}
-      noise_decay_steps: 5000000
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
   anneal_kxabs3:
     description: >-
       released_sched_kxabs3 with the learning rate annealed over the run, 3e-4 -> 3e-5 by a cosine (SGDR
       without restart): at a constant 3e-4 the short protocol's final e_x swings between 7 and 21 cm
       from one evaluation to the next after 150k steps.
     hyperparams:
-      learning_rate: 3.0e-4
+      <<: *released
       sgdr_kwargs: {eta_min: 3.0e-5, t0_fraction: 1.0}
-      noise_decay_steps: 5000000
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
   yaw_caps_si_kxabs3:
     description: >-
       released_sched_kxabs3 with the yaw agent's CAPS weights scaled to its action scale. The terms act on
       actions in [-1, 1]; the released code maps the yaw action to +-1 N m, this env to the motors' 0.258
       N m (docs/envs.md), so the same lambda weighs a given moment (0.258/1)^-2 = 15x as heavily. Here
       lambda_t, lambda_s, lambda_m of the yaw agent are the released 0.6, 0.3, 0.4 times 0.258^2 = 0.0666.
-    hyperparams:
+    hyperparams: &yaw_si
+      <<: *released
       lambda_t: [0.6, 0.04]
       lambda_s: [0.3, 0.02]
       lambda_m: [0.4, 0.027]
-      learning_rate: 3.0e-4
-      sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}
-      noise_decay_steps: 5000000
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
   w128_yaw_si_kxabs3:
     description: >-
       yaw_caps_si_kxabs3 with 128-wide critics: 1.9x the training speed of 256 here (docs/benchmarks/
       recipe_speed.json), the lever toward 1 h per seed. The anchor (Eschmann et al.) trains 64-wide critics.
-    hyperparams:
-      lambda_t: [0.6, 0.04]
-      lambda_s: [0.3, 0.02]
-      lambda_m: [0.4, 0.027]
-      learning_rate: 3.0e-4
-      sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}
-      noise_decay_steps: 5000000
+    hyperparams: &w128
+      <<: *yaw_si
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
   w128_yaw_si_anneal_kxabs3:
     description: >-
       w128_yaw_si_kxabs3 with the learning rate annealed over the run, 3e-4 -> 3e-5 by a cosine: at a
       constant 3e-4 its short protocol's final e_x swung between 4.5 and 50 cm from one evaluation to the
       next after 150k steps, so the final model was a draw.
-    hyperparams:
-      lambda_t: [0.6, 0.04]
-      lambda_s: [0.3, 0.02]
-      lambda_m: [0.4, 0.027]
-      learning_rate: 3.0e-4
+    hyperparams: &w128_anneal
+      <<: *w128
       sgdr_kwargs: {eta_min: 3.0e-5, t0_fraction: 1.0}
-      noise_decay_steps: 5000000
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
   w128_yaw_si_anneal_nols_kxabs3:
     description: >-
       w128_yaw_si_anneal_kxabs3 without the spatial term (lambda_s 0 for both agents), as the released
@@ -100,43 +79,24 @@ arms:
       by caps_sigma 0.05 of its scale: 5 cm of position error (x_lim 1 m) and 9 deg of heading (pi), the
       size of the 5 cm / 6 deg floors the annealed arm settles at; a ridge on the policy's gain below them.
     hyperparams:
-      lambda_t: [0.6, 0.04]
+      <<: *w128_anneal
       lambda_s: [0.0, 0.0]
-      lambda_m: [0.4, 0.027]
-      learning_rate: 3.0e-4
-      sgdr_kwargs: {eta_min: 3.0e-5, t0_fraction: 1.0}
-      noise_decay_steps: 5000000
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
   w128_yaw_si_anneal_sigma01_kxabs3:
     description: >-
       w128_yaw_si_anneal_kxabs3 with the spatial term kept but its observation noise caps_sigma 0.05 -> 0.01
       (1 cm of position, 1.8 deg of heading): smooth over large changes of state, free to act on the
       last centimetres.
     hyperparams:
-      lambda_t: [0.6, 0.04]
-      lambda_s: [0.3, 0.02]
-      lambda_m: [0.4, 0.027]
+      <<: *w128_anneal
       caps_sigma: 0.01
-      learning_rate: 3.0e-4
-      sgdr_kwargs: {eta_min: 3.0e-5, t0_fraction: 1.0}
-      noise_decay_steps: 5000000
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
   w128_yaw_si_anneal1e4_kxabs3:
     description: >-
       w128_yaw_si_anneal_kxabs3 with the cosine ending at 1e-4 instead of 3e-5. In every annealed run so
       far the heading error grew once the rate fell below about 5e-5 (seed 1: 2.1 deg at 170k, 6.6 deg at
       300k; lambda_s 0: 0.5 deg at 220k, 10 deg at 290k) while constant-rate runs ended at 0.8-1.8 deg.
-    hyperparams:
-      lambda_t: [0.6, 0.04]
-      lambda_s: [0.3, 0.02]
-      lambda_m: [0.4, 0.027]
-      learning_rate: 3.0e-4
+    hyperparams: &w128_anneal1e4
+      <<: *w128
       sgdr_kwargs: {eta_min: 1.0e-4, t0_fraction: 1.0}
-      noise_decay_steps: 5000000
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
   w128_yaw_si_anneal1e4_avg_kxabs3:
     description: >-
       w128_yaw_si_anneal1e4_kxabs3 whose final actor is the exponential average of its actors since
@@ -144,15 +104,24 @@ arms:
       protocol's final error still swings 3-16 cm between evaluations 10k steps apart; the average
       flies the centre of that swing. Training is the same as without it: the raw final model is
       kept as final_raw_model.zip and evaluated beside the average.
-    hyperparams:
-      lambda_t: [0.6, 0.04]
-      lambda_s: [0.3, 0.02]
-      lambda_m: [0.4, 0.027]
-      learning_rate: 3.0e-4
-      sgdr_kwargs: {eta_min: 1.0e-4, t0_fraction: 1.0}
-      noise_decay_steps: 5000000
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0}
+    hyperparams: &w128_anneal1e4_avg
+      <<: *w128_anneal1e4
       callback:
         - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
         - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 25000, start_fraction: 0.5}
+  w128_yaw_si_anneal1e4_avg_g995_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_kxabs3 with gamma 0.995: a 1 s horizon at 200 Hz instead of 0.5 s. Its
+      final models drift 6-26 cm in a slow oscillation (20 s) around a band where the policy barely
+      acts: there a tilt held for one step moves the vehicle by a t dt, so its worth in Q grows as the
+      square of the horizon, 1/(1-gamma)^2, and 0.995 gives the actor 4x the position gradient of 0.99.
+    hyperparams:
+      <<: *w128_anneal1e4_avg
+      gamma: 0.995
+  w128_yaw_si_anneal1e4_avg_g998_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_g995_kxabs3 with gamma 0.998: a 2.5 s horizon, 25x the position gradient
+      of 0.99, at the price of values up to 500 and noisier targets.
+    hyperparams:
+      <<: *w128_anneal1e4_avg
+      gamma: 0.998
