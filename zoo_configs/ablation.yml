@@ -111,10 +111,12 @@ arms:
         - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 25000, start_fraction: 0.5}
   w128_yaw_si_anneal1e4_avg_g995_kxabs3:
     description: >-
-      w128_yaw_si_anneal1e4_avg_kxabs3 with gamma 0.995: a 1 s horizon at 200 Hz instead of 0.5 s. Its
-      final models drift 6-26 cm in a slow oscillation (20 s) around a band where the policy barely
-      acts: there a tilt held for one step moves the vehicle by a t dt, so its worth in Q grows as the
-      square of the horizon, 1/(1-gamma)^2, and 0.995 gives the actor 4x the position gradient of 0.99.
+      w128_yaw_si_anneal1e4_avg_kxabs3 with gamma 0.995: a 1 s horizon at 200 Hz instead of 0.5 s. Flown
+      from rest on the goal, that arm's final models either hold a static offset (seed 1: 20 cm, the integral
+      observation ignored) or fall into a lateral oscillation (seed 0's raw final: 1.5 s period, 15 cm rms). Closing an
+      offset takes a tilt charged at once by k_b3 |e_b3| and pays later: the best bang-bang move from rest
+      at 5 / 20 cm is worth 0.38 / 2.5 in Q at gamma 0.99 (Q up to 100), 1.4 / 8.0 at 0.995 (up to 200)
+      and 4.8 / 26 at 0.998 (up to 500) (benchmarks/offset_value.py).
     hyperparams:
       <<: *w128_anneal1e4_avg
       gamma: 0.995
