@@ -127,3 +127,13 @@ arms:
     hyperparams:
       <<: *w128_anneal1e4_avg
       gamma: 0.998
+  w256_yaw_si_anneal1e4_avg_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_kxabs3 with 256-wide critics. Longer horizons made the late drift worse,
+      not better (the gamma arms), as if the critic's value were too noisy near the goal for its action
+      gradient to steer the last centimetres: at the settled point of a 256-wide critic at 140k, dQ/da
+      pointed against the true one at 2 of 3 starts. The only final model so far that did not collapse
+      (released_sched_kxabs3) had 256-wide critics.
+    hyperparams:
+      <<: *w128_anneal1e4_avg
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
