@@ -38,7 +38,7 @@ import numpy as np
 import torch as th
 import yaml
 
-from sb3_quadmarl.callbacks import BEST_PROTOCOL_MODEL
+from sb3_quadmarl.callbacks import BEST_PROTOCOL_MODEL, RAW_FINAL_MODEL
 from sb3_quadmarl.envs.observations import translation_layout, sarl_layout
 from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
@@ -66,17 +66,22 @@ def _zoo_saved(run_dir: Path, name: str) -> dict:
 
 
 def load_run(run_dir: Path, which: str) -> Run:
-    """The final (or latest checkpoint), best-return or best-protocol model of a reproduce.py run."""
+    """The final (or latest checkpoint), raw final (before ActorAveragingCallback's swap), best-return
+    or best-protocol model of a reproduce.py run."""
     args = _zoo_saved(run_dir, "args.yml")
     env_kwargs = {**(_zoo_saved(run_dir, "config.yml").get("env_kwargs") or {}), "domain_randomization": False}
     if which == "best":
         path = run_dir / "best_model.zip"
     elif which == "best_protocol":
         path = run_dir / BEST_PROTOCOL_MODEL
+    elif which == "final_raw":
+        path = run_dir / RAW_FINAL_MODEL
     elif (run_dir / f"{args['env']}.zip").exists():
         path = run_dir / f"{args['env']}.zip"
     else:
         path = run_dir / CHECKPOINT / "model.zip"
+    if not path.exists():
+        raise SystemExit(f"no {which} model in {run_dir}: {path} does not exist")
     return Run(OUR_ALGOS[args["algo"]].load(path, device="cpu"), TASK_OF_ENV[args["env"]], env_kwargs)
 
 
@@ -250,7 +255,7 @@ def analyse(run: Run, n_starts: int = 20, seconds: float = 20.0) -> dict:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dirs", nargs="+", type=Path, help="run folders of benchmarks/reproduce.py (finished or checkpointed)")
-    p.add_argument("--which", choices=("final", "best", "best_protocol"), default="best")
+    p.add_argument("--which", choices=("final", "final_raw", "best", "best_protocol"), default="best")
     p.add_argument("--starts", type=int, default=20)
     p.add_argument("--seconds", type=float, default=20.0, help="flight time (the protocol flies 7 s)")
     p.add_argument("--along", type=float, nargs="*", default=[], help="also compare the gradients at these flight times [s]")
