@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch as th
 
-from steady_state import Run, load_run
+from steady_state import MODELS, Run, load_run
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 
 YAW = 4  # M3 in the MARL joint action (f, tau_1, tau_2, tau_3, M3)
@@ -84,7 +84,7 @@ def noisy(run: Run, sigmas: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3), n: int = 1
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dirs", nargs="+", type=Path, help="CTDE/DTDE run folders of benchmarks/reproduce.py")
-    p.add_argument("--which", nargs="+", default=["final", "best_protocol"], choices=("final", "final_raw", "best", "best_protocol"))
+    p.add_argument("--which", nargs="+", default=["final", "best_protocol"], choices=MODELS)
     p.add_argument("--no-noise", action="store_true", help="skip the noisy hover (the slowest part)")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = p.parse_args()

@@ -16,10 +16,11 @@ import argparse
 
 import numpy as np
 
+from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
-from sb3_quadmarl.envs.rewards import translation_reward
+from sb3_quadmarl.envs.rewards import RewardWeights, translation_reward
 
-G = 9.81
+G = QuadrotorParams().g
 
 
 def move(d: float, T: float, dt: float, horizon_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -34,9 +35,8 @@ def move(d: float, T: float, dt: float, horizon_s: float) -> tuple[np.ndarray, n
     return np.concatenate([x, pad]), np.concatenate([v, pad]), np.concatenate([np.full(n, theta), pad])
 
 
-def penalty(cfg: QuadrotorEnvConfig, e_x: np.ndarray, e_v: np.ndarray, tilt: np.ndarray) -> dict[str, np.ndarray]:
-    """Each term of r1's normalized penalty per step (the observation scales of the env)."""
-    w = translation_reward(cfg)
+def penalty(cfg: QuadrotorEnvConfig, w: RewardWeights, e_x: np.ndarray, e_v: np.ndarray, tilt: np.ndarray) -> dict[str, np.ndarray]:
+    """Each term of r1's normalized penalty per step (weights ``w``, the observation scales of ``cfg``)."""
     fx, fv, fb3 = e_x / cfg.x_lim, e_v / cfg.v_lim, tilt / np.pi  # the features' scales (docs/envs.md)
     return {
         "offset": (w.quadratic["e_x"] * fx**2 + w.linear.get("e_x", 0.0) * np.abs(fx)) / w.worst,
@@ -52,22 +52,24 @@ def main() -> None:
     parser.add_argument("--k-x-abs", type=float, default=3.0)
     args = parser.parse_args()
     cfg = QuadrotorEnvConfig(k_x_abs=args.k_x_abs)
+    w = translation_reward(cfg)
     d, dt, horizon = args.offset_cm / 100, cfg.dt, 20.0
     N = int(round(horizon / dt))
-    stay_offset = penalty(cfg, np.full(N, d), np.zeros(N), np.zeros(N))["offset"]
+    stay_offset = penalty(cfg, w, np.full(N, d), np.zeros(N), np.zeros(N))["offset"]
     print(f"offset {args.offset_cm:g} cm, k_x_abs {args.k_x_abs:g}, translation reward weights of QuadrotorEnvConfig")
     for gamma in args.gammas:
         disc = gamma ** np.arange(N)
         best = None
         for T in np.arange(0.3, 6.0, 0.05):
-            p = penalty(cfg, *move(d, T, dt, horizon))
+            e_x, e_v, tilt = move(d, T, dt, horizon)
+            p = penalty(cfg, w, e_x, e_v, tilt)
             gain = float(np.sum(disc * (stay_offset - p["offset"])))
             cost_tilt, cost_v = float(np.sum(disc * p["tilt"])), float(np.sum(disc * p["velocity"]))
             net = gain - cost_tilt - cost_v
             if best is None or net > best[0]:
-                best = (net, T, gain, cost_tilt, cost_v, np.degrees(np.arctan(4 * d / (G * T**2))))
-        net, T, gain, ct, cv, tilt = best
-        print(f"gamma {gamma:g} (horizon {dt / (1 - gamma):.2f} s): best move T {T:.2f} s, tilt {tilt:.1f} deg; "
+                best = (net, T, gain, cost_tilt, cost_v, np.degrees(tilt[0]))
+        net, T, gain, ct, cv, tilt_deg = best
+        print(f"gamma {gamma:g} (horizon {dt / (1 - gamma):.2f} s): best move T {T:.2f} s, tilt {tilt_deg:.1f} deg; "
               f"worth {net:.2f} in Q = offset removed {gain:.2f} - tilt {ct:.2f} - velocity {cv:.2f}; "
               f"staying costs {float(np.sum(disc * stay_offset)):.2f}")
 

@@ -65,6 +65,9 @@ def _zoo_saved(run_dir: Path, name: str) -> dict:
     return dict(yaml.unsafe_load(path.read_text()))
 
 
+MODELS = ("final", "final_raw", "best", "best_protocol")  # what load_run can read
+
+
 def load_run(run_dir: Path, which: str) -> Run:
     """The final (or latest checkpoint), raw final (before ActorAveragingCallback's swap), best-return
     or best-protocol model of a reproduce.py run."""
@@ -255,7 +258,7 @@ def analyse(run: Run, n_starts: int = 20, seconds: float = 20.0) -> dict:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dirs", nargs="+", type=Path, help="run folders of benchmarks/reproduce.py (finished or checkpointed)")
-    p.add_argument("--which", choices=("final", "final_raw", "best", "best_protocol"), default="best")
+    p.add_argument("--which", choices=MODELS, default="best")
     p.add_argument("--starts", type=int, default=20)
     p.add_argument("--seconds", type=float, default=20.0, help="flight time (the protocol flies 7 s)")
     p.add_argument("--along", type=float, nargs="*", default=[], help="also compare the gradients at these flight times [s]")
