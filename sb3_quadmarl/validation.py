@@ -258,6 +258,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "lambda_t": Range(low=0.0, items="per_agent", note="a regularizer weight"),
         "lambda_s": Range(low=0.0, items="per_agent", note="a regularizer weight"),
         "lambda_m": Range(low=0.0, items="per_agent", note="a regularizer weight"),
+        "lambda_sym": Range(low=0.0, items="per_agent", note="a regularizer weight"),
         "caps_sigma": Range(low=0.0, note="a standard deviation"),
         "mode": Range("choice", choices=("ctde", "dtde"), note="MATD3 mode"),
         "mixed_precision": Range("bool"),

@@ -137,3 +137,14 @@ arms:
     hyperparams:
       <<: *w128_anneal1e4_avg
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
+  w128_yaw_si_anneal1e4_avg_sym_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_kxabs3 with the mirror-symmetry term L_sym = D(pi(g o), rho(g) pi(o)) over
+      the goal frame's vertical mirrors (sb3_quadmarl/envs/symmetry.py): three for the translation agent,
+      the one that keeps the heading for the yaw agent. Flown from rest on the goal, that arm's final models
+      hold a static offset of bias over gain: tau_1 = -0.124 at the goal over a position gain of 0.64 /m
+      (seed 1, 19 cm) and -0.05 over 2.0 /m (seed 0, 2.5 cm); an equivariant actor commands tau = 0 and
+      M3 = 0 there. The yaw weight is the translation one times 0.258^2, as for its CAPS terms.
+    hyperparams:
+      <<: *w128_anneal1e4_avg
+      lambda_sym: [1.0, 0.067]

@@ -11,7 +11,6 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from sb3_quadmarl.caps_td3.policies import CAPSTD3Policy, MlpPolicy
 from sb3_quadmarl.common.hooked_td3 import Logs
 from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
-from sb3_quadmarl.common.regularizers import caps_penalty
 
 
 class CAPSTD3(RegularizedTD3):
@@ -29,5 +28,5 @@ class CAPSTD3(RegularizedTD3):
         obs, groups = replay_data.observations, self._caps_groups()
         actions = self.actor(obs)
         loss = -self._q1(obs, actions).mean()
-        (penalty,), logs = caps_penalty(self.actor, obs, replay_data.next_observations, actions, self._nominal_tensor, self.caps_sigma, groups)
+        (penalty,), logs = self._caps_penalty(obs, replay_data.next_observations, actions, groups)
         return loss + penalty, logs

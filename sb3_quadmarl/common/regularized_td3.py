@@ -9,7 +9,7 @@ import torch as th
 from stable_baselines3.common.buffers import NStepReplayBuffer
 
 from sb3_quadmarl.common.hooked_td3 import HookedTD3
-from sb3_quadmarl.common.regularizers import CAPSGroup
+from sb3_quadmarl.common.regularizers import CAPSGroup, MirrorMap, caps_penalty
 
 PerAgent = float | list[float]
 
@@ -22,6 +22,11 @@ class RegularizedTD3(HookedTD3):
         (``sb3_quadmarl.common.regularizers``).
     :param lambda_s: weight of the spatial smoothness L_S = D(pi(s), pi(s + N(0, caps_sigma))).
     :param lambda_m: weight of the magnitude term L_M = D(pi(s), a_bar).
+    :param lambda_sym: weight of the mirror-symmetry term L_sym = D(pi(g s), rho(g) pi(s)),
+        averaged over the env's mirrors g that hold for the agent (beyond the paper; 0, the
+        default, leaves it out). It needs an env with ``symmetries``
+        (:mod:`sb3_quadmarl.envs.symmetry`: ``QuadrotorMARL-v0``'s translation agent has three
+        mirrors, its yaw agent one; SARL none).
     :param caps_sigma: standard deviation of the observation perturbation of L_S, in the units
         the buffer returns (normalized observations for the quadrotor envs).
     :param nominal_action: a_bar for the joint action in the env's physical units (motor thrusts
@@ -41,13 +46,16 @@ class RegularizedTD3(HookedTD3):
         lambda_t: PerAgent = 0.6,
         lambda_s: PerAgent = 0.3,
         lambda_m: PerAgent = 0.4,
+        lambda_sym: PerAgent = 0.0,
         caps_sigma: float = 0.05,
         nominal_action: np.ndarray | list[float] | None = None,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
-        self.lambda_t, self.lambda_s, self.lambda_m = lambda_t, lambda_s, lambda_m
+        self.lambda_t, self.lambda_s, self.lambda_m, self.lambda_sym = lambda_t, lambda_s, lambda_m, lambda_sym
         self.caps_sigma = caps_sigma
+        self.symmetries: tuple | None = None  # the env's, read at set-up and saved with the model
+        self.symmetry_agents: tuple[str, ...] = ()  # the env's agents the mirrors refer to
         self.nominal_action = None if nominal_action is None else np.asarray(nominal_action, dtype=np.float64)
         self.nominal_action_scaled: np.ndarray | None = None
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
@@ -58,24 +66,53 @@ class RegularizedTD3(HookedTD3):
         """(log prefix, joint-action slice) of each agent: one agent owning everything here."""
         return [("", slice(None))]
 
+    def _agent_mirrors(self) -> list[tuple[int, ...]]:
+        """Per agent of :meth:`_agent_slices`, the indices of the mirrors that hold for it: here
+        those that hold for every agent of the env."""
+        return [tuple(k for k, s in enumerate(self.symmetries) if set(self.symmetry_agents) <= set(s.agents))]
+
     def _caps_groups(self) -> list[CAPSGroup]:
         """Each agent's regularizer weights, from the current ``lambda_*`` (so a callback may
         schedule them); raises on a bad value."""
         agents = self._agent_slices()
         weights = {}
-        for name in ("lambda_t", "lambda_s", "lambda_m"):
+        for name in ("lambda_t", "lambda_s", "lambda_m", "lambda_sym"):
             value = np.asarray(getattr(self, name), dtype=float)
             values = np.broadcast_to(value, (len(agents),)) if value.ndim == 0 else value
             if values.shape != (len(agents),) or not np.all(np.isfinite(values) & (values >= 0)):
                 raise ValueError(f"{name} must be a number >= 0 or one per agent ({len(agents)}), got {getattr(self, name)!r}")
             weights[name] = values
+        mirrors = self._agent_mirrors()
+        for i, (prefix, _) in enumerate(agents):
+            if weights["lambda_sym"][i] > 0 and not mirrors[i]:
+                raise ValueError(
+                    f"lambda_sym > 0 for {'agent ' + prefix.rstrip('/') if prefix else 'the single agent'}, but the env declares no mirror symmetry "
+                    f"that holds for it (QuadrotorMARL-v0 has them; the SARL observation has none): set lambda_sym=0")
         return [
-            CAPSGroup(prefix, sl, float(weights["lambda_t"][i]), float(weights["lambda_s"][i]), float(weights["lambda_m"][i]))
+            CAPSGroup(prefix, sl, *(float(weights[k][i]) for k in ("lambda_t", "lambda_s", "lambda_m", "lambda_sym")), mirrors[i])
             for i, (prefix, sl) in enumerate(agents)
         ]
 
+    def _read_symmetries(self) -> None:
+        """The env's mirrors (none without an env that declares them), checked against the spaces."""
+        env = self.env
+        self.symmetries = tuple(env.get_attr("symmetries")[0]) if env is not None and env.has_attr("symmetries") else ()
+        self.symmetry_agents = tuple(a.name for a in env.get_attr("agents")[0]) if env is not None and env.has_attr("agents") else ()
+        for s in self.symmetries:
+            if len(s.obs_index) != self.observation_space.shape[0] or len(s.action_index) != self.action_space.shape[0]:
+                raise ValueError(f"the env's mirror {s.name!r} maps {len(s.obs_index)} observation and {len(s.action_index)} action "
+                                 f"components, but the model sees {self.observation_space.shape} and acts {self.action_space.shape} "
+                                 "(a wrapper such as frame stacking changed the spaces): set lambda_sym=0")
+
+    def _caps_penalty(self, observations: th.Tensor, next_observations: th.Tensor, actions: th.Tensor, groups: list[CAPSGroup]):
+        """Each agent's regularizers (:func:`~sb3_quadmarl.common.regularizers.caps_penalty`)."""
+        return caps_penalty(self.actor, observations, next_observations, actions, self._nominal_tensor, self.caps_sigma, groups, self._mirror_maps)
+
     def _setup_model(self) -> None:
         super()._setup_model()
+        if self.symmetries is None:  # load() restores them without an env
+            self._read_symmetries()
+        self._mirror_maps = [MirrorMap(s, self.device) for s in self.symmetries]
         groups = self._caps_groups()
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")
@@ -102,4 +139,4 @@ class RegularizedTD3(HookedTD3):
         return self.policy.scale_action(physical.astype(np.float32)).astype(np.float64)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_nominal_tensor"]
+        return [*super()._excluded_save_params(), "_nominal_tensor", "_mirror_maps"]

@@ -11,6 +11,7 @@ from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.core import QuadrotorCore, check_action
 from sb3_quadmarl.envs.rendering import FrameRenderer, HumanWindow, RealTimeClock, Scene, has_display
+from sb3_quadmarl.envs.symmetry import Symmetry
 from sb3_quadmarl.envs.tasks import AgentSpec
 from sb3_quadmarl.physics.base import QuadrotorState
 
@@ -88,6 +89,12 @@ class QuadrotorEnv(gym.Env):
     def nominal_action(self) -> np.ndarray:
         """The paper's nominal action a_bar (hover thrust, zero moments) in action scale."""
         return self._core.task.nominal_action
+
+    @property
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """The mirrors of the goal frame that map this env onto itself, for ``lambda_sym``
+        (:mod:`sb3_quadmarl.envs.symmetry`; none for SARL)."""
+        return self._core.task.symmetries
 
     @property
     def state(self) -> QuadrotorState:

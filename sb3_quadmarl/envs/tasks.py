@@ -13,6 +13,7 @@ from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState
 from sb3_quadmarl.envs.observations import BOUNDED_FIELDS, ObservationLayout, agent_layouts
 from sb3_quadmarl.envs.rewards import RewardWeights, sarl_reward, translation_reward, yaw_reward
+from sb3_quadmarl.envs.symmetry import PSEUDOSCALAR, PSEUDOVECTOR, SCALAR, Symmetry, mirror_symmetries
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,7 @@ class QuadrotorTask:
     action_components: tuple[tuple[str, str, str], ...]
     agents: tuple[AgentSpec, ...]
     reward_weights: tuple[RewardWeights, ...]  # one per agent; the scalar reward is their mean
+    symmetries: tuple[Symmetry, ...] = ()  # the mirrors the task maps onto itself (sb3_quadmarl.envs.symmetry)
 
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         self.cfg = cfg
@@ -167,6 +169,8 @@ class MARLTask(QuadrotorTask):
             AgentSpec(yaw, slice(o1.size, o1.size + o2.size), slice(4, 5), np.zeros(1)),
         )
         self._scale = np.array([1.0, cfg.tau_max, cfg.tau_max, cfg.tau_max, cfg.yaw_moment_scale])
+        action_kinds = ([(SCALAR, 1), (PSEUDOVECTOR, 3)], [(PSEUDOSCALAR, 1)])  # (f, tau), M3
+        self.symmetries = mirror_symmetries([(a.name, o, k) for a, o, k in zip(self.agents, self.layouts, action_kinds)])
 
     def commanded_thrusts(self, actions, err, W):
         phys = self.action_to_physical(actions)

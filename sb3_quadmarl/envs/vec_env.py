@@ -57,6 +57,11 @@ class QuadrotorVecEnv(VecEnv):
         """The joint nominal action a_bar in action scale (as on the gymnasium env)."""
         return self._core.task.nominal_action
 
+    @property
+    def symmetries(self):
+        """The env's mirror symmetries (as on the gymnasium env)."""
+        return self._core.task.symmetries
+
     def action_to_physical(self, action: np.ndarray) -> np.ndarray:
         return self._core.task.action_to_physical(action)
 

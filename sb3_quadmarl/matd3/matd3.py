@@ -16,7 +16,6 @@ from torch.nn import functional as F
 from sb3_quadmarl.common.hooked_td3 import Logs
 from sb3_quadmarl.common.optim import clip_grad_norm
 from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
-from sb3_quadmarl.common.regularizers import caps_penalty
 from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from sb3_quadmarl.matd3.policies import MATD3Policy, MlpPolicy
 
@@ -69,6 +68,11 @@ class MATD3(RegularizedTD3):
         single = len(self.agent_names) == 1
         return [("" if single else f"{name}/", slice(*bounds)) for name, bounds in zip(self.agent_names, self.policy.action_slices)]
 
+    def _agent_mirrors(self) -> list[tuple[int, ...]]:
+        if self.agent_names == ["agent"]:  # an env without agents: one agent owning everything
+            return super()._agent_mirrors()
+        return [tuple(k for k, s in enumerate(self.symmetries) if name in s.agents) for name in self.agent_names]
+
     def _setup_model(self) -> None:
         if self.agent_names is None:  # first construction; load() restores these
             self._read_agents()
@@ -109,7 +113,7 @@ class MATD3(RegularizedTD3):
             a[:, group.actions] = actions[:, group.actions]
             joint.append(a)
         q = self.critic.agent_q1(obs, th.stack(joint))  # (N, B, 1)
-        penalties, logs = caps_penalty(self.actor, obs, replay_data.next_observations, actions, self._nominal_tensor, self.caps_sigma, groups)
+        penalties, logs = self._caps_penalty(obs, replay_data.next_observations, actions, groups)
         losses = [-q[i].mean() + penalties[i] for i in range(len(joint))]
         if len(losses) > 1:
             logs.update({f"train/{name}/actor_loss": loss.item() for name, loss in zip(self.agent_names, losses)})

@@ -1,0 +1,130 @@
+"""Mirror symmetries of the joint-action env, beyond the paper: what the symmetry term L_sym of
+:mod:`sb3_quadmarl.common.regularizers` reads.
+
+Reflect the whole flight through a vertical plane of the goal frame (x' = S x, R' = S R S_b with
+S_b = diag(1, -1, 1), W' = -S_b W; the body is symmetric about its b1-b3 plane): the physics
+maps onto itself, and so does an observation, component by component, with a sign. In the goal
+frame, vectors (e_x, e_Ix, e_v, b1, b3) become S v; rates and moments, which are pseudovectors
+(e_w12, tau), become det(S) S v; signed angles about b3 and yaw rates and moments (e_b1, e_Ib1,
+e_W3, M3) change sign. A mirror that moves the commanded heading b1d = e1 is a symmetry of the
+translation agent only: its observation, action and reward never refer to b1d.
+
+An equivariant policy, pi(g o) = rho(g) pi(o), cannot hold a bias where the state is its own
+mirror image: at the goal it commands tau = 0 and M3 = 0. A learned actor that does not
+(tau_1 = -0.12 at the goal, 19 cm of static offset: docs/results.md) pays for it in L_sym.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sb3_quadmarl.envs.observation_builder import ObservationLayout
+
+# the vertical mirrors of the goal frame: name -> S (a signed permutation, det S = -1)
+MIRRORS: dict[str, np.ndarray] = {
+    "y": np.diag([1.0, -1.0, 1.0]),  # through the b1d-e3 plane: keeps the heading command
+    "x": np.diag([-1.0, 1.0, 1.0]),
+    "xy": np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),  # the diagonal: x and y swap
+}
+BODY_MIRROR = np.diag([1.0, -1.0, 1.0])  # S_b: the body frame's own reflection through b1-b3
+
+# how a field (or an action component) transforms under a mirror S
+VECTOR, PSEUDOVECTOR, SCALAR, PSEUDOSCALAR = "vector", "pseudovector", "scalar", "pseudoscalar"
+FIELD_KINDS = {
+    "e_x": VECTOR, "e_Ix": VECTOR, "e_v": VECTOR, "b1": VECTOR, "b3": VECTOR,
+    "e_w12": PSEUDOVECTOR, "e_b3": SCALAR, "e_W3": PSEUDOSCALAR, "e_b1": PSEUDOSCALAR, "e_Ib1": PSEUDOSCALAR,
+}
+HEADING_FIELDS = frozenset({"b1", "e_b1", "e_Ib1"})  # measured from b1d: only a mirror that keeps e1 maps them
+
+
+@dataclass(frozen=True)
+class Symmetry:
+    """One mirror as signed permutations of the joint observation and action:
+    g(o)[k] = obs_sign[k] o[obs_index[k]], likewise for the action.
+
+    :param name: the mirror (a key of :data:`MIRRORS`). :param S: its 3x3 goal-frame matrix.
+    :param agents: the agents whose observation, action and reward it maps exactly; the
+        other agents' components are left as they are.
+    """
+
+    name: str
+    S: np.ndarray
+    obs_index: np.ndarray
+    obs_sign: np.ndarray
+    action_index: np.ndarray
+    action_sign: np.ndarray
+    agents: tuple[str, ...]
+
+    def apply_obs(self, obs: np.ndarray) -> np.ndarray:
+        return obs[..., self.obs_index] * self.obs_sign
+
+    def apply_action(self, action: np.ndarray) -> np.ndarray:
+        return action[..., self.action_index] * self.action_sign
+
+
+def _signed_permutation(kinds: list[tuple[str, int]], S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(index, sign) of the map of a vector made of ``kinds`` (kind, size) blocks under S."""
+    det = round(float(np.linalg.det(S)))
+    index, sign, start = [], [], 0
+    for kind, size in kinds:
+        if kind in (VECTOR, PSEUDOVECTOR):
+            if size != 3:
+                raise ValueError(f"a {kind} has 3 components, got {size}")
+            block = S * (det if kind == PSEUDOVECTOR else 1)
+            for row in block:  # one nonzero per row: out[i] = row[j] v[j]
+                j = int(np.flatnonzero(row)[0])
+                index.append(start + j)
+                sign.append(row[j])
+        else:
+            s = det if kind == PSEUDOSCALAR else 1
+            index.extend(range(start, start + size))
+            sign.extend([s] * size)
+        start += size
+    return np.array(index), np.array(sign, dtype=float)
+
+
+def _maps(layout: ObservationLayout, S: np.ndarray) -> bool:
+    keeps_heading = bool(np.allclose(S[:, 0], [1.0, 0.0, 0.0]))
+    return all(name in FIELD_KINDS and (keeps_heading or name not in HEADING_FIELDS) for name, _ in layout.fields)
+
+
+def mirror_symmetries(
+    agents: list[tuple[str, ObservationLayout, list[tuple[str, int]]]], mirrors: dict[str, np.ndarray] = MIRRORS
+) -> tuple[Symmetry, ...]:
+    """The mirrors that map at least one agent onto itself, as joint signed permutations.
+
+    :param agents: per agent in joint order: (name, observation layout, action kinds as
+        (kind, size) blocks). An agent with a field of no known kind (SARL's body-frame
+        attitude R and rates e_W) is mapped by no mirror.
+    """
+    out = []
+    for name, S in mirrors.items():
+        obs_index, obs_sign, act_index, act_sign, holds = [], [], [], [], []
+        obs_start = act_start = 0
+        for agent, layout, action_kinds in agents:
+            act_size = sum(size for _, size in action_kinds)
+            if _maps(layout, S):
+                i, s = _signed_permutation([(FIELD_KINDS[f], n) for f, n in layout.fields], S)
+                a, t = _signed_permutation(action_kinds, S)
+                holds.append(agent)
+            else:
+                i, s, a, t = np.arange(layout.size), np.ones(layout.size), np.arange(act_size), np.ones(act_size)
+            obs_index.append(i + obs_start)
+            obs_sign.append(s)
+            act_index.append(a + act_start)
+            act_sign.append(t)
+            obs_start += layout.size
+            act_start += act_size
+        if holds:
+            out.append(Symmetry(name, S.copy(), np.concatenate(obs_index), np.concatenate(obs_sign),
+                                np.concatenate(act_index), np.concatenate(act_sign), tuple(holds)))
+    return tuple(out)
+
+
+def mirror_state(S_goal: np.ndarray, x: np.ndarray, v: np.ndarray, R: np.ndarray, W: np.ndarray, goal_frame: np.ndarray, x_d: np.ndarray):
+    """The physical mirror image of a state (world frame) about the goal's vertical plane S_goal:
+    (x', v', R', W') with x' - x_d = S_w (x - x_d), S_w = G S G^T; the one a symmetry's maps describe."""
+    S_w = goal_frame @ S_goal @ goal_frame.T
+    return x_d + S_w @ (x - x_d), S_w @ v, S_w @ R @ BODY_MIRROR, -BODY_MIRROR @ W
