@@ -4,6 +4,7 @@ a second invocation that skips what is done, and clear errors on a bad plan."""
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import matplotlib.image as mpimg
@@ -55,6 +56,36 @@ def test_a_stopped_run_resumes_where_its_checkpoint_is(tmp_path):
     assert steps[0] == 200 and steps[-1] == 1200
     # a finished run is not trained again
     assert run_job(spec, tmp_path, ev, threads=1) == result
+
+
+def test_a_sitting_killed_after_a_checkpoint_keeps_its_wall_time(tmp_path):
+    """SIGKILL (a session that ends) gives no chance to write anything at the end: the wall time up
+    to the last checkpoint is on disk already, and the resumed sitting adds its own."""
+    script = (
+        "import sys; from pathlib import Path; from sb3_quadmarl.experiments.plan import load_plan; "
+        "from sb3_quadmarl.experiments.runs import run_job; "
+        f"plan = load_plan('quick', methods=['ctde'], seeds=[0], n_timesteps=200000, hyperparams={{'learning_starts': 200, **{FAST!r}}}, "
+        f"evaluation={{**{TINY_EVAL!r}, 'physics': ['ode']}}); "
+        "run_job(plan.runs[0], Path(sys.argv[1]), plan.evaluation, threads=1)"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    wall_file = tmp_path / "ctde_seed0" / "wall_s.json"
+    try:
+        deadline = time.time() + 300
+        while not wall_file.exists() and proc.poll() is None and time.time() < deadline:
+            time.sleep(0.2)
+    finally:
+        proc.kill()
+        _, err = proc.communicate()
+    assert wall_file.exists(), err.decode()[-2000:]
+    record = json.loads(wall_file.read_text())
+    assert record["wall_s"] > 0 and len(record["code_per_sitting"]) == 1
+    plan = load_plan("quick", methods=["ctde"], seeds=[0], n_timesteps=1200, hyperparams={"learning_starts": 200, **FAST},
+                     evaluation={**TINY_EVAL, "physics": ["ode"]})
+    step = json.loads((tmp_path / "ctde_seed0" / CHECKPOINT / "state.json").read_text())["num_timesteps"]
+    assert 400 <= step < 1200
+    result = run_job(plan.runs[0], tmp_path, plan.evaluation, threads=1)
+    assert result["wall_s"] > record["wall_s"] and len(result["trained_by"]) == 2
 
 
 def test_a_run_in_use_by_another_process_is_left_alone(tmp_path):

@@ -22,7 +22,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import torch as th
@@ -83,8 +83,10 @@ def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str
     return exp
 
 
-def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | None = None, stop_at_step: int | None = None) -> bool:
-    """Train (or resume, exactly) one run to ``spec.n_timesteps``; True when the final model is saved."""
+def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | None = None, stop_at_step: int | None = None,
+              on_checkpoint: Callable[[], None] | None = None) -> bool:
+    """Train (or resume, exactly) one run to ``spec.n_timesteps``; True when the final model is saved.
+    ``on_checkpoint`` is called after each checkpoint is written."""
     run_dir = Path(run_dir)
     final = run_dir / f"{spec.method.env}.zip"
     if final.exists():
@@ -95,7 +97,7 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | No
         os.replace(run_dir, aside)
         print(f"{run_dir} had no checkpoint: moved to {aside}, starting over")
     exp = _experiment(spec, run_dir, ev, "")
-    exp.checkpoint_options = CheckpointOptions(max(ev.checkpoint_freq, 1), deadline, stop_at_step)
+    exp.checkpoint_options = CheckpointOptions(max(ev.checkpoint_freq, 1), deadline, stop_at_step, on_checkpoint)
     exp.resume_from = run_dir if resumed else None
     model, _ = exp.setup_experiment()
     remaining = spec.n_timesteps - model.num_timesteps
@@ -217,12 +219,16 @@ def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: floa
         th.set_num_threads(threads)
     wall_file = run_dir / "wall_s.json"  # training time summed over sittings, and the code each sitting ran
     record = json.loads(wall_file.read_text()) if wall_file.exists() else {"wall_s": 0.0}
-    code, start = code_version(), time.time()  # the code that trains, not the code at evaluation
-    done = train_run(spec, run_dir, ev, deadline, stop_at_step)
-    record["wall_s"] += time.time() - start
+    code, start, before = code_version(), time.time(), record["wall_s"]  # the code that trains, not the code at evaluation
     record["code_per_sitting"] = [*record.get("code_per_sitting", []), code]
-    run_dir.mkdir(parents=True, exist_ok=True)
-    wall_file.write_text(json.dumps(record))
+
+    def note_wall() -> None:  # at every checkpoint too: a killed sitting keeps its time up to the last one
+        record["wall_s"] = before + time.time() - start
+        run_dir.mkdir(parents=True, exist_ok=True)
+        wall_file.write_text(json.dumps(record))
+
+    done = train_run(spec, run_dir, ev, deadline, stop_at_step, note_wall)
+    note_wall()
     if not done:
         return None
     return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_sitting"])
