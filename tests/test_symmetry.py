@@ -123,3 +123,47 @@ def test_lambda_sym_without_a_mirror_or_below_zero_is_refused():
         MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), lambda_sym=[-1.0, 0.0])
     with pytest.raises(ValueError, match="no mirror symmetry"):
         MATD3("MlpPolicy", gym.make("Pendulum-v1"), lambda_sym=1.0)
+
+
+def test_mirror_batch_replaces_that_fraction_of_the_batch_by_its_mirror_image():
+    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), mirror_batch=1.0, **SMALL)
+    model.learn(200)
+    th.manual_seed(3)
+    batch = model.replay_buffer.sample(512)
+    y = MirrorMap(next(s for s in SYMMETRIES if s.name == "y"))
+    out = model._prepare_batch(batch)  # every sample mirrored, by the one mirror that holds for both agents
+    for name, kind in (("observations", "obs"), ("next_observations", "obs"), ("actions", "action")):
+        assert th.equal(getattr(out, name), getattr(y, kind)(getattr(batch, name)))
+    assert th.equal(out.agent_rewards, batch.agent_rewards) and th.equal(out.dones, batch.dones)
+    model.mirror_batch = 0.5
+    half = model._prepare_batch(batch)
+    flipped = ~(half.observations == batch.observations).all(dim=1)
+    assert 0.4 < flipped.float().mean().item() < 0.6
+    assert th.equal(half.actions[flipped], y.action(batch.actions[flipped]))
+    model.mirror_batch = 0.0
+    assert model._prepare_batch(batch) is batch
+
+
+@pytest.mark.slow  # trains two models' critics
+def test_mirror_batch_teaches_the_critic_the_symmetry():
+    """Critics fit to the same replay data, with and without mirrored samples: the one that saw
+    them values a transition and its mirror image alike, several times more closely."""
+    y = MirrorMap(next(s for s in SYMMETRIES if s.name == "y"))
+    gaps = {}
+    for fraction in (0.0, 0.5):
+        model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), mirror_batch=fraction, policy_delay=10**6, **SMALL)
+        model.learn(800)  # random actions for 200 steps, then 600 critic updates
+        th.manual_seed(0)
+        batch = model.replay_buffer.sample(1024)
+        with th.no_grad():
+            q = model.critic(batch.observations, batch.actions)
+            q_mirror = model.critic(y.obs(batch.observations), y.action(batch.actions))
+        gaps[fraction] = (q - q_mirror).abs().mean().item() / q.abs().mean().item()
+    assert gaps[0.5] < 0.5 * gaps[0.0], gaps
+
+
+def test_mirror_batch_needs_a_mirror_that_holds_for_every_agent():
+    with pytest.raises(ValueError, match="mirror_batch > 0"):
+        CAPSTD3("MlpPolicy", gym.make("QuadrotorSARL-v0"), mirror_batch=0.5)
+    with pytest.raises(ValueError, match=r"mirror_batch must be a fraction in \[0, 1\]"):
+        MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), mirror_batch=1.5)

@@ -179,6 +179,10 @@ class HookedTD3(TD3):
 
     # ---- the hooks -----------------------------------------------------------------------------
 
+    def _prepare_batch(self, replay_data: ReplayBufferSamples) -> ReplayBufferSamples:
+        """The hook between sampling and both losses (none here: the batch as sampled)."""
+        return replay_data
+
     def _critic_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
         """Clipped double-Q TD loss with target policy smoothing (TD3)."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
@@ -247,7 +251,7 @@ class HookedTD3(TD3):
         actor_losses, critic_losses = [], []
         for _ in range(gradient_steps):
             self._n_updates += 1
-            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            replay_data = self._prepare_batch(self.replay_buffer.sample(batch_size, env=self._vec_normalize_env))  # type: ignore[union-attr]
             with self._autocast():
                 critic_loss, critic_logs = self._critic_loss(replay_data)
             critic_loss = critic_loss.float()

@@ -27,6 +27,11 @@ class RegularizedTD3(HookedTD3):
         default, leaves it out). It needs an env with ``symmetries``
         (:mod:`sb3_quadmarl.envs.symmetry`: ``QuadrotorMARL-v0``'s translation agent has three
         mirrors, its yaw agent one; SARL none).
+    :param mirror_batch: fraction of every sampled batch (critic and actor losses alike) replaced
+        by its mirror image, (g s, rho(g) a, r, g s'), under a mirror drawn per sample among those
+        that hold for every agent (for ``QuadrotorMARL-v0`` the one through the heading): a
+        transition of the same MDP, so the critics learn values with the env's symmetry at no
+        extra cost per step. 0 (the default) samples as SB3 does (no RNG drawn).
     :param caps_sigma: standard deviation of the observation perturbation of L_S, in the units
         the buffer returns (normalized observations for the quadrotor envs).
     :param nominal_action: a_bar for the joint action in the env's physical units (motor thrusts
@@ -47,6 +52,7 @@ class RegularizedTD3(HookedTD3):
         lambda_s: PerAgent = 0.3,
         lambda_m: PerAgent = 0.4,
         lambda_sym: PerAgent = 0.0,
+        mirror_batch: float = 0.0,
         caps_sigma: float = 0.05,
         nominal_action: np.ndarray | list[float] | None = None,
         _init_setup_model: bool = True,
@@ -54,6 +60,7 @@ class RegularizedTD3(HookedTD3):
     ) -> None:
         self.lambda_t, self.lambda_s, self.lambda_m, self.lambda_sym = lambda_t, lambda_s, lambda_m, lambda_sym
         self.caps_sigma = caps_sigma
+        self.mirror_batch = mirror_batch
         self.symmetries: tuple | None = None  # the env's, read at set-up and saved with the model
         self.symmetry_agents: tuple[str, ...] = ()  # the env's agents the mirrors refer to
         self.nominal_action = None if nominal_action is None else np.asarray(nominal_action, dtype=np.float64)
@@ -104,6 +111,22 @@ class RegularizedTD3(HookedTD3):
                                  f"components, but the model sees {self.observation_space.shape} and acts {self.action_space.shape} "
                                  "(a wrapper such as frame stacking changed the spaces): set lambda_sym=0")
 
+    def _prepare_batch(self, replay_data):
+        """With ``mirror_batch``, each sample is replaced by its mirror image with that probability."""
+        if self.mirror_batch <= 0:
+            return replay_data
+        obs = replay_data.observations
+        flip = th.rand(obs.shape[0], 1, device=obs.device) < self.mirror_batch
+        pick = th.randint(len(self._joint_mirrors), (obs.shape[0], 1), device=obs.device)
+        fields = {"observations": "obs", "next_observations": "obs", "actions": "action"}
+        out = {}
+        for name, kind in fields.items():
+            value = getattr(replay_data, name)
+            for k, m in enumerate(self._joint_mirrors):
+                value = th.where(flip & (pick == k), getattr(m, kind)(value), value)
+            out[name] = value
+        return replay_data._replace(**out)
+
     def _caps_penalty(self, observations: th.Tensor, next_observations: th.Tensor, actions: th.Tensor, groups: list[CAPSGroup]):
         """Each agent's regularizers (:func:`~sb3_quadmarl.common.regularizers.caps_penalty`)."""
         return caps_penalty(self.actor, observations, next_observations, actions, self._nominal_tensor, self.caps_sigma, groups, self._mirror_maps)
@@ -113,6 +136,12 @@ class RegularizedTD3(HookedTD3):
         if self.symmetries is None:  # load() restores them without an env
             self._read_symmetries()
         self._mirror_maps = [MirrorMap(s, self.device) for s in self.symmetries]
+        self._joint_mirrors = [m for m, s in zip(self._mirror_maps, self.symmetries) if set(self.symmetry_agents) <= set(s.agents)]
+        if not (np.isfinite(self.mirror_batch) and 0.0 <= self.mirror_batch <= 1.0):
+            raise ValueError(f"mirror_batch must be a fraction in [0, 1], got {self.mirror_batch!r}")
+        if self.mirror_batch > 0 and not self._joint_mirrors:
+            raise ValueError("mirror_batch > 0, but the env declares no mirror symmetry that holds for every agent "
+                             "(QuadrotorMARL-v0 has one; the SARL observation has none): set mirror_batch=0")
         groups = self._caps_groups()
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")
@@ -139,4 +168,4 @@ class RegularizedTD3(HookedTD3):
         return self.policy.scale_action(physical.astype(np.float32)).astype(np.float64)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_nominal_tensor", "_mirror_maps"]
+        return [*super()._excluded_save_params(), "_nominal_tensor", "_mirror_maps", "_joint_mirrors"]
