@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 import torch as th
 from scipy.spatial.transform import Rotation
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
 from sb3_quadmarl import MATD3, CAPSTD3
 from sb3_quadmarl.common.regularizers import MirrorMap, mirror_symmetry
@@ -123,6 +125,21 @@ def test_lambda_sym_without_a_mirror_or_below_zero_is_refused():
         MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), lambda_sym=[-1.0, 0.0])
     with pytest.raises(ValueError, match="no mirror symmetry"):
         MATD3("MlpPolicy", gym.make("Pendulum-v1"), lambda_sym=1.0)
+
+
+def test_observations_that_are_not_the_envs_own_have_no_mirror():
+    """Frame stacking and VecNormalize change what the model sees: the env's maps do not apply,
+    a default model still builds, and the symmetry options are refused by name."""
+    stacked = lambda: VecFrameStack(make_vec_env("QuadrotorMARL-v0", 1), 2)  # noqa: E731
+    normalized = lambda: VecNormalize(make_vec_env("QuadrotorMARL-v0", 1))  # noqa: E731
+    for make in (stacked, normalized):
+        assert MATD3("MlpPolicy", make(), policy_kwargs=dict(critic_net_arch=[32, 32])).symmetries == ()
+        with pytest.raises(ValueError, match="lambda_sym > 0 for agent translation.*frame stacking or observation normalization"):
+            MATD3("MlpPolicy", make(), lambda_sym=[1.0, 0.0], policy_kwargs=dict(critic_net_arch=[32, 32]))
+        with pytest.raises(ValueError, match="mirror_batch > 0.*frame stacking or observation normalization"):
+            MATD3("MlpPolicy", make(), mirror_batch=0.5, policy_kwargs=dict(critic_net_arch=[32, 32]))
+    assert len(MATD3("MlpPolicy", VecNormalize(make_vec_env("QuadrotorMARL-v0", 1), norm_obs=False),
+                     policy_kwargs=dict(critic_net_arch=[32, 32])).symmetries) == 3  # rewards only: the maps hold
 
 
 def test_mirror_batch_replaces_that_fraction_of_the_batch_by_its_mirror_image():

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3.common.buffers import NStepReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from sb3_quadmarl.common.hooked_td3 import HookedTD3
 from sb3_quadmarl.common.regularizers import CAPSGroup, MirrorMap, caps_penalty
@@ -76,7 +77,7 @@ class RegularizedTD3(HookedTD3):
     def _agent_mirrors(self) -> list[tuple[int, ...]]:
         """Per agent of :meth:`_agent_slices`, the indices of the mirrors that hold for it: here
         those that hold for every agent of the env."""
-        return [tuple(k for k, s in enumerate(self.symmetries) if set(self.symmetry_agents) <= set(s.agents))]
+        return [self._mirrors_for_every_agent()]
 
     def _caps_groups(self) -> list[CAPSGroup]:
         """Each agent's regularizer weights, from the current ``lambda_*`` (so a callback may
@@ -94,24 +95,30 @@ class RegularizedTD3(HookedTD3):
             if weights["lambda_sym"][i] > 0 and not mirrors[i]:
                 raise ValueError(
                     f"lambda_sym > 0 for {'agent ' + prefix.rstrip('/') if prefix else 'the single agent'}, but the env declares no mirror symmetry "
-                    f"that holds for it (QuadrotorMARL-v0 has them; the SARL observation has none): set lambda_sym=0")
+                    f"that holds for it (QuadrotorMARL-v0 has them, unless frame stacking or observation normalization changes its observation; "
+                    f"the SARL observation has none): set lambda_sym=0")
         return [
             CAPSGroup(prefix, sl, *(float(weights[k][i]) for k in ("lambda_t", "lambda_s", "lambda_m", "lambda_sym")), mirrors[i])
             for i, (prefix, sl) in enumerate(agents)
         ]
 
     def _read_symmetries(self) -> None:
-        """The env's mirrors (none without an env that declares them), checked against the spaces."""
+        """The env's mirrors: none without an env that declares them, and none where the model's
+        observations are not the env's own (frame stacking, VecNormalize's running statistics)."""
         env = self.env
-        self.symmetries = tuple(env.get_attr("symmetries")[0]) if env is not None and env.has_attr("symmetries") else ()
+        symmetries = tuple(env.get_attr("symmetries")[0]) if env is not None and env.has_attr("symmetries") else ()
+        normalized = self._vec_normalize_env is not None and getattr(self._vec_normalize_env, "norm_obs", False)
+        if normalized or any(len(s.obs_index) != self.observation_space.shape[0] or len(s.action_index) != self.action_space.shape[0]
+                             for s in symmetries):
+            symmetries = ()
+        self.symmetries = symmetries
         self.symmetry_agents = tuple(a.name for a in env.get_attr("agents")[0]) if env is not None and env.has_attr("agents") else ()
-        for s in self.symmetries:
-            if len(s.obs_index) != self.observation_space.shape[0] or len(s.action_index) != self.action_space.shape[0]:
-                raise ValueError(f"the env's mirror {s.name!r} maps {len(s.obs_index)} observation and {len(s.action_index)} action "
-                                 f"components, but the model sees {self.observation_space.shape} and acts {self.action_space.shape} "
-                                 "(a wrapper such as frame stacking changed the spaces): set lambda_sym=0")
 
-    def _prepare_batch(self, replay_data):
+    def _mirrors_for_every_agent(self) -> tuple[int, ...]:
+        """Indices of the mirrors that hold for every agent of the env."""
+        return tuple(k for k, s in enumerate(self.symmetries) if set(self.symmetry_agents) <= set(s.agents))
+
+    def _prepare_batch(self, replay_data: ReplayBufferSamples) -> ReplayBufferSamples:
         """With ``mirror_batch``, each sample is replaced by its mirror image with that probability."""
         if self.mirror_batch <= 0:
             return replay_data
@@ -136,12 +143,13 @@ class RegularizedTD3(HookedTD3):
         if self.symmetries is None:  # load() restores them without an env
             self._read_symmetries()
         self._mirror_maps = [MirrorMap(s, self.device) for s in self.symmetries]
-        self._joint_mirrors = [m for m, s in zip(self._mirror_maps, self.symmetries) if set(self.symmetry_agents) <= set(s.agents)]
+        self._joint_mirrors = [self._mirror_maps[k] for k in self._mirrors_for_every_agent()]
         if not (np.isfinite(self.mirror_batch) and 0.0 <= self.mirror_batch <= 1.0):
             raise ValueError(f"mirror_batch must be a fraction in [0, 1], got {self.mirror_batch!r}")
         if self.mirror_batch > 0 and not self._joint_mirrors:
             raise ValueError("mirror_batch > 0, but the env declares no mirror symmetry that holds for every agent "
-                             "(QuadrotorMARL-v0 has one; the SARL observation has none): set mirror_batch=0")
+                             "(QuadrotorMARL-v0 has one, unless frame stacking or observation normalization changes its observation; "
+                             "the SARL observation has none): set mirror_batch=0")
         groups = self._caps_groups()
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")
