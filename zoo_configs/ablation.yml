@@ -145,6 +145,17 @@ arms:
       hold a static offset of bias over gain: tau_1 = -0.124 at the goal over a position gain of 0.64 /m
       (seed 1, 19 cm) and -0.05 over 2.0 /m (seed 0, 2.5 cm); an equivariant actor commands tau = 0 and
       M3 = 0 there. The yaw weight is the translation one times 0.258^2, as for its CAPS terms.
-    hyperparams:
+    hyperparams: &w128_sym
       <<: *w128_anneal1e4_avg
       lambda_sym: [1.0, 0.067]
+  w128_yaw_si_anneal1e4_avg_sym_mb05_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_kxabs3 with half of every sampled batch replaced by its y-mirror image
+      (mirror_batch 0.5), a transition of the same MDP, so the critics learn the symmetry the actor is held
+      to. At the settled point of that arm's seed-0 final model (4.6, 2.2, 3.3 cm off) the 128-wide critic's
+      dQ/da points against the true one (cosine -0.42 at 3 of 3 starts) and its twins differ by 0.25 in Q;
+      the 256-wide critic of w256 seed 0 points with it (cosines 0.29-0.57), its twins 0.023 apart
+      (benchmarks/steady_state.py). Free in compute, unlike a wider critic.
+    hyperparams:
+      <<: *w128_sym
+      mirror_batch: 0.5
