@@ -9,6 +9,8 @@ heading on goal, nominal parameters, the run's own env_kwargs) and flies on:
   mean the translation loop alone does it);
 - ``gains``: the translation agent's tau_1 at the goal and its gains d tau_1 / d e_y [1/m] and
   d tau_1 / d v_y [1/(m/s)] by central differences (+-2 cm, +-2 cm/s), Kd/Kp [s] the damping time;
+  the same position gain per axis, of the channel that moves the vehicle along it (tau_2 for x,
+  tau_1 for y, f for z), and the whole joint action at the goal;
 - ``noisy``: mean ||e_x|| over 5-20 s of 16 vehicles when N(0, sigma), clipped to +-0.5, is added to
   every action each step, as TD3's target smoothing (sigma 0.2) evaluates the policy.
 
@@ -29,13 +31,17 @@ from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 
 YAW = 4  # M3 in the MARL joint action (f, tau_1, tau_2, tau_3, M3)
 TAU1 = 1
+AXIS_CHANNELS = {"x": 2, "y": TAU1, "z": 0}  # the joint action's channel that moves the vehicle along each axis
 
 
-def _at_rest(run: Run, n: int, y: np.ndarray | None = None, vy: np.ndarray | None = None) -> tuple[QuadrotorVecEnv, np.ndarray]:
+def _at_rest(run: Run, n: int, y: np.ndarray | None = None, vy: np.ndarray | None = None,
+             x: np.ndarray | None = None) -> tuple[QuadrotorVecEnv, np.ndarray]:
+    """n vehicles level and heading on the goal, at y[k] / vy[k] along y, or at the positions x[k] (n, 3)."""
     env = QuadrotorVecEnv(run.task, n, max_episode_steps=10**9, **run.env_kwargs)
     y = np.zeros(n) if y is None else y
     vy = np.zeros(n) if vy is None else vy
-    env.set_options([{"state": {"x": np.array([0.0, y[k], 0.0]), "v": np.array([0.0, vy[k], 0.0]), "R": np.eye(3), "W": np.zeros(3)},
+    x = np.stack([np.zeros(n), y, np.zeros(n)], axis=1) if x is None else x
+    env.set_options([{"state": {"x": x[k], "v": np.array([0.0, vy[k], 0.0]), "R": np.eye(3), "W": np.zeros(3)},
                       "goal": {"x": np.zeros(3), "b1": np.array([1.0, 0.0, 0.0])}} for k in range(n)])
     return env, env.reset()
 
@@ -63,7 +69,11 @@ def gains(run: Run, h: float = 0.02) -> dict:
     env, obs = _at_rest(run, 5, y=np.array([0, h, -h, 0, 0]), vy=np.array([0, 0, 0, h, -h]))
     a, _ = run.model.predict(obs, deterministic=True)
     kp, kd = (a[1, TAU1] - a[2, TAU1]) / (2 * h), (a[3, TAU1] - a[4, TAU1]) / (2 * h)
-    return {"tau1_at_goal": float(a[0, TAU1]), "Kp_per_m": float(kp), "Kd_per_m_s": float(kd), "Kd_over_Kp_s": float(kd / kp)}
+    env, obs = _at_rest(run, 6, x=np.concatenate([h * np.eye(3), -h * np.eye(3)]))
+    b, _ = run.model.predict(obs, deterministic=True)
+    kp_axes = {axis: float((b[k, channel] - b[k + 3, channel]) / (2 * h)) for k, (axis, channel) in enumerate(AXIS_CHANNELS.items())}
+    return {"tau1_at_goal": float(a[0, TAU1]), "Kp_per_m": float(kp), "Kd_per_m_s": float(kd), "Kd_over_Kp_s": float(kd / kp),
+            "action_at_goal": a[0].round(4).tolist(), "Kp_per_m_by_axis": kp_axes}
 
 
 def noisy(run: Run, sigmas: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3), n: int = 16, seconds: float = 20.0) -> dict:
