@@ -34,14 +34,12 @@ TAU1 = 1
 AXIS_CHANNELS = {"x": 2, "y": TAU1, "z": 0}  # the joint action's channel that moves the vehicle along each axis
 
 
-def _at_rest(run: Run, n: int, y: np.ndarray | None = None, vy: np.ndarray | None = None,
-             x: np.ndarray | None = None) -> tuple[QuadrotorVecEnv, np.ndarray]:
-    """n vehicles level and heading on the goal, at y[k] / vy[k] along y, or at the positions x[k] (n, 3)."""
+def _at_rest(run: Run, n: int, x: np.ndarray | None = None, v: np.ndarray | None = None) -> tuple[QuadrotorVecEnv, np.ndarray]:
+    """n vehicles level and heading on the goal, at positions x (n, 3) with velocities v (n, 3); both 0 if left out."""
     env = QuadrotorVecEnv(run.task, n, max_episode_steps=10**9, **run.env_kwargs)
-    y = np.zeros(n) if y is None else y
-    vy = np.zeros(n) if vy is None else vy
-    x = np.stack([np.zeros(n), y, np.zeros(n)], axis=1) if x is None else x
-    env.set_options([{"state": {"x": x[k], "v": np.array([0.0, vy[k], 0.0]), "R": np.eye(3), "W": np.zeros(3)},
+    x = np.zeros((n, 3)) if x is None else x
+    v = np.zeros((n, 3)) if v is None else v
+    env.set_options([{"state": {"x": x[k], "v": v[k], "R": np.eye(3), "W": np.zeros(3)},
                       "goal": {"x": np.zeros(3), "b1": np.array([1.0, 0.0, 0.0])}} for k in range(n)])
     return env, env.reset()
 
@@ -66,14 +64,15 @@ def hold(run: Run, seconds: float = 20.0, yaw_off: bool = False) -> dict:
 
 
 def gains(run: Run, h: float = 0.02) -> dict:
-    env, obs = _at_rest(run, 5, y=np.array([0, h, -h, 0, 0]), vy=np.array([0, 0, 0, h, -h]))
+    ey = np.array([0.0, 1.0, 0.0])
+    # on the goal; +-h along x, y, z; +-h/s along y
+    env, obs = _at_rest(run, 9, x=np.vstack([np.zeros(3), h * np.eye(3), -h * np.eye(3), np.zeros((2, 3))]),
+                        v=np.vstack([np.zeros((7, 3)), h * ey, -h * ey]))
     a, _ = run.model.predict(obs, deterministic=True)
-    kp, kd = (a[1, TAU1] - a[2, TAU1]) / (2 * h), (a[3, TAU1] - a[4, TAU1]) / (2 * h)
-    env, obs = _at_rest(run, 6, x=np.concatenate([h * np.eye(3), -h * np.eye(3)]))
-    b, _ = run.model.predict(obs, deterministic=True)
-    kp_axes = {axis: float((b[k, channel] - b[k + 3, channel]) / (2 * h)) for k, (axis, channel) in enumerate(AXIS_CHANNELS.items())}
-    return {"tau1_at_goal": float(a[0, TAU1]), "Kp_per_m": float(kp), "Kd_per_m_s": float(kd), "Kd_over_Kp_s": float(kd / kp),
-            "action_at_goal": a[0].round(4).tolist(), "Kp_per_m_by_axis": kp_axes}
+    kp = {axis: float((a[1 + k, channel] - a[4 + k, channel]) / (2 * h)) for k, (axis, channel) in enumerate(AXIS_CHANNELS.items())}
+    kd = float((a[7, TAU1] - a[8, TAU1]) / (2 * h))
+    return {"tau1_at_goal": float(a[0, TAU1]), "Kp_per_m": kp["y"], "Kd_per_m_s": kd, "Kd_over_Kp_s": kd / kp["y"],
+            "action_at_goal": a[0].round(4).tolist(), "Kp_per_m_by_axis": kp}
 
 
 def noisy(run: Run, sigmas: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3), n: int = 16, seconds: float = 20.0) -> dict:
