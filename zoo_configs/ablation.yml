@@ -156,6 +156,17 @@ arms:
       dQ/da points against the true one (cosine -0.42 at 3 of 3 starts) and its twins differ by 0.25 in Q;
       the 256-wide critic of w256 seed 0 points with it (cosines 0.29-0.57), its twins 0.023 apart
       (benchmarks/steady_state.py). Free in compute, unlike a wider critic.
-    hyperparams:
+    hyperparams: &w128_sym_mb05
       <<: *w128_sym
       mirror_batch: 0.5
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_kxabs3 whose critics also read e_x and e_b1 at 10x and 18x
+      (critic_zoom: 10 cm and 10 deg span the unit range; sb3_quadmarl/common/zoom.py); the actors keep the
+      paper's observation. At the settled headings of four final models (0.5-5.5 deg off, M3 within 0.003
+      of 0) the true dQ/dM3 is +0.045 to +0.116 at every start and the yaw critic's is -0.063 to +0.102, of
+      either sign: the critic smooths over the kink of the linear |e_b1| reward at the goal, 0.003-0.03 of
+      its input's range, and the actor is left without a direction there.
+    hyperparams:
+      <<: *w128_sym_mb05
+      critic_zoom: {e_x: 10, e_b1: 18}

@@ -10,6 +10,7 @@ from stable_baselines3.td3.policies import TD3Policy
 
 from sb3_quadmarl.common.optim import CachedTrainingMode, optimizer_defaults
 from sb3_quadmarl.common.precision import with_fp32_output
+from sb3_quadmarl.common.zoom import Zoom, ZoomExtractor
 
 PAPER_NET_ARCH = {"pi": [16, 16], "qf": [512, 512]}
 
@@ -21,6 +22,10 @@ class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
 
     Every ``TD3Policy`` argument is accepted; pass ``net_arch``/``optimizer_class`` to change them.
     The critics' output layers compute in fp32 under mixed precision (``common/precision.py``).
+
+    :param critic_zoom: (observation column, factor) pairs the critics also read at a finer
+        scale (:mod:`sb3_quadmarl.common.zoom`; the algorithm's ``critic_zoom`` fills it). The
+        critics then have their own features extractor.
     """
 
     def __init__(
@@ -29,8 +34,12 @@ class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
         net_arch: list[int] | dict[str, list[int]] | None = None,
         optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW,
         optimizer_kwargs: dict[str, Any] | None = None,
+        critic_zoom: Zoom | None = None,
         **kwargs: Any,
     ) -> None:
+        self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
+        if self.critic_zoom and kwargs.get("share_features_extractor"):
+            raise ValueError("critic_zoom gives the critics their own features extractor: it needs share_features_extractor=False")
         super().__init__(
             *args,
             net_arch=PAPER_NET_ARCH if net_arch is None else net_arch,
@@ -39,7 +48,12 @@ class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
             **kwargs,
         )
 
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), "critic_zoom": self.critic_zoom}
+
     def make_critic(self, features_extractor=None) -> ContinuousCritic:
+        if self.critic_zoom and features_extractor is None:
+            features_extractor = ZoomExtractor(self.observation_space, self.critic_zoom)
         critic = super().make_critic(features_extractor)
         for q_net in critic.q_networks:
             with_fp32_output(q_net)

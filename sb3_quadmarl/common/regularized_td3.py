@@ -11,6 +11,7 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from sb3_quadmarl.common.hooked_td3 import HookedTD3
 from sb3_quadmarl.common.regularizers import CAPSGroup, MirrorMap, caps_penalty
+from sb3_quadmarl.common.zoom import zoom_columns
 
 PerAgent = float | list[float]
 
@@ -33,6 +34,12 @@ class RegularizedTD3(HookedTD3):
         that hold for every agent (for ``QuadrotorMARL-v0`` the one through the heading): a
         transition of the same MDP, so the critics learn values with the env's symmetry at no
         extra cost per step. 0 (the default) samples as SB3 does (no RNG drawn).
+    :param critic_zoom: observation fields the critics also read at a finer scale, as
+        ``{field: factor}`` (e.g. ``{"e_x": 10, "e_b1": 18}``: 10 cm and 10 deg span the unit
+        range): each column o_c of the field is fed again as clip(factor o_c, -1, 1), beside the
+        observation (:mod:`sb3_quadmarl.common.zoom`; beyond the paper). The actors keep the
+        paper's observation. It needs an env with ``observation_columns`` (the quadrotor envs);
+        ``None``, the default, gives the critics the observation alone.
     :param caps_sigma: standard deviation of the observation perturbation of L_S, in the units
         the buffer returns (normalized observations for the quadrotor envs).
     :param nominal_action: a_bar for the joint action in the env's physical units (motor thrusts
@@ -54,6 +61,7 @@ class RegularizedTD3(HookedTD3):
         lambda_m: PerAgent = 0.4,
         lambda_sym: PerAgent = 0.0,
         mirror_batch: float = 0.0,
+        critic_zoom: dict[str, float] | None = None,
         caps_sigma: float = 0.05,
         nominal_action: np.ndarray | list[float] | None = None,
         _init_setup_model: bool = True,
@@ -62,6 +70,7 @@ class RegularizedTD3(HookedTD3):
         self.lambda_t, self.lambda_s, self.lambda_m, self.lambda_sym = lambda_t, lambda_s, lambda_m, lambda_sym
         self.caps_sigma = caps_sigma
         self.mirror_batch = mirror_batch
+        self.critic_zoom = dict(critic_zoom) if critic_zoom else None
         self.symmetries: tuple | None = None  # the env's, read at set-up and saved with the model
         self.symmetry_agents: tuple[str, ...] = ()  # the env's agents the mirrors refer to
         self.nominal_action = None if nominal_action is None else np.asarray(nominal_action, dtype=np.float64)
@@ -139,6 +148,9 @@ class RegularizedTD3(HookedTD3):
         return caps_penalty(self.actor, observations, next_observations, actions, self._nominal_tensor, self.caps_sigma, groups, self._mirror_maps)
 
     def _setup_model(self) -> None:
+        if self.critic_zoom and self.env is not None:  # load() without an env keeps the saved columns
+            columns = self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
+            self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, columns)}
         super()._setup_model()
         if self.symmetries is None:  # load() restores them without an env
             self._read_symmetries()

@@ -86,6 +86,11 @@ class QuadrotorEnv(gym.Env):
         return self._core.task.agents
 
     @property
+    def observation_columns(self) -> dict[str, list[int]]:
+        """Each named observation field's columns (``e_x``, ``e_b1``, ...), for ``critic_zoom``."""
+        return self._core.task.observation_columns
+
+    @property
     def nominal_action(self) -> np.ndarray:
         """The paper's nominal action a_bar (hover thrust, zero moments) in action scale."""
         return self._core.task.nominal_action

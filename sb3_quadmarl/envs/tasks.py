@@ -95,6 +95,18 @@ class QuadrotorTask:
         return sum(layout.size for layout in self.layouts)
 
     @property
+    def observation_columns(self) -> dict[str, list[int]]:
+        """Each named field's columns in the joint observation (a field several agents observe
+        lists all of its columns)."""
+        out: dict[str, list[int]] = {}
+        start = 0
+        for layout in self.layouts:
+            for name, sl in layout.slices().items():
+                out.setdefault(name, []).extend(range(start + sl.start, start + sl.stop))
+            start += layout.size
+        return out
+
+    @property
     def nominal_action(self) -> np.ndarray:
         """The joint nominal action (concatenation of the agents' a_bar)."""
         return np.concatenate([agent.nominal_action for agent in self.agents])

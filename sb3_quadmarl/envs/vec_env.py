@@ -62,6 +62,11 @@ class QuadrotorVecEnv(VecEnv):
         """The env's mirror symmetries (as on the gymnasium env)."""
         return self._core.task.symmetries
 
+    @property
+    def observation_columns(self) -> dict[str, list[int]]:
+        """Each named observation field's columns (as on the gymnasium env)."""
+        return self._core.task.observation_columns
+
     def action_to_physical(self, action: np.ndarray) -> np.ndarray:
         return self._core.task.action_to_physical(action)
 

@@ -16,6 +16,7 @@ from torch import nn
 
 from sb3_quadmarl.common.optim import CachedTrainingMode, frozen, optimizer_defaults
 from sb3_quadmarl.common.precision import fp32_output, with_fp32_output
+from sb3_quadmarl.common.zoom import Zoom, ZoomExtractor
 
 Slices = list[tuple[int, int]]
 MODES = ("ctde", "dtde")
@@ -86,6 +87,9 @@ class MultiAgentCritic(BaseModel):
     (inputs gathered per head, zero-padded for DTDE), instead of one small MLP per head; the
     two give the same values to float tolerance, and the unbatched one is SB3's
     ``ContinuousCritic`` layout exactly.
+
+    :param zoom: (observation column, factor) pairs the heads also read as clip(k o_c, -1, 1)
+        (:mod:`sb3_quadmarl.common.zoom`); a DTDE head reads those of its agent's columns.
     """
 
     def __init__(
@@ -99,19 +103,22 @@ class MultiAgentCritic(BaseModel):
         n_critics: int = 2,
         activation_fn: type[nn.Module] = nn.ReLU,
         batched: bool = True,
+        zoom: Zoom | None = None,
     ) -> None:
-        super().__init__(observation_space, action_space, features_extractor=FlattenExtractor(observation_space))
+        super().__init__(observation_space, action_space, features_extractor=ZoomExtractor(observation_space, zoom))
+        self.zoom = self.features_extractor.zoom
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.obs_slices, self.action_slices, self.net_arch = obs_slices, action_slices, net_arch
         self.mode, self.n_critics, self.activation_fn, self.batched = mode, n_critics, activation_fn, batched
         self.activation = activation_fn()
         self.n_agents = len(obs_slices)
-        obs_dim = self.features_extractor.features_dim
+        n_obs, obs_dim = observation_space.shape[0], self.features_extractor.features_dim
         joint = list(range(obs_dim + get_action_dim(action_space)))
-        inputs = []  # input columns of each agent's heads, in the joint (obs, action) vector
+        inputs = []  # input columns of each agent's heads, in the joint (obs, zoomed obs, action) vector
         for o, a in zip(obs_slices, action_slices):
-            inputs.append(joint if mode == "ctde" else list(range(o[0], o[1])) + [obs_dim + j for j in range(a[0], a[1])])
+            zoomed = [n_obs + j for j, (c, _) in enumerate(self.zoom) if o[0] <= c < o[1]]
+            inputs.append(joint if mode == "ctde" else list(range(o[0], o[1])) + zoomed + [obs_dim + j for j in range(a[0], a[1])])
         # SB3 ContinuousCritic's construction order (agent by agent, head by head), so the
         # initial weights match stock TD3 for the same seed
         heads = [nn.Sequential(*create_mlp(len(inputs[i]), 1, net_arch, activation_fn)) for i in range(self.n_agents) for _ in range(n_critics)]
@@ -191,6 +198,8 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
     :param actor_net_archs: hidden widths per agent (paper: [[16, 16], [8, 8]]).
     :param critic_net_arch: hidden widths of every Q-head (paper: [512, 512]).
     :param batched_critics: evaluate all heads as one batched network (fast path).
+    :param critic_zoom: (observation column, factor) pairs the critics also read at a finer
+        scale (:mod:`sb3_quadmarl.common.zoom`; the algorithm's ``critic_zoom`` fills it).
     :param optimizer_class: AdamW, as in the paper (fused when torch has it and no
         ``optimizer_kwargs`` are given); one optimizer per role over all agents.
     Other arguments as ``TD3Policy``.
@@ -211,7 +220,9 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW,
         optimizer_kwargs: dict[str, Any] | None = None,
         n_critics: int = 2,
+        critic_zoom: Zoom | None = None,
     ) -> None:
+        self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
         self.obs_slices = [tuple(s) for s in obs_slices] if obs_slices else [(0, observation_space.shape[0])]
         self.action_slices = [tuple(s) for s in action_slices] if action_slices else [(0, get_action_dim(action_space))]
         if len(self.obs_slices) != len(self.action_slices):
@@ -246,6 +257,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             actor_net_archs=self.actor_net_archs,
             critic_net_arch=self.critic_net_arch,
             batched_critics=self.batched_critics,
+            critic_zoom=self.critic_zoom,
         )
         return data
 
@@ -256,6 +268,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         return MultiAgentCritic(
             self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.critic_net_arch,
             mode=self.mode, n_critics=self.critic_kwargs["n_critics"], activation_fn=self.activation_fn, batched=self.batched_critics,
+            zoom=self.critic_zoom,
         ).to(self.device)
 
 

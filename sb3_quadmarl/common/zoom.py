@@ -1,0 +1,67 @@
+"""The critics' zoomed observation: chosen fields again at a finer scale, beside the flat observation.
+
+Near the goal the values a critic must tell apart hang on errors of a few centimetres and a
+fraction of a degree, 0.003-0.02 of the observation's range. Fed again as clip(k o_j, -1, 1),
+those errors span a range the critic's first layer can resolve, so the kink of |e| at the goal
+(the linear reward terms) can sit where it is. Only the critics read it: the actors keep the
+paper's observation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+Zoom = list[tuple[int, float]]  # (observation column, factor)
+
+
+def zoom_columns(zoom: Mapping[str, float] | None, observation_columns: Mapping[str, Sequence[int]] | None) -> Zoom:
+    """``{field: factor}`` resolved to (column, factor) pairs through the env's field columns.
+
+    :param zoom: factor per observation field name (e.g. ``{"e_x": 10, "e_b1": 18}``); ``None``
+        or empty for none.
+    :param observation_columns: the env's ``observation_columns`` (field name -> columns).
+    """
+    if not zoom:
+        return []
+    if observation_columns is None:
+        raise ValueError("critic_zoom needs an env that names its observation fields (observation_columns), "
+                         "as the quadrotor envs do; this env does not: set critic_zoom=None")
+    unknown = sorted(set(zoom) - set(observation_columns))
+    if unknown:
+        raise ValueError(f"critic_zoom: unknown observation field(s) {unknown}; this env has {sorted(observation_columns)}")
+    out = []
+    for name, factor in zoom.items():
+        if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not np.isfinite(factor) or factor <= 0:
+            raise ValueError(f"critic_zoom[{name!r}] must be a positive number, got {factor!r}")
+        out.extend((int(c), float(factor)) for c in observation_columns[name])
+    return out
+
+
+class ZoomExtractor(BaseFeaturesExtractor):
+    """Flat observation o, then clip(k_j o_{c_j}, -1, 1) for each (c_j, k_j) of ``zoom``.
+
+    :param observation_space: a flat Box. :param zoom: (column, factor) pairs; empty gives the
+        flat observation alone (SB3's ``FlattenExtractor``).
+    """
+
+    def __init__(self, observation_space: spaces.Box, zoom: Zoom | None = None) -> None:
+        self.zoom = [(int(c), float(k)) for c, k in (zoom or [])]
+        n_obs = int(np.prod(observation_space.shape))
+        bad = [c for c, _ in self.zoom if not 0 <= c < n_obs]
+        if bad:
+            raise ValueError(f"zoom columns {bad} lie outside the observation's {n_obs} columns")
+        super().__init__(observation_space, n_obs + len(self.zoom))
+        self.register_buffer("zoom_index", th.tensor([c for c, _ in self.zoom], dtype=th.long), persistent=False)
+        self.register_buffer("zoom_factor", th.tensor([k for _, k in self.zoom], dtype=th.float32), persistent=False)
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        flat = observations.flatten(start_dim=1) if observations.dim() > 1 else observations
+        if not self.zoom:
+            return flat
+        fine = (flat.index_select(-1, self.zoom_index) * self.zoom_factor).clamp(-1.0, 1.0)
+        return th.cat([flat, fine], dim=-1)
