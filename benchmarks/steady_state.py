@@ -15,6 +15,7 @@ for longer than the protocol, then, at each start's final state o*:
   policy's true one, measured by perturbing one step's action and flying on (3 starts); with
   ``--along``, the same comparison at earlier times of the flight, where the vehicle is still
   on its way.
+- with ``--yaw`` (MARL), the same for the yaw agent's M3 at its settled heading (4 starts).
 
 A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
 rest. The protocol flies 7 s; training episodes last 10 s. The env takes the run's own
@@ -115,57 +116,72 @@ def actor(model, obs: np.ndarray) -> np.ndarray:
         return model.actor(th.as_tensor(obs, dtype=th.float32)).numpy()
 
 
-def translation_q(model, obs: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(Q1, Q2) of the translation agent (MATD3 agent 0) or of SARL's single agent, (2, n), and
-    dQ1/da, (n, action_dim)."""
+def agent_q(model, obs: np.ndarray, act: np.ndarray, agent: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(Q1, Q2) of MATD3 agent ``agent`` (0: translation, 1: yaw) or of SARL's single agent,
+    (2, n), and dQ1/da, (n, action_dim)."""
     a = th.as_tensor(act, dtype=th.float32).requires_grad_(True)
     q = model.critic(th.as_tensor(obs, dtype=th.float32), a)
-    q = th.stack(q) if isinstance(q, tuple) else q[0]
+    q = th.stack(q) if isinstance(q, tuple) else q[agent]
     (grad,) = th.autograd.grad(q[0].sum(), a)
     return q[:2, :, 0].detach().numpy(), grad.numpy()
 
 
-def rollout_action_gradient(run: Run, start: int, seconds: float, eps: float = 0.05, horizon: int = 1000) -> tuple[np.ndarray, np.ndarray, float]:
+def rollout_action_gradient(run: Run, start: int, seconds: float, eps: float = 0.05, horizon: int = 1000,
+                            agent: int = 0, dims: tuple[int, ...] = (0, 1, 2, 3)) -> tuple[np.ndarray, np.ndarray, float, float]:
     """The true dQ1/da of the policy at its settled state o* after ``seconds`` from protocol start
-    ``start``, by central differences over rollouts: the translation (or SARL) action component j
-    is changed by +-eps for one step, then the policy flies on; Q is the discounted return of
-    that agent's reward over ``horizon`` steps. Returns (true gradient, the critic's), each (4,),
-    and the distance ||e_x(o*)|| [cm]."""
-    n_dirs, model = 4, run.model
+    ``start``, by central differences over rollouts: action component j of ``dims`` is changed
+    by +-eps for one step, then the policy flies on; Q is the discounted return of agent
+    ``agent``'s reward over ``horizon`` steps. The defaults are the translation (or SARL) agent's
+    four components; ``agent=1, dims=(4,)`` the yaw agent's M3. Returns (true gradient, the
+    critic's), each (len(dims),), ||e_x(o*)|| [cm] and |e_b1(o*)| [deg]."""
+    n_dirs, model = len(dims), run.model
     env, obs, _, crash_s = fly(run, 2 * n_dirs + 1, seconds, copies_of=start)
     if not np.isnan(crash_s).all():
         raise RuntimeError(f"start {start} crashed before {seconds} s")
     dist_cm = 100 * float(np.linalg.norm(env.core.true_err.e_x[0]))
+    heading_deg = float(np.rad2deg(abs(env.core.true_err.e_b1[0])))
     action = actor(model, obs)
-    _, critic_grad = translation_q(model, obs[:1], action[:1])
-    for j in range(n_dirs):
-        action[1 + 2 * j, j] += eps
-        action[2 + 2 * j, j] -= eps
+    _, critic_grad = agent_q(model, obs[:1], action[:1], agent)
+    for j, d in enumerate(dims):
+        action[1 + 2 * j, d] += eps
+        action[2 + 2 * j, d] -= eps
     ret = np.zeros(len(obs))
     for t in range(horizon):
         obs, _, agent_rewards, crashed = env.core.step(np.clip(action, -1.0, 1.0))
         if crashed.any():
             raise RuntimeError(f"a perturbed rollout from start {start} crashed")
-        ret += model.gamma**t * agent_rewards[:, 0]
+        ret += model.gamma**t * agent_rewards[:, agent]
         action = actor(model, obs.astype(np.float32))
     true_grad = np.array([(ret[1 + 2 * j] - ret[2 + 2 * j]) / (2 * eps) for j in range(n_dirs)])
-    return true_grad, critic_grad[0, :n_dirs], dist_cm
+    return true_grad, critic_grad[0, list(dims)], dist_cm, heading_deg
 
 
-def gradients_at(run: Run, seconds: float, starts, limit: int | None = None) -> list[dict]:
-    """:func:`rollout_action_gradient` from each of ``starts`` whose flights stay up, at most
-    ``limit`` of them: {"ex_cm", "true", "critic", "cosine"} each."""
+def gradients_at(run: Run, seconds: float, starts, limit: int | None = None, **agent) -> list[dict]:
+    """:func:`rollout_action_gradient` (``agent`` and ``dims`` passed on) from each of ``starts``
+    whose flights stay up, at most ``limit`` of them: {"ex_cm", "eb1_deg", "true", "critic",
+    "cosine"} each (for one component the cosine is the agreement in sign, +-1)."""
     out = []
     for k in starts:
         try:
-            true_g, critic_g, dist_cm = rollout_action_gradient(run, int(k), seconds)
+            true_g, critic_g, dist_cm, heading_deg = rollout_action_gradient(run, int(k), seconds, **agent)
         except RuntimeError:
             continue
         cosine = float(true_g @ critic_g / (np.linalg.norm(true_g) * np.linalg.norm(critic_g)))
-        out.append({"ex_cm": dist_cm, "true": true_g, "critic": critic_g, "cosine": cosine})
+        out.append({"ex_cm": dist_cm, "eb1_deg": heading_deg, "true": true_g, "critic": critic_g, "cosine": cosine})
         if limit is not None and len(out) == limit:
             break
     return out
+
+
+def yaw_gradients(run: Run, seconds: float, n_starts: int = 4) -> dict:
+    """The yaw agent's dQ/dM3 at its settled heading, the critic's against the true one, from
+    the first ``n_starts`` protocol starts, with its M3 there and its twins' gap."""
+    g = gradients_at(run, seconds, range(n_starts), agent=1, dims=(4,))
+    env, obs, _, _ = fly(run, n_starts, seconds)
+    q, _ = agent_q(run.model, obs, actor(run.model, obs), agent=1)
+    return {"eb1_deg": [round(r["eb1_deg"], 3) for r in g], "true_dq_dM3": [round(float(r["true"][0]), 4) for r in g],
+            "critic_dq_dM3": [round(float(r["critic"][0]), 4) for r in g], "sign_agrees": [r["cosine"] > 0 for r in g],
+            "M3": actor(run.model, obs)[:, 4].round(4).tolist(), "q_twin_gap": float(np.abs(q[0] - q[1]).mean())}
 
 
 def gradients_along_flight(run: Run, times: list[float], n_starts: int = 4) -> list[dict]:
@@ -223,7 +239,7 @@ def analyse(run: Run, n_starts: int = 20, seconds: float = 20.0) -> dict:
     k_i = gains(model, obs, sl["e_Ix"], out)
     e = ex_star / cfg.x_lim
     deficit = (cfg.k_x * np.sum(e**2, axis=1) + cfg.k_x_abs * np.abs(e).sum(axis=1)) / weights.worst  # per step, in [0, 1]
-    q, dq_da = translation_q(model, obs, a_star)
+    q, dq_da = agent_q(model, obs, a_star)
     e_ix = obs[:, sl["e_Ix"]]
     grads = gradients_at(run, seconds, np.flatnonzero(alive)[:6], limit=3)
     dq_da_norm = float(np.linalg.norm(dq_da[:, out], axis=1).mean())
@@ -262,6 +278,7 @@ def main() -> None:
     p.add_argument("--starts", type=int, default=20)
     p.add_argument("--seconds", type=float, default=20.0, help="flight time (the protocol flies 7 s)")
     p.add_argument("--along", type=float, nargs="*", default=[], help="also compare the gradients at these flight times [s]")
+    p.add_argument("--yaw", action="store_true", help="also the yaw agent's dQ/dM3 at its settled heading (MARL)")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = p.parse_args()
     th.set_num_threads(1)
@@ -271,6 +288,8 @@ def main() -> None:
         row = {"run": str(run_dir), "which": args.which, **analyse(run, args.starts, args.seconds)}
         if args.along:
             row["along_flight"] = gradients_along_flight(run, args.along)
+        if args.yaw and run.task == "marl":
+            row["yaw"] = yaw_gradients(run, args.seconds)
         print(json.dumps(row), flush=True)
         rows.append(row)
     if args.json:

@@ -29,3 +29,35 @@ def test_load_run_names_a_missing_model(tmp_path: Path, which: str) -> None:
     with pytest.raises(SystemExit, match=f"no {which} model in .*does not exist"):
         steady_state.load_run(tmp_path, which)
 
+
+
+def _error_budget():
+    _steady_state()  # error_budget.py imports it by name, as benchmarks/ runs it
+    spec = importlib.util.spec_from_file_location("error_budget", ROOT / "benchmarks" / "error_budget.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_error_budget_splits_the_protocols_own_means() -> None:
+    """The windows' shares add up to the whole-flight means, and those are the protocol's figures
+    for the same policy (the geometric controller: fast and deterministic)."""
+    import numpy as np
+
+    from sb3_quadmarl.controllers import GeometricController
+    from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+    from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
+
+    error_budget = _error_budget()
+    env = QuadrotorVecEnv("marl", 1)
+    controller = GeometricController(env)
+    env.close()
+    out = error_budget.budget(controller, {})
+    (row,) = run_protocol(controller, "marl", ProtocolConfig(yaw0_deg=(30.0,)))
+    assert np.isclose(out["ex_cm"], row.ex_cm) and np.isclose(out["eb1_deg"], row.eb1_deg)
+    assert np.isclose(sum(w["ex_share_cm"] for w in out["windows"]), out["ex_cm"])
+    assert np.isclose(sum(w["eb1_share_deg"] for w in out["windows"]), out["eb1_deg"])
+    first, last = out["windows"][0], out["windows"][-1]
+    assert first["eb1_deg"] > 20 > 0.1 > last["eb1_deg"]  # the turn from 30 deg is over within 2 s
+    with pytest.raises(ValueError, match="windows must run from 0 to the protocol's 7.0 s"):
+        error_budget.budget(controller, {}, windows=(0.0, 1.0, 5.0))

@@ -1,0 +1,101 @@
+"""Where a protocol mean comes from: e_x and e_b1 of the protocol's flights split by time window.
+
+The protocol's figures are whole-episode means over 7 s (docs/envs.md), so a slow turn in the
+first second and a small offset held for six count alike. This flies the same 100 starts
+(training env, no noise, no domain randomization) and splits each mean into the share of every
+window, mean-in-window x width / 7 s: the shares add up to the protocol's figure. It also gives
+the mean |M3| in each window. Models are reproduce.py runs; ``geometric`` is the geometric
+controller, the reference the paper's targets sit just above.
+
+    python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --which final --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import torch as th
+
+from steady_state import MODELS, load_run
+from sb3_quadmarl.controllers import GeometricController
+from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts, protocol_steps
+
+WINDOWS_S = (0.0, 0.25, 0.5, 1.0, 2.0, 7.0)
+
+
+def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[float, ...] = WINDOWS_S) -> dict:
+    """Whole-flight means and each window's share of them for ``policy`` on the MARL protocol.
+
+    :param policy: anything with SB3's ``predict``. :param env_kwargs: the run's env options
+        (domain randomization is forced off, as in the protocol). :param yaw0_deg: the initial
+        heading error. :param windows: window edges [s], from 0 to the protocol's duration.
+    """
+    config = ProtocolConfig(yaw0_deg=(yaw0_deg,))
+    kwargs = {**env_kwargs, "domain_randomization": False}
+    steps = protocol_steps(config, kwargs.get("dt", 0.005))
+    if windows[0] != 0.0 or not np.isclose(windows[-1], config.duration_s):
+        raise ValueError(f"windows must run from 0 to the protocol's {config.duration_s} s, got {windows}")
+    env = QuadrotorVecEnv("marl", config.n_starts, max_episode_steps=steps + 1, **kwargs)
+    try:
+        env.set_options(protocol_starts(config, yaw0_deg))
+        obs = env.reset()
+        ex, eb1, m3 = (np.zeros((steps, config.n_starts)) for _ in range(3))
+        crashed = np.zeros(config.n_starts, dtype=bool)
+        for t in range(steps):
+            action, _ = policy.predict(obs, deterministic=True)
+            obs, _, dones, _ = env.step(action)
+            crashed |= dones
+            ex[t], eb1[t] = np.linalg.norm(env.core.true_err.e_x, axis=1), np.abs(env.core.true_err.e_b1)
+            m3[t] = np.abs(action[:, 4])
+        dt = env.config.dt
+    finally:
+        env.close()
+    if crashed.any():
+        raise RuntimeError(f"{int(crashed.sum())} of {config.n_starts} starts crashed: the shares would mix crashed flights in")
+    t = (np.arange(steps) + 1) * dt
+    rows = []
+    for lo, hi in zip(windows[:-1], windows[1:]):
+        m = (t > lo) & (t <= hi + 1e-9)
+        share = m.sum() / steps
+        rows.append({"window_s": [lo, hi], "ex_cm": float(100 * ex[m].mean()), "ex_share_cm": float(100 * ex[m].mean() * share),
+                     "eb1_deg": float(np.rad2deg(eb1[m].mean())), "eb1_share_deg": float(np.rad2deg(eb1[m].mean()) * share),
+                     "abs_M3": float(m3[m].mean())})
+    return {"yaw0_deg": yaw0_deg, "ex_cm": float(100 * ex.mean()), "eb1_deg": float(np.rad2deg(eb1.mean())), "windows": rows}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("runs", nargs="+", help="MARL run folders of benchmarks/reproduce.py, or 'geometric'")
+    p.add_argument("--which", choices=MODELS, default="final")
+    p.add_argument("--yaw0", type=float, default=30.0, help="initial heading error [deg]")
+    p.add_argument("--json", type=Path, default=None, help="write all rows here")
+    args = p.parse_args()
+    th.set_num_threads(1)
+    rows = []
+    for name in args.runs:
+        if name == "geometric":
+            env = QuadrotorVecEnv("marl", 1)
+            policy, env_kwargs, which = GeometricController(env), {}, None
+            env.close()
+        else:
+            run = load_run(Path(name), args.which)
+            if run.task != "marl":
+                raise SystemExit(f"error_budget.py: error: {name} is a {run.task} run; the budget splits M3, a MARL action")
+            policy, env_kwargs, which = run.model, run.env_kwargs, args.which
+        row = {"run": name, "which": which, **budget(policy, env_kwargs, args.yaw0)}
+        print(f"{name} ({which or 'controller'}): e_x {row['ex_cm']:.2f} cm, e_b1 {row['eb1_deg']:.2f} deg")
+        for w in row["windows"]:
+            print(f"  {w['window_s'][0]:4.2f}-{w['window_s'][1]:4.2f} s  e_x {w['ex_cm']:6.2f} cm (share {w['ex_share_cm']:5.2f})"
+                  f"  e_b1 {w['eb1_deg']:6.2f} deg (share {w['eb1_share_deg']:5.2f})  |M3| {w['abs_M3']:.3f}")
+        rows.append(row)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
