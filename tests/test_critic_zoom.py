@@ -74,3 +74,44 @@ def test_the_actors_are_the_papers_and_a_saved_model_keeps_its_zoom(tmp_path):
     sarl.learn(120)
     sarl.save(tmp_path / "s")
     assert CAPSTD3.load(tmp_path / "s").policy.critic_zoom == [(0, 10.0), (1, 10.0), (2, 10.0)]
+
+
+# ---- actor_q_mean: the actor on the mean of the twin critics --------------------------------
+
+
+@pytest.mark.parametrize("batched", [True, False])
+def test_the_actor_path_gives_the_first_head_or_the_heads_mean(batched):
+    env = gym.make("QuadrotorMARL-v0")
+    model = MATD3("MlpPolicy", env, policy_kwargs=dict(critic_net_arch=[32, 32], batched_critics=batched), **SMALL)
+    obs, act = th.rand(8, env.observation_space.shape[0]) * 2 - 1, th.rand(2, 8, 5) * 2 - 1  # each agent its own joint action
+    with th.no_grad():
+        per_head = th.stack([model.critic(obs, act[i])[i] for i in range(2)])  # (agents, critics, B, 1)
+        first, mean = model.critic.agent_q1(obs, act), model.critic.agent_q1(obs, act, mean=True)
+    th.testing.assert_close(first, per_head[:, 0], rtol=1e-5, atol=1e-5)
+    th.testing.assert_close(mean, per_head.mean(dim=1), rtol=1e-5, atol=1e-5)
+    assert not th.allclose(first, mean)
+
+
+def test_actor_q_mean_moves_the_actor_along_both_heads():
+    """One actor step on a batch: with actor_q_mean the update equals the one whose loss is the
+    heads' mean; without, the first head's (TD3). Both algorithms."""
+    for algo, env_id in ((MATD3, "QuadrotorMARL-v0"), (CAPSTD3, "QuadrotorSARL-v0")):
+        env = gym.make(env_id)
+        arch = dict(critic_net_arch=[32, 32]) if algo is MATD3 else dict(net_arch=[32, 32])
+        kw = dict(policy_kwargs=arch, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, **SMALL)
+        obs = th.rand(16, env.observation_space.shape[0]) * 2 - 1
+        grads = {}
+        for flag in (False, True):
+            model = algo("MlpPolicy", env, actor_q_mean=flag, **kw)
+            with th.no_grad():
+                actions = model.actor(obs)
+            q = model.critic(obs, actions.requires_grad_(True))
+            heads = th.stack(list(q)) if isinstance(q, tuple) else q[0]  # the translation agent's (or SARL's) heads
+            target = heads.mean(dim=0) if flag else heads[0]
+            (expected,) = th.autograd.grad(target.sum(), actions)
+            actions = model.actor(obs).detach().requires_grad_(True)
+            (got,) = th.autograd.grad(model._actor_q(obs, actions).sum() if algo is CAPSTD3 else
+                                      model.critic.agent_q1(obs, actions.expand(2, -1, -1), mean=flag)[0].sum(), actions)
+            th.testing.assert_close(got, expected, rtol=1e-5, atol=1e-6)
+            grads[flag] = got
+        assert not th.allclose(grads[False], grads[True])

@@ -27,6 +27,6 @@ class CAPSTD3(RegularizedTD3):
     def _actor_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
         obs, groups = replay_data.observations, self._caps_groups()
         actions = self.actor(obs)
-        loss = -self._q1(obs, actions).mean()
+        loss = -self._actor_q(obs, actions).mean()
         (penalty,), logs = self._caps_penalty(obs, replay_data.next_observations, actions, groups)
         return loss + penalty, logs

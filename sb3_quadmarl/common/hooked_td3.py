@@ -58,6 +58,11 @@ class HookedTD3(TD3):
         model (``custom_objects={"learning_rate": 0.0}``), stays a constant 0.
     :param mixed_precision: run the networks' forward passes under bf16 autocast (weights,
         gradients, losses and the optimizer stay fp32); for CPUs and GPUs with bf16 matrix units.
+    :param actor_q_mean: the actor follows the mean of the ``n_critics`` Q-heads instead of the
+        first (TD3's Q1; the default, False). The heads are initialized and fitted apart, so
+        their errors in dQ/da partly cancel in the mean: near the goal, where the true action
+        gradient is a few hundredths, the first head's alone can point either way (beyond the
+        paper; docs/results.md). The critic targets keep the minimum.
     :param flush_denormal: make ``learn()`` switch on flush-to-zero while it runs, on every torch
         thread (``torch.set_flush_denormal``, x86 CPUs), and put each thread's previous setting
         back when it returns or raises: the host process's arithmetic is its own again. Over long
@@ -99,8 +104,10 @@ class HookedTD3(TD3):
         sgdr_kwargs: dict[str, Any] | None = None,
         mixed_precision: bool = False,
         flush_denormal: bool = True,
+        actor_q_mean: bool = False,
         _init_setup_model: bool = True,
     ) -> None:
+        self.actor_q_mean = actor_q_mean
         self.mixed_precision = mixed_precision
         self.flush_denormal = flush_denormal
         self.max_grad_norm = max_grad_norm
@@ -203,11 +210,14 @@ class HookedTD3(TD3):
 
     def _actor_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
         """Deterministic policy gradient through the first critic: -Q1(s, pi(s))."""
-        return -self._q1(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
+        return -self._actor_q(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
 
-    def _q1(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """Q1(s, a) for the actor loss, with the critic's own weight gradients skipped."""
+    def _actor_q(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """Q1(s, a) (or, with ``actor_q_mean``, the heads' mean) for the actor loss, with the
+        critic's own weight gradients skipped."""
         with frozen(self.critic):
+            if getattr(self, "actor_q_mean", False):  # models saved before the option have none
+                return th.cat(self.critic(observations, actions), dim=1).mean(dim=1, keepdim=True)
             return self.critic.q1_forward(observations, actions)
 
     # ---- the shared training step ------------------------------------------------------------

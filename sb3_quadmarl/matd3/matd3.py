@@ -102,7 +102,8 @@ class MATD3(RegularizedTD3):
         return sum(per_agent), logs
 
     def _agent_actor_losses(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[list[th.Tensor], Logs]:
-        """Per agent i: -Q_{i,1}(s, a_1, .., pi_i(o_i), .., a_N) + CAPS_i. Agent i's own action
+        """Per agent i: -Q_{i,1}(s, a_1, .., pi_i(o_i), .., a_N) + CAPS_i (with ``actor_q_mean``
+        the mean of agent i's heads in place of Q_{i,1}). Agent i's own action
         comes from its actor and the others' from the batch, so no agent's loss reaches another
         agent's actor."""
         obs, groups = replay_data.observations, self._caps_groups()
@@ -112,7 +113,7 @@ class MATD3(RegularizedTD3):
             a = replay_data.actions.clone()
             a[:, group.actions] = actions[:, group.actions]
             joint.append(a)
-        q = self.critic.agent_q1(obs, th.stack(joint))  # (N, B, 1)
+        q = self.critic.agent_q1(obs, th.stack(joint), mean=getattr(self, "actor_q_mean", False))  # (N, B, 1)
         penalties, logs = self._caps_penalty(obs, replay_data.next_observations, actions, groups)
         losses = [-q[i].mean() + penalties[i] for i in range(len(joint))]
         if len(losses) > 1:

@@ -176,17 +176,21 @@ class MultiAgentCritic(BaseModel):
             q = th.stack([head(x[:, cols]) for head, cols in zip(self.heads, self._inputs)])
         return q.view(self.n_agents, self.n_critics, *q.shape[1:])
 
-    def agent_q1(self, obs: th.Tensor, agent_actions: th.Tensor) -> th.Tensor:
+    def agent_q1(self, obs: th.Tensor, agent_actions: th.Tensor, mean: bool = False) -> th.Tensor:
         """Q_{i,1}(s, a^(i)) for each agent i with its own joint action a^(i) (n_agents, B, A):
-        (n_agents, B, 1). The critic's own parameters get no gradient from this call."""
+        (n_agents, B, 1); with ``mean``, the mean over agent i's ``n_critics`` heads instead.
+        The critic's own parameters get no gradient from this call."""
         features = self.extract_features(obs, self.features_extractor)
         x = th.cat([features.expand(self.n_agents, -1, -1), agent_actions], dim=-1)
-        first = th.arange(self.n_agents, device=x.device) * self.n_critics
-        if self.batched:
-            with frozen(self):
-                return self._batched(x, first)
+        k = self.n_critics if mean else 1
+        heads = th.arange(self.n_agents * self.n_critics, device=x.device).view(self.n_agents, self.n_critics)[:, :k].reshape(-1)
+        x = x.repeat_interleave(k, dim=0)  # the agent's own joint action for each of its heads
         with frozen(self):
-            return th.stack([self.heads[h](x[i][:, self._inputs[h]]) for i, h in enumerate(first.tolist())])
+            if self.batched:
+                q = self._batched(x, None if k == self.n_critics else heads)
+            else:
+                q = th.stack([self.heads[h](x[j][:, self._inputs[h]]) for j, h in enumerate(heads.tolist())])
+        return q.view(self.n_agents, k, *q.shape[1:]).mean(dim=1)
 
 
 class MATD3Policy(CachedTrainingMode, TD3Policy):
