@@ -139,7 +139,7 @@ def test_the_precise_recipe_is_the_arm_that_was_measured():
     from sb3_quadmarl.experiments.runs import run_hyperparams
 
     (precise,) = load_plan("precise", methods=["ctde"], seeds=[0]).runs
-    (arm,) = load_plan("precision", ABLATION, methods=["ctde"], seeds=[0], arms=["released_sched_kxabs3"]).runs
+    (arm,) = load_plan("precision", ABLATION, methods=["ctde"], seeds=[0], arms=["w128_yaw_si_anneal1e4_avg_sym_mb05_kxabs3"]).runs
     assert precise.recipe == "precise" and precise.method.conf_path.name == "matd3_precise.yml"
     ours, measured = run_hyperparams(precise), run_hyperparams(arm)
     defaults = {"mixed_precision": False}  # the ablation budget sets it; the recipe leaves the default
