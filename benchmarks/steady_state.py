@@ -15,7 +15,8 @@ for longer than the protocol, then, at each start's final state o*:
   policy's true one, measured by perturbing one step's action and flying on (3 starts); with
   ``--along``, the same comparison at earlier times of the flight, where the vehicle is still
   on its way.
-- with ``--yaw`` (MARL), the same for the yaw agent's M3 at its settled heading (4 starts).
+- with ``--yaw`` (MARL), the same for the yaw agent's M3 at its settled heading (4 starts), and
+  with ``--along`` also at those times of the turn.
 
 A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
 rest. The protocol flies 7 s; training episodes last 10 s. The env takes the run's own
@@ -290,6 +291,8 @@ def main() -> None:
             row["along_flight"] = gradients_along_flight(run, args.along)
         if args.yaw and run.task == "marl":
             row["yaw"] = yaw_gradients(run, args.seconds)
+            if args.along:
+                row["yaw_along_flight"] = [{"seconds": t, **yaw_gradients(run, t)} for t in args.along]
         print(json.dumps(row), flush=True)
         rows.append(row)
     if args.json:
