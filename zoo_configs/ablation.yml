@@ -175,8 +175,8 @@ arms:
       w128_yaw_si_anneal1e4_avg_sym_mb05_kxabs3 whose actors follow the mean of their agent's twin critics
       instead of the first (actor_q_mean). That arm meets the position target on 3 seeds (4.73 cm) and
       misses the heading (2.21 deg against 1.81): mid-turn (20-25 deg off, 0.2-0.3 s in) the true dQ/dM3 is
-      -0.04 to -0.05 (turn on) and the first yaw critic's is -0.04 to +0.09 (brake), of the wrong sign at 5
-      of 6 starts, so the yaw agent brakes early and the turn's first second costs 1.79 deg against the
+      -0.04 to -0.05 (turn on) and the first yaw critic's is -0.04 to +0.09 (brake), of the wrong sign at 7
+      of 8 starts, so the yaw agent brakes early and the turn's first second costs 1.79 deg against the
       geometric controller's 1.62. The twins are initialized and fitted apart, so part of their errors
       cancels in the mean; one more critic forward pass per actor update.
     hyperparams:
