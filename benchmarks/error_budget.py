@@ -13,13 +13,12 @@ controller, the reference the paper's targets sit just above.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 import torch as th
 
-from steady_state import MODELS, load_run
+from steady_state import MODELS, load_run, write_rows
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts, protocol_steps
@@ -92,9 +91,7 @@ def main() -> None:
             print(f"  {w['window_s'][0]:4.2f}-{w['window_s'][1]:4.2f} s  e_x {w['ex_cm']:6.2f} cm (share {w['ex_share_cm']:5.2f})"
                   f"  e_b1 {w['eb1_deg']:6.2f} deg (share {w['eb1_share_deg']:5.2f})  |M3| {w['abs_M3']:.3f}")
         rows.append(row)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(rows, indent=1))
+    write_rows(args.json, rows)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch as th
 
-from steady_state import MODELS, Run, load_run
+from steady_state import MODELS, Run, load_run, write_rows
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 
 YAW = 4  # M3 in the MARL joint action (f, tau_1, tau_2, tau_3, M3)
@@ -109,9 +109,7 @@ def main() -> None:
                 row.update(noisy(run))
             print(json.dumps(row), flush=True)
             rows.append(row)
-            if args.json:  # after every row, so that a run cut short keeps what it measured
-                args.json.parent.mkdir(parents=True, exist_ok=True)
-                args.json.write_text(json.dumps(rows, indent=1))
+            write_rows(args.json, rows)  # after every row, so that a run cut short keeps what it measured
 
 
 if __name__ == "__main__":

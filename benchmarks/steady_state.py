@@ -272,6 +272,13 @@ def analyse(run: Run, n_starts: int = 20, seconds: float = 20.0) -> dict:
     }
 
 
+def write_rows(path: Path | None, rows: list[dict]) -> None:
+    """The diagnostics' rows as one JSON list at ``path`` (its folder made), when one is given."""
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(rows, indent=1))
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dirs", nargs="+", type=Path, help="run folders of benchmarks/reproduce.py (finished or checkpointed)")
@@ -295,9 +302,7 @@ def main() -> None:
                 row["yaw_along_flight"] = [{"seconds": t, **yaw_gradients(run, t)} for t in args.along]
         print(json.dumps(row), flush=True)
         rows.append(row)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(rows, indent=1))
+    write_rows(args.json, rows)
 
 
 if __name__ == "__main__":
