@@ -4,6 +4,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecFrameStack
 
 from sb3_quadmarl import CAPSTD3, MATD3
 from sb3_quadmarl.common.zoom import ZoomExtractor, zoom_columns
@@ -37,6 +39,9 @@ def test_field_names_resolve_to_the_envs_columns_and_bad_ones_are_named():
         MATD3("MlpPolicy", env, critic_zoom={"e_x": 0})
     with pytest.raises(ValueError, match="critic_zoom needs an env that names its observation fields"):
         CAPSTD3("MlpPolicy", gym.make("Pendulum-v1"), critic_zoom={"e_x": 10})
+    stacked = VecFrameStack(make_vec_env("QuadrotorMARL-v0"), 2)
+    with pytest.raises(ValueError, match=r"fields name 21 observation columns but the model's observation has 42 \(frame stacking\?\)"):
+        MATD3("MlpPolicy", stacked, critic_zoom={"e_x": 10})
 
 
 @pytest.mark.parametrize("mode", ["ctde", "dtde"])
@@ -92,26 +97,30 @@ def test_the_actor_path_gives_the_first_head_or_the_heads_mean(batched):
     assert not th.allclose(first, mean)
 
 
-def test_actor_q_mean_moves_the_actor_along_both_heads():
-    """One actor step on a batch: with actor_q_mean the update equals the one whose loss is the
-    heads' mean; without, the first head's (TD3). Both algorithms."""
+def test_actor_q_mean_is_the_actor_loss_of_both_algorithms():
+    """With the regularizers off, the actor loss is -Q over the batch: the first head's (TD3)
+    without actor_q_mean, the heads' mean with it; MATD3 per agent, on the joint action whose
+    own slice comes from the agent's actor."""
     for algo, env_id in ((MATD3, "QuadrotorMARL-v0"), (CAPSTD3, "QuadrotorSARL-v0")):
-        env = gym.make(env_id)
         arch = dict(critic_net_arch=[32, 32]) if algo is MATD3 else dict(net_arch=[32, 32])
-        kw = dict(policy_kwargs=arch, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, **SMALL)
-        obs = th.rand(16, env.observation_space.shape[0]) * 2 - 1
-        grads = {}
+        losses = {}
         for flag in (False, True):
-            model = algo("MlpPolicy", env, actor_q_mean=flag, **kw)
+            model = algo("MlpPolicy", gym.make(env_id), actor_q_mean=flag, policy_kwargs=arch, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, **SMALL)
+            model.learn(60)
+            batch = model.replay_buffer.sample(16)
             with th.no_grad():
-                actions = model.actor(obs)
-            q = model.critic(obs, actions.requires_grad_(True))
-            heads = th.stack(list(q)) if isinstance(q, tuple) else q[0]  # the translation agent's (or SARL's) heads
-            target = heads.mean(dim=0) if flag else heads[0]
-            (expected,) = th.autograd.grad(target.sum(), actions)
-            actions = model.actor(obs).detach().requires_grad_(True)
-            (got,) = th.autograd.grad(model._actor_q(obs, actions).sum() if algo is CAPSTD3 else
-                                      model.critic.agent_q1(obs, actions.expand(2, -1, -1), mean=flag)[0].sum(), actions)
-            th.testing.assert_close(got, expected, rtol=1e-5, atol=1e-6)
-            grads[flag] = got
-        assert not th.allclose(grads[False], grads[True])
+                loss, _ = model._actor_loss(batch)
+                pi = model.actor(batch.observations)
+                if algo is CAPSTD3:
+                    heads = th.stack(model.critic(batch.observations, pi))  # (critics, B, 1)
+                    expected = -(heads.mean(0) if flag else heads[0]).mean()
+                else:
+                    expected = 0.0
+                    for i, agent in enumerate(model.env.get_attr("agents")[0]):
+                        joint = batch.actions.clone()
+                        joint[:, agent.action_slice] = pi[:, agent.action_slice]
+                        heads = model.critic(batch.observations, joint)[i]  # (critics, B, 1)
+                        expected = expected - (heads.mean(0) if flag else heads[0]).mean()
+            th.testing.assert_close(loss, th.as_tensor(expected), rtol=1e-5, atol=1e-5)
+            losses[flag] = float(loss)
+        assert losses[False] != losses[True]

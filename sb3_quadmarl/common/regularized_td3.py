@@ -150,7 +150,7 @@ class RegularizedTD3(HookedTD3):
     def _setup_model(self) -> None:
         if self.critic_zoom and self.env is not None:  # load() without an env keeps the saved columns
             columns = self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
-            self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, columns)}
+            self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, columns, self.observation_space.shape[0])}
         super()._setup_model()
         if self.symmetries is None:  # load() restores them without an env
             self._read_symmetries()

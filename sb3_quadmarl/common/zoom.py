@@ -19,18 +19,24 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 Zoom = list[tuple[int, float]]  # (observation column, factor)
 
 
-def zoom_columns(zoom: Mapping[str, float] | None, observation_columns: Mapping[str, Sequence[int]] | None) -> Zoom:
+def zoom_columns(zoom: Mapping[str, float] | None, observation_columns: Mapping[str, Sequence[int]] | None, n_obs: int | None = None) -> Zoom:
     """``{field: factor}`` resolved to (column, factor) pairs through the env's field columns.
 
     :param zoom: factor per observation field name (e.g. ``{"e_x": 10, "e_b1": 18}``); ``None``
         or empty for none.
     :param observation_columns: the env's ``observation_columns`` (field name -> columns).
+    :param n_obs: the model's observation size; refused when the fields do not cover it
+        exactly (frame stacking changes the observation the fields name).
     """
     if not zoom:
         return []
     if observation_columns is None:
         raise ValueError("critic_zoom needs an env that names its observation fields (observation_columns), "
                          "as the quadrotor envs do; this env does not: set critic_zoom=None")
+    n_named = sum(len(c) for c in observation_columns.values())
+    if n_obs is not None and n_named != n_obs:
+        raise ValueError(f"critic_zoom: the env's fields name {n_named} observation columns but the model's observation has "
+                         f"{n_obs} (frame stacking?): zoom needs the env's own observation; set critic_zoom=None")
     unknown = sorted(set(zoom) - set(observation_columns))
     if unknown:
         raise ValueError(f"critic_zoom: unknown observation field(s) {unknown}; this env has {sorted(observation_columns)}")
