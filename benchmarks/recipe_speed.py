@@ -38,6 +38,10 @@ CASES = {
     "critics 256, fp32, update every 2nd step": (256, False, 2, {}),
     "critics 128, fp32, lambda_sym": (128, False, 1, {"lambda_sym": [1.0, 0.067]}),
     "critics 128, fp32, lambda_sym, mirror_batch 0.5": (128, False, 1, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5}),
+    "critics 128, fp32, lambda_sym, mirror_batch 0.5, actor_q_mean": (
+        128, False, 1, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5, "actor_q_mean": True}),
+    "critics 128, fp32, lambda_sym, mirror_batch 0.5, critic_zoom": (
+        128, False, 1, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5, "critic_zoom": {"e_x": 10, "e_b1": 18}}),
 }
 
 
