@@ -21,41 +21,33 @@ import torch as th
 from steady_state import MODELS, load_run, write_rows
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
-from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts, protocol_steps
+from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 
 WINDOWS_S = (0.0, 0.25, 0.5, 1.0, 2.0, 7.0)
 
 
 def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[float, ...] = WINDOWS_S) -> dict:
-    """Whole-flight means and each window's share of them for ``policy`` on the MARL protocol.
+    """Whole-flight means and each window's share of them for ``policy`` on the MARL protocol
+    (``run_protocol``, whose per-step errors it reads through ``on_step``).
 
     :param policy: anything with SB3's ``predict``. :param env_kwargs: the run's env options
         (domain randomization is forced off, as in the protocol). :param yaw0_deg: the initial
         heading error. :param windows: window edges [s], from 0 to the protocol's duration.
     """
     config = ProtocolConfig(yaw0_deg=(yaw0_deg,))
-    kwargs = {**env_kwargs, "domain_randomization": False}
-    steps = protocol_steps(config, kwargs.get("dt", 0.005))
     if windows[0] != 0.0 or not np.isclose(windows[-1], config.duration_s):
         raise ValueError(f"windows must run from 0 to the protocol's {config.duration_s} s, got {windows}")
-    env = QuadrotorVecEnv("marl", config.n_starts, max_episode_steps=steps + 1, **kwargs)
-    try:
-        env.set_options(protocol_starts(config, yaw0_deg))
-        obs = env.reset()
-        ex, eb1, m3 = (np.zeros((steps, config.n_starts)) for _ in range(3))
-        crashed = np.zeros(config.n_starts, dtype=bool)
-        for t in range(steps):
-            action, _ = policy.predict(obs, deterministic=True)
-            obs, _, dones, _ = env.step(action)
-            crashed |= dones
-            ex[t], eb1[t] = np.linalg.norm(env.core.true_err.e_x, axis=1), np.abs(env.core.true_err.e_b1)
-            m3[t] = np.abs(action[:, 4])
-        dt = env.config.dt
-    finally:
-        env.close()
-    if crashed.any():
-        raise RuntimeError(f"{int(crashed.sum())} of {config.n_starts} starts crashed: the shares would mix crashed flights in")
-    t = (np.arange(steps) + 1) * dt
+    ex, eb1, m3 = [], [], []
+
+    def record(yaw0, t, action, ex_t, eb1_t):
+        ex.append(ex_t.copy()), eb1.append(eb1_t.copy()), m3.append(np.abs(action[:, 4]))
+
+    (row,) = run_protocol(policy, "marl", config, env_kwargs, on_step=record)
+    if row.crashes:
+        raise RuntimeError(f"{row.crashes} of {config.n_starts} starts crashed: the shares would mix crashed flights in")
+    ex, eb1, m3 = np.array(ex), np.array(eb1), np.array(m3)
+    steps = len(ex)
+    t = (np.arange(steps) + 1) * config.duration_s / steps
     rows = []
     for lo, hi in zip(windows[:-1], windows[1:]):
         m = (t > lo) & (t <= hi + 1e-9)
@@ -63,7 +55,7 @@ def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[floa
         rows.append({"window_s": [lo, hi], "ex_cm": float(100 * ex[m].mean()), "ex_share_cm": float(100 * ex[m].mean() * share),
                      "eb1_deg": float(np.rad2deg(eb1[m].mean())), "eb1_share_deg": float(np.rad2deg(eb1[m].mean()) * share),
                      "abs_M3": float(m3[m].mean())})
-    return {"yaw0_deg": yaw0_deg, "ex_cm": float(100 * ex.mean()), "eb1_deg": float(np.rad2deg(eb1.mean())), "windows": rows}
+    return {"yaw0_deg": yaw0_deg, "ex_cm": row.ex_cm, "eb1_deg": row.eb1_deg, "windows": rows}
 
 
 def main() -> None:

@@ -178,11 +178,12 @@ def yaw_gradients(run: Run, seconds: float, n_starts: int = 4) -> dict:
     """The yaw agent's dQ/dM3 at its settled heading, the critic's against the true one, from
     the first ``n_starts`` protocol starts, with its M3 there and its twins' gap."""
     g = gradients_at(run, seconds, range(n_starts), agent=1, dims=(4,))
-    env, obs, _, _ = fly(run, n_starts, seconds)
-    q, _ = agent_q(run.model, obs, actor(run.model, obs), agent=1)
+    _, obs, _, _ = fly(run, n_starts, seconds)
+    action = actor(run.model, obs)
+    q, _ = agent_q(run.model, obs, action, agent=1)
     return {"eb1_deg": [round(r["eb1_deg"], 3) for r in g], "true_dq_dM3": [round(float(r["true"][0]), 4) for r in g],
             "critic_dq_dM3": [round(float(r["critic"][0]), 4) for r in g], "sign_agrees": [r["cosine"] > 0 for r in g],
-            "M3": actor(run.model, obs)[:, 4].round(4).tolist(), "q_twin_gap": float(np.abs(q[0] - q[1]).mean())}
+            "M3": action[:, 4].round(4).tolist(), "q_twin_gap": float(np.abs(q[0] - q[1]).mean())}
 
 
 def gradients_along_flight(run: Run, times: list[float], n_starts: int = 4) -> list[dict]:

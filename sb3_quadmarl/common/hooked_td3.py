@@ -209,7 +209,8 @@ class HookedTD3(TD3):
         return (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
 
     def _actor_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
-        """Deterministic policy gradient through the first critic: -Q1(s, pi(s))."""
+        """Deterministic policy gradient through the first critic: -Q1(s, pi(s)) (the heads' mean
+        with ``actor_q_mean``)."""
         return -self._actor_q(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
 
     def _actor_q(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:

@@ -10,6 +10,7 @@ the same flights elsewhere, which a policy that sees goal-frame errors flies ide
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
@@ -104,11 +105,15 @@ def run_protocol(
     config: ProtocolConfig = ProtocolConfig(),
     env_kwargs: dict | None = None,
     record_start: int | None = None,
+    on_step: Callable[[float, int, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
 ) -> list[ProtocolRow]:
     """Fly ``policy`` through the protocol in the ``task`` env (``"sarl"`` or ``"marl"``).
 
     :param env_kwargs: extra env options (e.g. ``physics``); domain randomization is forced off.
     :param record_start: index of a start whose trajectory (t, e_x, R, thrusts) is kept.
+    :param on_step: called after every control step as ``on_step(yaw0_deg, t, action, ex, eb1)``
+        with the step index, the actions (n_starts, action_dim), ||e_x|| [m] and |e_b1| [rad] of
+        every start: what the row's means are taken over, step by step.
     """
     kwargs = dict(env_kwargs or {})
     kwargs["domain_randomization"] = False
@@ -138,6 +143,8 @@ def run_protocol(
                 ex[t], eb1[t], thrusts[t] = np.linalg.norm(core.true_err.e_x, axis=1), np.abs(core.true_err.e_b1), core.thrusts
                 for k in np.flatnonzero(dones):  # a crash: the env has already been reset
                     ex[t, k], eb1[t, k] = np.linalg.norm(infos[k]["e_x"]), abs(infos[k]["e_b1"])
+                if on_step is not None:
+                    on_step(yaw0, t, action, ex[t], eb1[t])
                 if record_start is not None and alive[record_start] and not dones[record_start]:
                     traj["t"].append((t + 1) * dt)
                     traj["e_x"].append(core.true_err.e_x[record_start].tolist())
