@@ -139,10 +139,23 @@ def test_the_precise_recipe_is_the_arm_that_was_measured():
     from sb3_quadmarl.experiments.runs import run_hyperparams
 
     (precise,) = load_plan("precise", methods=["ctde"], seeds=[0]).runs
-    (arm,) = load_plan("precision", ABLATION, methods=["ctde"], seeds=[0], arms=["w128_yaw_si_anneal1e4_avg_sym_mb05_kxabs3"]).runs
+    (arm,) = load_plan("precision", ABLATION, methods=["ctde"], seeds=[0], arms=["w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_kxabs3"]).runs
     assert precise.recipe == "precise" and precise.method.conf_path.name == "matd3_precise.yml"
     ours, measured = run_hyperparams(precise), run_hyperparams(arm)
     defaults = {"mixed_precision": False}  # the ablation budget sets it; the recipe leaves the default
     for key in (set(ours) | set(measured)) - {"n_timesteps"}:  # the budget sets the steps of both
         assert ours.get(key, defaults.get(key)) == measured.get(key, defaults.get(key)), key
     assert precise.n_timesteps == arm.n_timesteps == 300_000
+
+
+def test_the_precise_schemes_differ_only_where_the_paper_compares_them():
+    """DTDE's precise recipe is CTDE's with decentralized critics; SARL's shares every line that has a
+    single-agent form (the per-agent CAPS weights and the mirror terms have none)."""
+    from sb3_quadmarl.experiments.runs import run_hyperparams
+
+    ctde, dtde, sarl = (run_hyperparams(spec) for spec in load_plan("precise", seeds=[0]).runs)
+    assert (ctde["mode"], dtde["mode"]) == ("ctde", "dtde")
+    assert {k for k in set(ctde) | set(dtde) if ctde.get(k) != dtde.get(k)} == {"mode"}
+    multi_agent_only = {"mode", "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "policy_kwargs"}
+    assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} == multi_agent_only
+    assert "qf=[128, 128]" in sarl["policy_kwargs"] and "critic_net_arch=[128, 128]" in ctde["policy_kwargs"]

@@ -1,13 +1,14 @@
 # DTDE with the precise recipe: beyond the paper, measured in docs/results.md ("Toward precise flight").
-# The paper's recipe (matd3_dtde.yml) with: fp32 critics 256 wide (3x the speed of 512 here), the released
-# code's schedules in steps (lr 3e-4 with an SGDR period of 3.5M updates, noise 0.3 - 5e-8 t), a linear
-# position term k_x_abs 3, and the short protocol every 10k steps (it keeps best_protocol_model.zip).
+# CTDE's precise recipe (matd3_precise.yml) line for line, with decentralized critics (mode dtde): each
+# agent's twin critics read its own observation and action only, so the two schemes differ in what the
+# paper compares and nothing else (tests/test_ablation.py checks it). With critic_zoom each agent's
+# critics zoom only into the fields it observes (e_x for translation, e_b1 for yaw).
 QuadrotorMARL-v0:
   n_timesteps: 300000
   policy: MlpPolicy
   mode: dtde
   learning_rate: 3.0e-4
-  sgdr_kwargs: {eta_min: 1.0e-6, t0_updates: 3500000}
+  sgdr_kwargs: {eta_min: 1.0e-4, t0_fraction: 1.0}   # one cosine over the run, no restart
   buffer_size: 300000
   batch_size: 256
   gamma: 0.99
@@ -21,11 +22,15 @@ QuadrotorMARL-v0:
   final_action_noise: 0.05
   noise_decay_steps: 5000000      # sigma = 0.3 - 5e-8 t, as the released code
   max_grad_norm: 100.0
-  lambda_t: 0.6
-  lambda_s: 0.3
-  lambda_m: 0.4                  # toward (f, tau) = (mg, 0) and M3 = 0
+  lambda_t: [0.6, 0.04]          # translation, yaw (0.6 x 0.258^2)
+  lambda_s: [0.3, 0.02]
+  lambda_m: [0.4, 0.027]         # toward (f, tau) = (mg, 0) and M3 = 0
+  lambda_sym: [1.0, 0.067]       # beyond the paper: the goal frame's vertical mirrors
+  mirror_batch: 0.5              # beyond the paper: half of every batch mirrored through the heading
+  critic_zoom: {e_x: 10, e_b1: 18}   # beyond the paper: the critics read e_x, e_b1 at 10x, 18x as well
   caps_sigma: 0.05
-  policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[256, 256], optimizer_class=AdamW)"
+  policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
   callback:
     - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+    - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 25000, start_fraction: 0.5}
   env_kwargs: {domain_randomization: true, k_x_abs: 3.0}

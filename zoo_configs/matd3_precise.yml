@@ -1,12 +1,13 @@
 # CTDE with the precise recipe: beyond the paper, measured in docs/results.md ("Toward precise flight"),
-# arm w128_yaw_si_anneal1e4_avg_sym_mb05_kxabs3 of ablation.yml: final models of 3 seeds at 4.73 +- 0.73 cm /
-# 2.2 +- 0.2 deg (30 deg, training env) and 7.55 cm in PyBullet at 150 deg, 0 crashes in 1200 starts.
+# arm w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_kxabs3 of ablation.yml: final models of 3 seeds at 4.97 +- 1.80 cm /
+# 1.96 +- 0.29 deg (30 deg, training env) and 8.96 cm in PyBullet at 150 deg, 0 crashes in 3600 starts.
 # The paper's recipe (matd3.yml) with: fp32 critics 128 wide (1.9x the speed of 256 here), noise
 # 0.3 - 5e-8 t as the released code, the learning rate annealed 3e-4 -> 1e-4 by a cosine over the run,
 # the yaw agent's CAPS weights scaled to its 0.258 N m action (x 0.258^2), the mirror-symmetry term
-# (lambda_sym) with half of every batch mirrored for the critics (mirror_batch), a linear position
-# term k_x_abs 3, the actor averaged over the second half (ActorAveragingCallback) and the short
-# protocol every 10k steps (it keeps best_protocol_model.zip).
+# (lambda_sym) with half of every batch mirrored for the critics (mirror_batch), the critics reading
+# e_x and e_b1 at 10x and 18x as well (critic_zoom), a linear position term k_x_abs 3, the actor
+# averaged over the second half (ActorAveragingCallback) and the short protocol every 10k steps (it
+# keeps best_protocol_model.zip).
 QuadrotorMARL-v0:
   n_timesteps: 300000
   policy: MlpPolicy
@@ -31,6 +32,7 @@ QuadrotorMARL-v0:
   lambda_m: [0.4, 0.027]         # toward (f, tau) = (mg, 0) and M3 = 0
   lambda_sym: [1.0, 0.067]       # beyond the paper: the goal frame's vertical mirrors
   mirror_batch: 0.5              # beyond the paper: half of every batch mirrored through the heading
+  critic_zoom: {e_x: 10, e_b1: 18}   # beyond the paper: the critics read e_x, e_b1 at 10x, 18x as well
   caps_sigma: 0.05
   policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW)"
   callback:
