@@ -4,8 +4,12 @@ The protocol's figures are whole-episode means over 7 s (docs/envs.md), so a slo
 first second and a small offset held for six count alike. This flies the same 100 starts
 (training env, no noise, no domain randomization) and splits each mean into the share of every
 window, mean-in-window x width / 7 s: the shares add up to the protocol's figure. It also gives
-the mean |M3| in each window. Models are reproduce.py runs; ``geometric`` is the geometric
-controller, the reference the paper's targets sit just above.
+the mean |M3| in each window, and what each agent earns: its reward summed over the window
+(mean over starts) and its return discounted from the start, under the reward the runs were
+trained on. A policy that turns slower than the geometric controller and earns more of the yaw
+reward is where the reward puts the optimum; one that earns less has not learned it. Models are
+reproduce.py runs; ``geometric`` is the geometric controller, the reference the paper's targets
+sit just above, flown with the env options (so the reward) of the first run named in the call.
 
     python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --which final --json out.json
 """
@@ -26,26 +30,27 @@ from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 WINDOWS_S = (0.0, 0.25, 0.5, 1.0, 2.0, 7.0)
 
 
-def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[float, ...] = WINDOWS_S) -> dict:
+def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[float, ...] = WINDOWS_S, gamma: float = 0.99) -> dict:
     """Whole-flight means and each window's share of them for ``policy`` on the MARL protocol
     (``run_protocol``, whose per-step errors it reads through ``on_step``).
 
     :param policy: anything with SB3's ``predict``. :param env_kwargs: the run's env options
         (domain randomization is forced off, as in the protocol). :param yaw0_deg: the initial
         heading error. :param windows: window edges [s], from 0 to the protocol's duration.
+        :param gamma: the discount of the returns (the model's own).
     """
     config = ProtocolConfig(yaw0_deg=(yaw0_deg,))
     if windows[0] != 0.0 or not np.isclose(windows[-1], config.duration_s):
         raise ValueError(f"windows must run from 0 to the protocol's {config.duration_s} s, got {windows}")
-    ex, eb1, m3 = [], [], []
+    ex, eb1, m3, rewards = [], [], [], []
 
-    def record(yaw0, t, action, ex_t, eb1_t):
-        ex.append(ex_t.copy()), eb1.append(eb1_t.copy()), m3.append(np.abs(action[:, 4]))
+    def record(yaw0, t, action, ex_t, eb1_t, rewards_t):
+        ex.append(ex_t.copy()), eb1.append(eb1_t.copy()), m3.append(np.abs(action[:, 4])), rewards.append(rewards_t)
 
     (row,) = run_protocol(policy, "marl", config, env_kwargs, on_step=record)
     if row.crashes:
         raise RuntimeError(f"{row.crashes} of {config.n_starts} starts crashed: the shares would mix crashed flights in")
-    ex, eb1, m3 = np.array(ex), np.array(eb1), np.array(m3)
+    ex, eb1, m3, rewards = np.array(ex), np.array(eb1), np.array(m3), np.array(rewards).mean(axis=1)  # rewards: (steps, agents)
     steps = len(ex)
     t = (np.arange(steps) + 1) * config.duration_s / steps
     rows = []
@@ -54,8 +59,10 @@ def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[floa
         share = m.sum() / steps
         rows.append({"window_s": [lo, hi], "ex_cm": float(100 * ex[m].mean()), "ex_share_cm": float(100 * ex[m].mean() * share),
                      "eb1_deg": float(np.rad2deg(eb1[m].mean())), "eb1_share_deg": float(np.rad2deg(eb1[m].mean()) * share),
-                     "abs_M3": float(m3[m].mean())})
-    return {"yaw0_deg": yaw0_deg, "ex_cm": row.ex_cm, "eb1_deg": row.eb1_deg, "windows": rows}
+                     "abs_M3": float(m3[m].mean()), "reward_sum": rewards[m].sum(axis=0).tolist()})
+    discounted = (gamma ** np.arange(steps))[:, None] * rewards
+    return {"yaw0_deg": yaw0_deg, "ex_cm": row.ex_cm, "eb1_deg": row.eb1_deg, "gamma": gamma,
+            "discounted_return": discounted.sum(axis=0).tolist(), "windows": rows}
 
 
 def main() -> None:
@@ -63,25 +70,31 @@ def main() -> None:
     p.add_argument("runs", nargs="+", help="MARL run folders of benchmarks/reproduce.py, or 'geometric'")
     p.add_argument("--which", choices=MODELS, default="final")
     p.add_argument("--yaw0", type=float, default=30.0, help="initial heading error [deg]")
+    p.add_argument("--gamma", type=float, default=None, help="discount of the returns (default: each model's own; 0.99 for geometric alone)")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = p.parse_args()
     th.set_num_threads(1)
+    runs = {name: load_run(Path(name), args.which) for name in args.runs if name != "geometric"}
+    for name, run in runs.items():
+        if run.task != "marl":
+            raise SystemExit(f"error_budget.py: error: {name} is a {run.task} run; the budget splits M3, a MARL action")
+    first = next(iter(runs.values()), None)
     rows = []
     for name in args.runs:
         if name == "geometric":
             env = QuadrotorVecEnv("marl", 1)
-            policy, env_kwargs, which = GeometricController(env), {}, None
+            policy, env_kwargs, which, gamma = GeometricController(env), (first.env_kwargs if first else {}), None, (first.model.gamma if first else 0.99)
             env.close()
         else:
-            run = load_run(Path(name), args.which)
-            if run.task != "marl":
-                raise SystemExit(f"error_budget.py: error: {name} is a {run.task} run; the budget splits M3, a MARL action")
-            policy, env_kwargs, which = run.model, run.env_kwargs, args.which
-        row = {"run": name, "which": which, **budget(policy, env_kwargs, args.yaw0)}
-        print(f"{name} ({which or 'controller'}): e_x {row['ex_cm']:.2f} cm, e_b1 {row['eb1_deg']:.2f} deg")
+            run = runs[name]
+            policy, env_kwargs, which, gamma = run.model, run.env_kwargs, args.which, run.model.gamma
+        row = {"run": name, "which": which, **budget(policy, env_kwargs, args.yaw0, gamma=args.gamma or gamma)}
+        print(f"{name} ({which or 'controller'}): e_x {row['ex_cm']:.2f} cm, e_b1 {row['eb1_deg']:.2f} deg, "
+              f"discounted return per agent {np.round(row['discounted_return'], 2).tolist()} (gamma {row['gamma']})")
         for w in row["windows"]:
             print(f"  {w['window_s'][0]:4.2f}-{w['window_s'][1]:4.2f} s  e_x {w['ex_cm']:6.2f} cm (share {w['ex_share_cm']:5.2f})"
-                  f"  e_b1 {w['eb1_deg']:6.2f} deg (share {w['eb1_share_deg']:5.2f})  |M3| {w['abs_M3']:.3f}")
+                  f"  e_b1 {w['eb1_deg']:6.2f} deg (share {w['eb1_share_deg']:5.2f})  |M3| {w['abs_M3']:.3f}"
+                  f"  reward {np.round(w['reward_sum'], 2).tolist()}")
         rows.append(row)
     write_rows(args.json, rows)
 

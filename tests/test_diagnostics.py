@@ -41,19 +41,28 @@ def _error_budget():
 
 def test_the_error_budget_splits_the_protocols_own_means() -> None:
     """The windows' shares add up to the whole-flight means, and those are the protocol's figures
-    for the same policy (the geometric controller: fast and deterministic)."""
+    for the same policy (the geometric controller: fast and deterministic); the agents' rewards
+    are the env's own, step for step."""
     import numpy as np
 
     from sb3_quadmarl.controllers import GeometricController
     from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
-    from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
+    from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts, run_protocol
 
     error_budget = _error_budget()
     env = QuadrotorVecEnv("marl", 1)
     controller = GeometricController(env)
     env.close()
-    out = error_budget.budget(controller, {})
+    out = error_budget.budget(controller, {}, gamma=1.0)
     (row,) = run_protocol(controller, "marl", ProtocolConfig(yaw0_deg=(30.0,)))
+    assert np.allclose(out["discounted_return"], np.sum([w["reward_sum"] for w in out["windows"]], axis=0))
+    flight = QuadrotorVecEnv("marl", 100, max_episode_steps=10**6, domain_randomization=False)
+    flight.set_options(protocol_starts(ProtocolConfig(), 30.0))
+    obs, total = flight.reset(), np.zeros(2)
+    for _ in range(1400):  # 7 s at 200 Hz
+        obs, _, _, infos = flight.step(controller.predict(obs, deterministic=True)[0])
+        total += np.mean([info["agent_rewards"] for info in infos], axis=0)
+    assert np.allclose(out["discounted_return"], total) and total[1] > 0.9 * 1400
     assert np.isclose(out["ex_cm"], row.ex_cm) and np.isclose(out["eb1_deg"], row.eb1_deg)
     assert np.isclose(sum(w["ex_share_cm"] for w in out["windows"]), out["ex_cm"])
     assert np.isclose(sum(w["eb1_share_deg"] for w in out["windows"]), out["eb1_deg"])

@@ -105,15 +105,16 @@ def run_protocol(
     config: ProtocolConfig = ProtocolConfig(),
     env_kwargs: dict | None = None,
     record_start: int | None = None,
-    on_step: Callable[[float, int, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
+    on_step: Callable[[float, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
 ) -> list[ProtocolRow]:
     """Fly ``policy`` through the protocol in the ``task`` env (``"sarl"`` or ``"marl"``).
 
     :param env_kwargs: extra env options (e.g. ``physics``); domain randomization is forced off.
     :param record_start: index of a start whose trajectory (t, e_x, R, thrusts) is kept.
-    :param on_step: called after every control step as ``on_step(yaw0_deg, t, action, ex, eb1)``
-        with the step index, the actions (n_starts, action_dim), ||e_x|| [m] and |e_b1| [rad] of
-        every start: what the row's means are taken over, step by step.
+    :param on_step: called after every control step as ``on_step(yaw0_deg, t, action, ex, eb1,
+        rewards)`` with the step index, the actions (n_starts, action_dim), ||e_x|| [m] and |e_b1|
+        [rad] of every start (what the row's means are taken over, step by step) and each agent's
+        reward (n_starts, n_agents), the crash penalty where a start crashed.
     """
     kwargs = dict(env_kwargs or {})
     kwargs["domain_randomization"] = False
@@ -138,13 +139,14 @@ def run_protocol(
             traj: dict[str, Any] = {"t": [], "e_x": [], "R": [], "e_b1": [], "thrusts": [], "crash_t": None}
             for t in range(steps):
                 action, _ = policy.predict(obs, deterministic=True)
-                obs, _, dones, infos = env.step(action)
+                obs, reward, dones, infos = env.step(action)
                 flown[t] = alive
                 ex[t], eb1[t], thrusts[t] = np.linalg.norm(core.true_err.e_x, axis=1), np.abs(core.true_err.e_b1), core.thrusts
                 for k in np.flatnonzero(dones):  # a crash: the env has already been reset
                     ex[t, k], eb1[t, k] = np.linalg.norm(infos[k]["e_x"]), abs(infos[k]["e_b1"])
                 if on_step is not None:
-                    on_step(yaw0, t, action, ex[t], eb1[t])
+                    rewards = np.array([info.get("agent_rewards", [r]) for info, r in zip(infos, reward)])
+                    on_step(yaw0, t, action, ex[t], eb1[t], rewards)
                 if record_start is not None and alive[record_start] and not dones[record_start]:
                     traj["t"].append((t + 1) * dt)
                     traj["e_x"].append(core.true_err.e_x[record_start].tolist())
