@@ -88,7 +88,7 @@ def main() -> None:
         else:
             run = runs[name]
             policy, env_kwargs, which, gamma = run.model, run.env_kwargs, args.which, run.model.gamma
-        row = {"run": name, "which": which, **budget(policy, env_kwargs, args.yaw0, gamma=args.gamma or gamma)}
+        row = {"run": name, "which": which, **budget(policy, env_kwargs, args.yaw0, gamma=gamma if args.gamma is None else args.gamma)}
         print(f"{name} ({which or 'controller'}): e_x {row['ex_cm']:.2f} cm, e_b1 {row['eb1_deg']:.2f} deg, "
               f"discounted return per agent {np.round(row['discounted_return'], 2).tolist()} (gamma {row['gamma']})")
         for w in row["windows"]:
