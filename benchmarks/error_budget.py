@@ -12,6 +12,7 @@ reproduce.py runs; ``geometric`` is the geometric controller, the reference the 
 sit just above, flown with the env options (so the reward) of the first run named in the call.
 
     python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --which final --json out.json
+    python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --env-kwargs k_W3=0.1   # rescored under another reward
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import torch as th
+import yaml
 
 from steady_state import MODELS, load_run, write_rows
 from sb3_quadmarl.controllers import GeometricController
@@ -71,8 +73,16 @@ def main() -> None:
     p.add_argument("--which", choices=MODELS, default="final")
     p.add_argument("--yaw0", type=float, default=30.0, help="initial heading error [deg]")
     p.add_argument("--gamma", type=float, default=None, help="discount of the returns (default: each model's own; 0.99 for geometric alone)")
+    p.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY=VALUE",
+                   help="env options laid over every flight's, e.g. k_W3=0.1 to score the same flights under another reward")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = p.parse_args()
+    overrides = {}
+    for item in args.env_kwargs:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"error_budget.py: error: --env-kwargs takes KEY=VALUE, got {item!r}")
+        overrides[key] = yaml.safe_load(value)
     th.set_num_threads(1)
     runs = {name: load_run(Path(name), args.which) for name in args.runs if name != "geometric"}
     for name, run in runs.items():
@@ -88,7 +98,9 @@ def main() -> None:
         else:
             run = runs[name]
             policy, env_kwargs, which, gamma = run.model, run.env_kwargs, args.which, run.model.gamma
-        row = {"run": name, "which": which, **budget(policy, env_kwargs, args.yaw0, gamma=gamma if args.gamma is None else args.gamma)}
+        env_kwargs = {**env_kwargs, **overrides}
+        row = {"run": name, "which": which, "env_overrides": overrides,
+               **budget(policy, env_kwargs, args.yaw0, gamma=gamma if args.gamma is None else args.gamma)}
         print(f"{name} ({which or 'controller'}): e_x {row['ex_cm']:.2f} cm, e_b1 {row['eb1_deg']:.2f} deg, "
               f"discounted return per agent {np.round(row['discounted_return'], 2).tolist()} (gamma {row['gamma']})")
         for w in row["windows"]:

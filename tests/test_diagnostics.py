@@ -70,3 +70,23 @@ def test_the_error_budget_splits_the_protocols_own_means() -> None:
     assert first["eb1_deg"] > 20 > 0.1 > last["eb1_deg"]  # the turn from 30 deg is over within 2 s
     with pytest.raises(ValueError, match="windows must run from 0 to the protocol's 7.0 s"):
         error_budget.budget(controller, {}, windows=(0.0, 1.0, 5.0))
+
+
+def test_the_error_budget_rescores_the_same_flights_under_another_reward(monkeypatch) -> None:
+    """A reward weight changes what the agents earn, never the flight; a malformed override is refused."""
+    import numpy as np
+
+    from sb3_quadmarl.controllers import GeometricController
+    from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+
+    error_budget = _error_budget()
+    env = QuadrotorVecEnv("marl", 1)
+    controller = GeometricController(env)
+    env.close()
+    paper, rescored = error_budget.budget(controller, {}), error_budget.budget(controller, {"k_W3": 0.0})
+    assert (paper["ex_cm"], paper["eb1_deg"]) == (rescored["ex_cm"], rescored["eb1_deg"])
+    assert paper["discounted_return"][0] == rescored["discounted_return"][0]  # the translation reward has no e_W3
+    assert paper["discounted_return"][1] != rescored["discounted_return"][1]
+    monkeypatch.setattr(sys, "argv", ["error_budget.py", "geometric", "--env-kwargs", "k_W3"])
+    with pytest.raises(SystemExit, match="--env-kwargs takes KEY=VALUE, got 'k_W3'"):
+        error_budget.main()
