@@ -27,8 +27,6 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from rl_zoo3.utils import StoreDict
-
 from sb3_quadmarl import validation, zoo
 from sb3_quadmarl.resume import checkpoint_info
 
@@ -44,26 +42,6 @@ without --algo also -tb runs, --eval-freq 2000, --eval-episodes 3, --seed 0, --t
 """
 
 
-class _CheckedStoreDict(StoreDict):
-    """The zoo's ``k:v`` dict action (values are evaluated as Python), naming a value that does
-    not evaluate instead of a NameError traceback."""
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: list[str], option_string: str | None = None) -> None:
-        """Evaluate each ``key:value`` of ``values`` as the zoo will.
-
-        :param parser: the parser. :param namespace: where the dict goes.
-        :param values: the ``key:value`` words. :param option_string: the flag as given.
-        """
-        for word in values:
-            key, _, value = word.partition(":")
-            try:
-                eval(value)  # exactly what StoreDict does next
-            except Exception as exc:  # noqa: BLE001 - whatever the expression raised
-                raise zoo.ConfigError(f"{option_string} {word}: {value!r} does not evaluate as a Python value ({type(exc).__name__}: {exc}); "
-                                      f"quote a string: {key}:\"'{value}'\"") from exc
-        super().__call__(parser, namespace, values, option_string)
-
-
 def _peek(argv: list[str]) -> argparse.Namespace:
     """The flags this wrapper reads before handing over to the zoo; ``None`` where not given.
 
@@ -73,10 +51,10 @@ def _peek(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--algo", default=None)
     parser.add_argument("--env", default=None)
     parser.add_argument("-conf", "--conf-file", default=None)
-    parser.add_argument("-params", "--hyperparams", nargs="+", action=_CheckedStoreDict, default=None)
+    parser.add_argument("-params", "--hyperparams", nargs="+", action=zoo.CheckedStoreDict, default=None)
     parser.add_argument("-f", "--log-folder", default="logs")
     parser.add_argument("-n", "--n-timesteps", default=None)  # a string: the zoo's parser names a non-integer
-    parser.add_argument("--env-kwargs", nargs="+", action=_CheckedStoreDict, default=None)
+    parser.add_argument("--env-kwargs", nargs="+", action=zoo.CheckedStoreDict, default=None)
     parser.add_argument("--eval-env-kwargs", nargs="+", default=None)
     parser.add_argument("-tb", "--tensorboard-log", default=None)
     parser.add_argument("--eval-freq", default=None)

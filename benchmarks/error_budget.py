@@ -12,7 +12,7 @@ reproduce.py runs; ``geometric`` is the geometric controller, the reference the 
 sit just above, flown with the env options (so the reward) of the first run named in the call.
 
     python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --which final --json out.json
-    python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --env-kwargs k_W3=0.1   # rescored under another reward
+    python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --env-kwargs k_W3:0.1   # rescored under another reward
 """
 
 from __future__ import annotations
@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 import torch as th
-import yaml
 
 from steady_state import MODELS, load_run, write_rows
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
+from sb3_quadmarl.zoo import CheckedStoreDict, ConfigError, check_env_kwargs
 
 WINDOWS_S = (0.0, 0.25, 0.5, 1.0, 2.0, 7.0)
 
@@ -73,16 +73,15 @@ def main() -> None:
     p.add_argument("--which", choices=MODELS, default="final")
     p.add_argument("--yaw0", type=float, default=30.0, help="initial heading error [deg]")
     p.add_argument("--gamma", type=float, default=None, help="discount of the returns (default: each model's own; 0.99 for geometric alone)")
-    p.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY=VALUE",
-                   help="env options laid over every flight's, e.g. k_W3=0.1 to score the same flights under another reward")
+    p.add_argument("--env-kwargs", nargs="+", action=CheckedStoreDict, default={}, metavar="KEY:VALUE",
+                   help="env options laid over every flight's, as train.py's: k_W3:0.1 scores the same flights under another reward")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
-    args = p.parse_args()
-    overrides = {}
-    for item in args.env_kwargs:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise SystemExit(f"error_budget.py: error: --env-kwargs takes KEY=VALUE, got {item!r}")
-        overrides[key] = yaml.safe_load(value)
+    try:
+        args = p.parse_args()
+        check_env_kwargs("QuadrotorMARL-v0", args.env_kwargs, "--env-kwargs")
+    except ConfigError as exc:
+        raise SystemExit(f"error_budget.py: error: {exc}") from exc
+    overrides = args.env_kwargs
     th.set_num_threads(1)
     runs = {name: load_run(Path(name), args.which) for name in args.runs if name != "geometric"}
     for name, run in runs.items():

@@ -3,6 +3,7 @@ namespace, optuna samplers, and a check of hyperparameter files before anything 
 
 from __future__ import annotations
 
+import argparse
 import inspect
 import json
 import tempfile
@@ -17,6 +18,7 @@ import rl_zoo3
 import rl_zoo3.exp_manager
 import rl_zoo3.hyperparams_opt
 import rl_zoo3.train
+from rl_zoo3.utils import StoreDict
 import torch as th
 import yaml
 from stable_baselines3 import TD3
@@ -52,6 +54,26 @@ CONFIG_NAMESPACE = {"CAPSTD3Policy": CAPSTD3Policy, "MATD3Policy": MATD3Policy, 
 
 class ConfigError(ValueError):
     """A hyperparameter file or override that cannot train."""
+
+
+class CheckedStoreDict(StoreDict):
+    """The zoo's ``k:v`` dict action (values are evaluated as Python), naming a value that does
+    not evaluate instead of a NameError traceback."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: list[str], option_string: str | None = None) -> None:
+        """Evaluate each ``key:value`` of ``values`` as the zoo will.
+
+        :param parser: the parser. :param namespace: where the dict goes.
+        :param values: the ``key:value`` words. :param option_string: the flag as given.
+        """
+        for word in values:
+            key, _, value = word.partition(":")
+            try:
+                eval(value)  # exactly what StoreDict does next
+            except Exception as exc:  # noqa: BLE001 - whatever the expression raised
+                raise ConfigError(f"{option_string} {word}: {value!r} does not evaluate as a Python value ({type(exc).__name__}: {exc}); "
+                                  f"quote a string: {key}:\"'{value}'\"") from exc
+        super().__call__(parser, namespace, values, option_string)
 
 
 def sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:

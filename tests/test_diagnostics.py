@@ -88,5 +88,8 @@ def test_the_error_budget_rescores_the_same_flights_under_another_reward(monkeyp
     assert paper["discounted_return"][0] == rescored["discounted_return"][0]  # the translation reward has no e_W3
     assert paper["discounted_return"][1] != rescored["discounted_return"][1]
     monkeypatch.setattr(sys, "argv", ["error_budget.py", "geometric", "--env-kwargs", "k_W3"])
-    with pytest.raises(SystemExit, match="--env-kwargs takes KEY=VALUE, got 'k_W3'"):
+    with pytest.raises(SystemExit, match="--env-kwargs k_W3: '' does not evaluate as a Python value"):
+        error_budget.main()
+    monkeypatch.setattr(sys, "argv", ["error_budget.py", "geometric", "--env-kwargs", "k_W4:0.1"])
+    with pytest.raises(SystemExit, match="--env-kwargs: env_kwargs: .*k_W4"):
         error_budget.main()
