@@ -81,6 +81,8 @@ def main() -> None:
         check_env_kwargs("QuadrotorMARL-v0", args.env_kwargs, "--env-kwargs")
     except ConfigError as exc:
         raise SystemExit(f"error_budget.py: error: {exc}") from exc
+    if args.gamma is not None and not 0.0 <= args.gamma <= 1.0:
+        raise SystemExit(f"error_budget.py: error: --gamma is a discount in [0, 1], got {args.gamma}")
     overrides = args.env_kwargs
     th.set_num_threads(1)
     runs = {name: load_run(Path(name), args.which) for name in args.runs if name != "geometric"}

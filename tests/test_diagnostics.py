@@ -90,6 +90,9 @@ def test_the_error_budget_rescores_the_same_flights_under_another_reward(monkeyp
     monkeypatch.setattr(sys, "argv", ["error_budget.py", "geometric", "--env-kwargs", "k_W3"])
     with pytest.raises(SystemExit, match="--env-kwargs k_W3: '' does not evaluate as a Python value"):
         error_budget.main()
+    monkeypatch.setattr(sys, "argv", ["error_budget.py", "geometric", "--gamma", "1.5"])
+    with pytest.raises(SystemExit, match=r"--gamma is a discount in \[0, 1\], got 1.5"):
+        error_budget.main()
     monkeypatch.setattr(sys, "argv", ["error_budget.py", "geometric", "--env-kwargs", "k_W4:0.1"])
     with pytest.raises(SystemExit, match="--env-kwargs: env_kwargs: .*k_W4"):
         error_budget.main()
