@@ -38,9 +38,9 @@ from typing import Any
 
 import numpy as np
 import torch as th
-import yaml
 
 from sb3_quadmarl.callbacks import BEST_PROTOCOL_MODEL, RAW_FINAL_MODEL
+from sb3_quadmarl.common.zoo_files import read_zoo_yaml, saved_zoo_file
 from sb3_quadmarl.envs.observations import translation_layout, sarl_layout
 from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
@@ -59,12 +59,11 @@ class Run:
 
 
 def _zoo_saved(run_dir: Path, name: str) -> dict:
-    """args.yml / config.yml that rl_zoo3 saved next to the run (an OrderedDict dump)."""
-    found = sorted(run_dir.glob(f"*/{name}"))
-    if len(found) != 1:
-        raise SystemExit(f"steady_state.py: error: expected one {name} under {run_dir}/<env>/, found {len(found)}")
-    path = found[0]
-    return dict(yaml.unsafe_load(path.read_text()))
+    """args.yml / config.yml that rl_zoo3 saved next to the run."""
+    try:
+        return read_zoo_yaml(saved_zoo_file(run_dir, name))
+    except (FileNotFoundError, ValueError) as exc:
+        raise SystemExit(f"steady_state.py: error: {exc}") from exc
 
 
 MODELS = ("final", "final_raw", "best", "best_protocol")  # what load_run can read

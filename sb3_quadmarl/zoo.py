@@ -242,6 +242,23 @@ def register() -> None:
         rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER[name] = convert_regularized_td3_params
 
 
+NO_DEFAULT = inspect.Parameter.empty
+
+
+def hyperparam_default(algo: str, key: str) -> Any:
+    """The value ``key`` takes in ``algo`` when a config leaves it out: the default of the
+    nearest ``__init__`` along the MRO that names it, else :data:`NO_DEFAULT` (a zoo key such
+    as ``env_kwargs``, or a required argument).
+
+    :param algo: a zoo algorithm name. :param key: a hyperparameter.
+    """
+    for klass in rl_zoo3.ALGOS[algo].__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is not None and key in (params := inspect.signature(init).parameters):
+            return params[key].default
+    return NO_DEFAULT
+
+
 def _accepted_kwargs(cls: type) -> set[str]:
     """Named parameters of ``cls.__init__`` along its MRO, past ``*args``/``**kwargs`` forwarding."""
     names: set[str] = set()

@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import json
 import zipfile
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import yaml
-
+from sb3_quadmarl.common import zoo_files
 from sb3_quadmarl.deploy.actors import ExportError
 
 # policy modules of the algorithms that export (their actors are TD3's deterministic ones)
@@ -70,27 +68,15 @@ class ExportSource:
             raise ExportError(f"cannot make env {self.env_id!r}: {exc}") from exc
 
 
-class _ZooLoader(yaml.SafeLoader):
-    """Safe YAML plus the one Python tag rl_zoo3 writes (an OrderedDict of pairs)."""
-
-
-def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> OrderedDict:
-    (pairs,) = loader.construct_sequence(node, deep=True)
-    return OrderedDict((k, v) for k, v in pairs)
-
-
-_ZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered_dict)
-
-
 def read_zoo_yaml(path: Path) -> dict[str, Any]:
     """An ``args.yml`` / ``config.yml`` that rl_zoo3 saved, as a plain dict.
 
     :param path: the file.
     """
-    data = yaml.load(path.read_text(), Loader=_ZooLoader)  # noqa: S506 - a SafeLoader subclass
-    if not isinstance(data, dict):
-        raise ExportError(f"{path} is not a mapping of zoo settings")
-    return dict(data)
+    try:
+        return zoo_files.read_zoo_yaml(path)
+    except ValueError as exc:
+        raise ExportError(str(exc)) from exc
 
 
 def find_run_dir(path: Path) -> Path | None:

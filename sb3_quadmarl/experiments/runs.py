@@ -17,6 +17,7 @@ import argparse
 import fcntl
 import json
 import os
+import shutil
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -29,6 +30,7 @@ import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_quadmarl import zoo
+from sb3_quadmarl.common.zoo_files import read_zoo_yaml
 from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL, RAW_FINAL_MODEL
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
@@ -36,6 +38,7 @@ from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupt
 
 RESULT = "result.json"
 TRAJECTORIES = "trajectories.json"
+ADOPTED = "adopted_from"  # in result.json: the finished run this one's files were copied from
 
 
 def eval_curve(run_dir: Path) -> dict[str, list] | None:
@@ -232,3 +235,78 @@ def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: floa
     if not done:
         return None
     return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_sitting"])
+
+
+def _plain(value: Any) -> Any:
+    """``value`` as JSON has it (tuples as lists, OrderedDicts as dicts), for comparing."""
+    return json.loads(json.dumps(value))
+
+
+def hyperparam_differences(algo: str, saved: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
+    """Where two resolved configs of ``algo`` would train differently: a key whose values differ,
+    where a key one of them leaves out counts as the algorithm's default
+    (:func:`sb3_quadmarl.zoo.hyperparam_default`). ``n_timesteps`` is left out: a run's steps are
+    its own field."""
+    saved, wanted = _plain(saved), _plain(wanted)
+    out = []
+    for key in sorted((set(saved) | set(wanted)) - {"n_timesteps"}):
+        default = _plain(d) if (d := zoo.hyperparam_default(algo, key)) is not zoo.NO_DEFAULT else "<no default>"
+        mine, theirs = saved.get(key, default), wanted.get(key, default)
+        if mine != theirs:
+            out.append(f"{key}: {mine!r} there, {theirs!r} here")
+    return out
+
+
+def adoption_problems(spec: RunSpec, source: Path, ev: Evaluation) -> list[str]:
+    """Why the finished run in ``source`` is not ``spec``'s run (empty when it is): its method,
+    algorithm, env, seed and steps, its evaluation settings, and its hyperparameters as the zoo
+    saved them (``<env>/config.yml``) against ``spec``'s resolved ones."""
+    source = Path(source)
+    if not (source / RESULT).exists():
+        return [f"it has no {RESULT} (not a finished run)"]
+    result = json.loads((source / RESULT).read_text())
+    problems = [f"{key} {result.get(key)!r}, not {want!r}" for key, want in (
+        ("method", spec.method.name), ("algo", spec.method.algo), ("env", spec.method.env), ("seed", spec.seed),
+        ("train_steps", spec.n_timesteps)) if result.get(key) != want]
+    if _plain(result.get("evaluation")) != _plain(asdict(ev)):
+        theirs = result.get("evaluation") or {}
+        problems.append("evaluation differs in " + ", ".join(
+            f"{k} ({theirs.get(k)!r} there, {v!r} here)" for k, v in _plain(asdict(ev)).items() if theirs.get(k) != v))
+    config = source / spec.method.env / "config.yml"
+    if not config.exists():
+        problems.append(f"it has no {config.relative_to(source)} (the zoo's record of its hyperparameters)")
+    else:
+        problems += hyperparam_differences(spec.method.algo, read_zoo_yaml(config), run_hyperparams(spec))
+    return problems
+
+
+def adopt_run(spec: RunSpec, source: Path, root: Path, ev: Evaluation) -> dict:
+    """Copy the finished run ``source`` (e.g. an ablation arm's) in as ``spec``'s run under
+    ``root``, so that the same training is not done twice; its result.json then names ``spec``'s
+    arm, recipe and overrides, and keeps the original ones under ``adopted_from``. Refused
+    (``ConfigError``, naming each difference) unless :func:`adoption_problems` finds none; never
+    replaces a run that is there already (adopting the same source again returns its result)."""
+    source = Path(source).resolve()
+    problems = adoption_problems(spec, source, ev)
+    if problems:
+        raise zoo.ConfigError(f"{source} cannot stand in for {spec.name}: " + "; ".join(problems))
+    dest = Path(root) / spec.name
+    with run_lock(Path(root), spec.name) as mine:
+        if not mine:
+            raise zoo.ConfigError(f"{spec.name} is being trained by another process")
+        if (dest / RESULT).exists():
+            existing = json.loads((dest / RESULT).read_text())
+            if (existing.get(ADOPTED) or {}).get("run") == str(source):
+                return existing
+            raise zoo.ConfigError(f"{dest} has a result already; nothing is replaced")
+        if dest.exists():
+            raise zoo.ConfigError(f"{dest} exists (a run begun here): move it aside to adopt {source}")
+        staging = dest.with_name(f".adopting-{dest.name}")
+        shutil.rmtree(staging, ignore_errors=True)  # a copy an earlier attempt left half done
+        shutil.copytree(source, staging)
+        original = json.loads((staging / RESULT).read_text())
+        result = {**original, "arm": spec.arm, "recipe": spec.recipe, "hyperparams": spec.hyperparams,
+                  ADOPTED: {"run": str(source), **{k: original.get(k) for k in ("arm", "recipe", "hyperparams")}}}
+        (staging / RESULT).write_text(json.dumps(result, indent=1))
+        os.replace(staging, dest)
+    return json.loads((dest / RESULT).read_text())
