@@ -92,25 +92,28 @@ def test_bad_arms_are_refused(tmp_path):
     assert PLAN_FILE != ABLATION
 
 
-def _result(arm: str, seed: int, final: float, best: float, crashes: int = 0) -> dict:
+def _result(arm: str, seed: int, final: float, best: float, crashes: int = 0, cpu_s: float | None = None) -> dict:
     def rows(ex):
         return {p: [{"yaw0_deg": y, "ex_cm": ex, "eb1_deg": ex / 2, "crashes": crashes, "n_starts": 100} for y in (30.0, 150.0)] for p in ("ode", "pybullet")}
-    return {"arm": arm, "method": "ctde", "seed": seed, "train_steps": 300_000, "wall_s": 1800.0 * (seed + 1),
+    return {"arm": arm, "method": "ctde", "seed": seed, "train_steps": 300_000, "wall_s": 1800.0 * (seed + 1), "cpu_s": cpu_s,
             "protocol": {"final": rows(final), "best_protocol": rows(best)}, "best_protocol_step": 100_000}
 
 
 def test_the_ablation_table_gives_mean_sd_and_flags_collapsed_seeds():
-    results = [_result("a", 0, 5.0, 4.5), _result("a", 1, 7.0, 4.0, crashes=1), _result("b", 0, 30.0, 20.0)]
+    results = [_result("a", 0, 5.0, 4.5, cpu_s=1500.0), _result("a", 1, 7.0, 4.0, crashes=1, cpu_s=3000.0),
+               _result("b", 0, 30.0, 20.0), _result("b", 1, 30.0, 20.0, cpu_s=900.0)]
     rows = {r["arm"]: r for r in ablation_rows(results)}
     a = rows["a"]
     assert a["seeds"] == [0, 1] and a["final"]["ex_cm_ode_30"]["mean"] == pytest.approx(6.0)
     assert a["final"]["ex_cm_ode_30"]["sd"] == pytest.approx(np.std([5.0, 7.0], ddof=1))
     assert a["final"]["crashes"] == [0, 4]  # summed over the four conditions
     assert a["collapsed_seeds"] == [1]  # 7.0 > 1.25 * 4.0; seed 0's 5.0 <= 1.25 * 4.5
-    assert a["wall_h"]["mean"] == pytest.approx(0.75)
-    assert rows["b"]["collapsed_seeds"] == [0] and rows["b"]["final"]["ex_cm_ode_30"]["sd"] is None  # one seed
+    assert a["wall_h"]["mean"] == pytest.approx(0.75) and a["cpu_h"]["mean"] == pytest.approx(0.625)
+    assert rows["b"]["cpu_h"] == {"mean": None, "sd": None, "per_seed": [None, 0.25]}  # no mean of a subset of seeds
+    assert rows["b"]["collapsed_seeds"] == [0, 1] and rows["b"]["final"]["ex_cm_ode_30"]["sd"] == 0.0
     md = markdown_ablation(list(rows.values()), command="python benchmarks/reproduce.py --plan x")
-    assert "| a | CTDE | 2 | 6.00 ± 1.41 |" in md and "| b | CTDE | 1 | 30.00 |" in md and "python benchmarks/reproduce.py --plan x" in md
+    assert "| a | CTDE | 2 | 6.00 ± 1.41 |" in md and "| b | CTDE | 2 | 30.00 ± 0.00 |" in md and "python benchmarks/reproduce.py --plan x" in md
+    assert md.splitlines()[2].endswith("| 1 | 0.75 ± 0.35 | 0.62 ± 0.29 |") and md.splitlines()[3].endswith("| 2 | 0.75 ± 0.35 | – |")
 
 
 def test_a_budget_or_an_arm_trains_a_named_recipe_of_config_files(tmp_path):

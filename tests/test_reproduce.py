@@ -87,6 +87,7 @@ def test_a_sitting_killed_after_a_checkpoint_keeps_its_wall_time(tmp_path):
     assert 400 <= step < 1200
     result = run_job(plan.runs[0], tmp_path, plan.evaluation, threads=1)
     assert result["wall_s"] > record["wall_s"] and len(result["trained_by"]) == 2
+    assert 0 < record["cpu_s"] < result["cpu_s"]  # the training process's CPU time, summed over the sittings too
 
 
 def test_a_run_in_use_by_another_process_is_left_alone(tmp_path):

@@ -167,7 +167,7 @@ arms:
       of 0) the true dQ/dM3 is +0.045 to +0.116 at every start and the yaw critic's is -0.063 to +0.102, of
       either sign: the critic smooths over the kink of the linear |e_b1| reward at the goal, 0.003-0.03 of
       its input's range, and the actor is left without a direction there.
-    hyperparams:
+    hyperparams: &w128_sym_mb05_zoom
       <<: *w128_sym_mb05
       critic_zoom: {e_x: 10, e_b1: 18}
   w128_yaw_si_anneal1e4_avg_sym_mb05_qmean_kxabs3:
@@ -182,3 +182,13 @@ arms:
     hyperparams:
       <<: *w128_sym_mb05
       actor_q_mean: true
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_tf2_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_kxabs3 (the precise recipe) with one gradient step every 2nd env
+      step (train_freq 2) instead of every step: half the updates (145k instead of 290k) over the same 300k
+      samples. That arm trains one seed in 1.45 +- 0.23 h here against the 1 h aim; an update every 2nd step
+      ran 1.7x the env steps/s at 256 wide (docs/benchmarks.md). The schedules are in env steps or progress,
+      so only the number of updates changes; policy_delay 3 counts updates, as in TD3.
+    hyperparams:
+      <<: *w128_sym_mb05_zoom
+      train_freq: 2

@@ -46,7 +46,7 @@ def ablation_rows(results: list[dict]) -> list[dict]:
     for (arm, method), runs in sorted(groups.items()):
         runs.sort(key=lambda r: r["seed"])
         row = {"arm": arm, "method": method, "seeds": [r["seed"] for r in runs], "train_steps": runs[0]["train_steps"],
-               "wall_h": _stats([r.get("wall_s", 0.0) / 3600.0 for r in runs])}
+               "wall_h": _stats([r.get("wall_s", 0.0) / 3600.0 for r in runs]), "cpu_h": _cpu_hours(runs)}
         for model in ("final", "best_protocol"):
             row[model] = {
                 "ex_cm_ode_30": _stats(_cell(runs, model, "ode", 30, "ex_cm")),
@@ -60,6 +60,13 @@ def ablation_rows(results: list[dict]) -> list[dict]:
         row["best_protocol_steps"] = [r.get("best_protocol_step") for r in runs]
         rows.append(row)
     return rows
+
+
+def _cpu_hours(runs: list[dict]) -> dict:
+    """Training CPU hours per seed; no mean unless every seed has them (runs trained before
+    ``cpu_s`` was recorded have none), so a mean never stands for a subset."""
+    hours = [None if r.get("cpu_s") is None else r["cpu_s"] / 3600.0 for r in runs]
+    return _stats(hours) if None not in hours else {"mean": None, "sd": None, "per_seed": hours}
 
 
 def _fmt(stat: dict, digits: int = 1) -> str:
@@ -78,15 +85,15 @@ def markdown_ablation(rows: list[dict], arms: list[Arm] | None = None, command: 
     """The table (mean ± s.d. over seeds), then what each arm is and the command that wrote it."""
     lines = [
         "| arm | method | seeds | final ē_x 30° [cm] | final ē_b1 30° [deg] | final ē_x PyBullet 150° | final crashes | "
-        "best-protocol ē_x 30° | ē_b1 30° | ē_x PyBullet 150° | crashes | collapsed | wall h / seed |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "best-protocol ē_x 30° | ē_b1 30° | ē_x PyBullet 150° | crashes | collapsed | wall h / seed | CPU h / seed |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         f, b = r["final"], r["best_protocol"]
         lines.append(
             f"| {r['arm']} | {r['method'].upper()} | {len(r['seeds'])} | {_fmt(f['ex_cm_ode_30'], 2)} | {_fmt(f['eb1_deg_ode_30'])} | "
             f"{_fmt(f['ex_cm_pybullet_150'], 2)} | {_crash_text(f['crashes'])} | {_fmt(b['ex_cm_ode_30'], 2)} | {_fmt(b['eb1_deg_ode_30'])} | "
-            f"{_fmt(b['ex_cm_pybullet_150'], 2)} | {_crash_text(b['crashes'])} | {len(r['collapsed_seeds'])} | {_fmt(r['wall_h'], 2)} |"
+            f"{_fmt(b['ex_cm_pybullet_150'], 2)} | {_crash_text(b['crashes'])} | {len(r['collapsed_seeds'])} | {_fmt(r['wall_h'], 2)} | {_fmt(r['cpu_h'], 2)} |"
         )
     if arms:
         lines += ["", "Arms:", ""] + [f"- `{a.name}`: {a.description}" for a in arms]

@@ -33,6 +33,7 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
                 key = (res["method"], physics, int(row["yaw0_deg"]))
                 grouped.setdefault(key, []).append((res["seed"], row, res["train_steps"]))
     walls = {(res["method"], res["seed"]): res.get("wall_s", 0.0) / 3600.0 for res in results}
+    cpus = {(res["method"], res["seed"]): None if res.get("cpu_s") is None else res["cpu_s"] / 3600.0 for res in results}
     recipes = {res["method"]: recipe_of(res) for res in results}
     out = []
     for (method, physics, yaw0), items in sorted(grouped.items(), key=lambda kv: (METHOD_ORDER.index(kv[0][0]), kv[0][1], kv[0][2])):
@@ -53,6 +54,7 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
             "smoothness": float(np.mean([r["smoothness"] for r in rows])),
             "recipe": recipes[method],
             "wall_h_per_seed": [walls[(method, s)] for s, _, _ in items],
+            "cpu_h_per_seed": [cpus[(method, s)] for s, _, _ in items],
         })
     return out
 

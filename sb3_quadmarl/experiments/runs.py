@@ -151,11 +151,13 @@ def code_version() -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
-def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None] | None = None) -> dict:
+def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None] | None = None,
+                 cpu_s: float | None = None) -> dict:
     """Protocol of the final, best-return and best-protocol models (and the raw final one of a run
     whose final actor is an average, ``final_raw``) in every physics; writes
-    ``result.json`` with ``code`` (this checkout) and ``trained_by`` (the code of each training
-    sitting)."""
+    ``result.json`` with ``code`` (this checkout), ``trained_by`` (the code of each training
+    sitting), ``wall_s`` and ``cpu_s`` (the training process's CPU time, which a paused or
+    crowded sitting does not inflate; None when a sitting predates its record)."""
     import rl_zoo3
 
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
@@ -170,7 +172,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
         trajectories.update(traj)
     result = {
         "method": spec.method.name, "arm": spec.arm, "recipe": spec.recipe, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
-        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "code": code_version(), "trained_by": trained_by or [],
+        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "cpu_s": cpu_s, "code": code_version(), "trained_by": trained_by or [],
         "evaluation": asdict(ev),
         "eval_curve": eval_curve(run_dir),
         "protocol": protocol,
@@ -221,12 +223,14 @@ def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: floa
     if threads:
         th.set_num_threads(threads)
     wall_file = run_dir / "wall_s.json"  # training time summed over sittings, and the code each sitting ran
-    record = json.loads(wall_file.read_text()) if wall_file.exists() else {"wall_s": 0.0}
+    record = json.loads(wall_file.read_text()) if wall_file.exists() else {"wall_s": 0.0, "cpu_s": 0.0}
     code, start, before = code_version(), time.time(), record["wall_s"]  # the code that trains, not the code at evaluation
+    cpu_start, cpu_before = time.process_time(), record.get("cpu_s")  # None: an earlier sitting did not count it
     record["code_per_sitting"] = [*record.get("code_per_sitting", []), code]
 
     def note_wall() -> None:  # at every checkpoint too: a killed sitting keeps its time up to the last one
         record["wall_s"] = before + time.time() - start
+        record["cpu_s"] = None if cpu_before is None else cpu_before + time.process_time() - cpu_start
         run_dir.mkdir(parents=True, exist_ok=True)
         wall_file.write_text(json.dumps(record))
 
@@ -234,7 +238,7 @@ def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: floa
     note_wall()
     if not done:
         return None
-    return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_sitting"])
+    return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_sitting"], record["cpu_s"])
 
 
 def _plain(value: Any) -> Any:
