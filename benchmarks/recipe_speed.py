@@ -42,6 +42,8 @@ CASES = {
         128, False, 1, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5, "actor_q_mean": True}),
     "critics 128, fp32, lambda_sym, mirror_batch 0.5, critic_zoom": (
         128, False, 1, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5, "critic_zoom": {"e_x": 10, "e_b1": 18}}),
+    "critics 128, fp32, lambda_sym, mirror_batch 0.5, critic_zoom, update every 2nd step": (
+        128, False, 2, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5, "critic_zoom": {"e_x": 10, "e_b1": 18}}),
 }
 
 
