@@ -158,8 +158,8 @@ def test_bad_configurations_are_refused():
         MATD3("MlpPolicy", env, mode="central")
     with pytest.raises(ValueError, match="lambda_m"):
         MATD3("MlpPolicy", env, lambda_m=[0.1, 0.2, 0.3])
-    with pytest.raises(ValueError, match="lambda_t > 0"):
-        MATD3("MlpPolicy", env, n_steps=3)
+    with pytest.raises(ValueError, match="optimize_memory_usage"):  # n-step returns need every s_{t+1}
+        MATD3("MlpPolicy", env, n_steps=3, optimize_memory_usage=True, handle_timeout_termination=False)
     with pytest.raises(ValueError, match="action shape"):
         MATD3("MlpPolicy", env, nominal_action=[1.0])
 
@@ -205,10 +205,11 @@ def test_quadrotor_run_logs_per_agent_terms(tmp_path, mode):
 
 
 @pytest.mark.slow
-def test_learns_a_cooperative_toy_task_quickly():
+@pytest.mark.parametrize("n_steps", [1, 3])
+def test_learns_a_cooperative_toy_task_quickly(n_steps):
     env = SumTarget()
     model = MATD3(
-        "MlpPolicy", env, learning_rate=1e-3, learning_starts=300, batch_size=128, seed=0, **OFF,
+        "MlpPolicy", env, learning_rate=1e-3, learning_starts=300, batch_size=128, seed=0, n_steps=n_steps, **OFF,
         policy_kwargs=dict(actor_net_archs=[[32, 32], [32, 32]], critic_net_arch=[64, 64]),
     )
     def miss(model):

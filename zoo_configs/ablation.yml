@@ -192,3 +192,16 @@ arms:
     hyperparams:
       <<: *w128_sym_mb05_zoom
       train_freq: 2
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_kxabs3 (the precise recipe) with 3-step returns (n_steps 3,
+      sb3_quadmarl/common/n_step.py): each critic target sums three of its agent's rewards before it
+      bootstraps from s_{t+3} with gamma^3, so reward information crosses a 100-step horizon in a third of
+      the hops, and the critic's own error enters the target discounted by gamma^3 instead of gamma. The
+      yaw critic's dQ/dM3 has the wrong sign mid-turn at most starts (see the qmean arm), and that is where
+      the heading target is missed (1.96 deg against 1.81). The actions after t are the behaviour policy's, noise
+      included, so the return is biased toward it; over 15 ms (3 steps at 200 Hz) that bias is small.
+      L_T still reads s_{t+1}.
+    hyperparams:
+      <<: *w128_sym_mb05_zoom
+      n_steps: 3

@@ -28,5 +28,5 @@ class CAPSTD3(RegularizedTD3):
         obs, groups = replay_data.observations, self._caps_groups()
         actions = self.actor(obs)
         loss = -self._actor_q(obs, actions).mean()
-        (penalty,), logs = self._caps_penalty(obs, replay_data.next_observations, actions, groups)
+        (penalty,), logs = self._caps_penalty(obs, self._temporal_next(replay_data), actions, groups)
         return loss + penalty, logs

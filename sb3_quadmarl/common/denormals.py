@@ -25,7 +25,8 @@ T = TypeVar("T")
 def _libgomp() -> ctypes.CDLL | None:
     """The GNU OpenMP runtime torch loaded into this process (Linux wheels bundle one), if any."""
     try:
-        maps = open("/proc/self/maps").read()
+        with open("/proc/self/maps") as handle:
+            maps = handle.read()
     except OSError:
         return None
     paths = sorted(set(re.findall(r"/\S*libgomp[^/\s]*\.so[.\d]*", maps)))

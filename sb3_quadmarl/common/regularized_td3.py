@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -47,8 +48,13 @@ class RegularizedTD3(HookedTD3):
         actor's [-1, 1] scale. ``None`` takes the env's own ``nominal_action`` when it has one
         (hover thrust; (mg, 0, 0, 0) and 0), else the centre of the action space.
 
-    The defaults of ``lambda_*``/``caps_sigma`` are the authors' released ones. L_T needs the
-    true next observation: n-step and memory-optimized buffers are refused while lambda_t > 0.
+    The defaults of ``lambda_*``/``caps_sigma`` are the authors' released ones.
+
+    ``n_steps`` > 1 (TD3's argument: n-step returns) samples from a
+    :class:`~sb3_quadmarl.matd3.buffers.MultiAgentReplayBuffer` with n-step returns (one agent's
+    for CAPS-TD3), which also returns s_{t+1} for L_T while the critics bootstrap from s_{t+n}.
+    L_T needs that true next observation, so SB3's own ``NStepReplayBuffer`` and
+    ``optimize_memory_usage`` are refused while lambda_t > 0.
     """
 
     def __init__(
@@ -134,14 +140,36 @@ class RegularizedTD3(HookedTD3):
         obs = replay_data.observations
         flip = th.rand(obs.shape[0], 1, device=obs.device) < self.mirror_batch
         pick = th.randint(len(self._joint_mirrors), (obs.shape[0], 1), device=obs.device)
-        fields = {"observations": "obs", "next_observations": "obs", "actions": "action"}
+        fields = {"observations": "obs", "next_observations": "obs", "step_next_observations": "obs", "actions": "action"}
         out = {}
         for name, kind in fields.items():
-            value = getattr(replay_data, name)
+            value = getattr(replay_data, name, None)
+            if value is None:  # no s_{t+1} of its own: a one-step batch
+                continue
             for k, m in enumerate(self._joint_mirrors):
                 value = th.where(flip & (pick == k), getattr(m, kind)(value), value)
             out[name] = value
         return replay_data._replace(**out)
+
+    def _n_step_buffer(self) -> bool:
+        """With ``n_steps`` > 1, make the replay buffer ours with n-step returns (a
+        ``MultiAgentReplayBuffer``, one agent for CAPS-TD3); True when it is."""
+        from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer  # here: sb3_quadmarl.matd3 imports this module
+
+        if self.n_steps <= 1:
+            return False
+        if self.replay_buffer_class is None:
+            self.replay_buffer_class = MultiAgentReplayBuffer
+        if not issubclass(self.replay_buffer_class, MultiAgentReplayBuffer):
+            return False
+        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_steps": self.n_steps, "gamma": self.gamma}
+        return True
+
+    @staticmethod
+    def _temporal_next(replay_data: ReplayBufferSamples) -> th.Tensor:
+        """s_{t+1} for L_T: with n-step returns the batch's ``next_observations`` is the bootstrap's s_{t+n}."""
+        step_next = getattr(replay_data, "step_next_observations", None)
+        return replay_data.next_observations if step_next is None else step_next
 
     def _caps_penalty(self, observations: th.Tensor, next_observations: th.Tensor, actions: th.Tensor, groups: list[CAPSGroup]):
         """Each agent's regularizers (:func:`~sb3_quadmarl.common.regularizers.caps_penalty`)."""
@@ -151,7 +179,10 @@ class RegularizedTD3(HookedTD3):
         if self.critic_zoom and self.env is not None:  # load() without an env keeps the saved columns
             columns = self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
             self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, columns, self.observation_space.shape[0])}
-        super()._setup_model()
+        with warnings.catch_warnings():
+            if self._n_step_buffer():  # SB3 warns that n_steps is ignored by a custom buffer class; ours takes it
+                warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored because a custom `replay_buffer_class`")
+            super()._setup_model()
         if self.symmetries is None:  # load() restores them without an env
             self._read_symmetries()
         self._mirror_maps = [MirrorMap(s, self.device) for s in self.symmetries]
@@ -165,10 +196,10 @@ class RegularizedTD3(HookedTD3):
         groups = self._caps_groups()
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")
-        if any(g.lambda_t > 0 for g in groups) and (self.n_steps > 1 or isinstance(self.replay_buffer, NStepReplayBuffer) or self.optimize_memory_usage):
+        if any(g.lambda_t > 0 for g in groups) and (isinstance(self.replay_buffer, NStepReplayBuffer) or self.optimize_memory_usage):
             raise ValueError(
-                "lambda_t > 0 needs the true next observation s_{t+1}: n-step replay (n_steps > 1) and "
-                "optimize_memory_usage=True replace it; disable them or set lambda_t=0"
+                "lambda_t > 0 needs the true next observation s_{t+1}: SB3's NStepReplayBuffer and "
+                "optimize_memory_usage=True replace it; use the default buffer (n-step returns keep s_{t+1}) or set lambda_t=0"
             )
         if self.nominal_action_scaled is None:  # load() restores it without an env
             self.nominal_action_scaled = self._scaled_nominal_action()

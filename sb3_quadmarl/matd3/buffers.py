@@ -1,4 +1,4 @@
-"""Replay buffer that keeps each agent's reward next to the joint transition."""
+"""Replay buffer that keeps each agent's reward next to the joint transition, with n-step returns."""
 
 from __future__ import annotations
 
@@ -9,9 +9,13 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_quadmarl.common.n_step import n_step_return, n_step_window
+
 
 class MultiAgentReplayBufferSamples(NamedTuple):
-    """SB3's ``ReplayBufferSamples`` plus ``agent_rewards`` (batch, n_agents)."""
+    """SB3's ``ReplayBufferSamples`` plus ``agent_rewards`` (batch, n_agents) and, with n-step
+    returns, ``step_next_observations``: s_{t+1}, where ``next_observations`` is the bootstrap's
+    s_{t+k} (CAPS's L_T needs the former)."""
 
     observations: th.Tensor
     actions: th.Tensor
@@ -20,18 +24,32 @@ class MultiAgentReplayBufferSamples(NamedTuple):
     rewards: th.Tensor
     discounts: th.Tensor | None
     agent_rewards: th.Tensor
+    step_next_observations: th.Tensor | None = None
 
 
 class MultiAgentReplayBuffer(ReplayBuffer):
     """``ReplayBuffer`` storing per-agent rewards from ``info["agent_rewards"]``.
 
     :param n_agents: number of agents; with one agent and no ``agent_rewards`` in the infos
-        the scalar reward is used. All other arguments are ``ReplayBuffer``'s.
+        the scalar reward is used.
+    :param n_steps: sample n-step returns, of the joint and of each agent's reward
+        (:mod:`sb3_quadmarl.common.n_step`), with ``discounts`` gamma^k for the bootstrap and
+        ``step_next_observations`` s_{t+1}; 1 (the default) samples one-step transitions
+        exactly as ``ReplayBuffer`` does.
+    :param gamma: the discount of the n-step returns (the algorithm's).
+    All other arguments are ``ReplayBuffer``'s.
     """
 
-    def __init__(self, *args: Any, n_agents: int = 1, **kwargs: Any) -> None:
+    n_steps: int = 1  # class defaults: a buffer pickled before these existed loads as one-step
+    gamma: float = 0.99
+
+    def __init__(self, *args: Any, n_agents: int = 1, n_steps: int = 1, gamma: float = 0.99, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self.n_agents = n_agents
+        if int(n_steps) != n_steps or n_steps < 1:
+            raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
+        if n_steps > 1 and self.optimize_memory_usage:
+            raise ValueError("n-step returns need every transition's own next observation: set optimize_memory_usage=False")
+        self.n_agents, self.n_steps, self.gamma = n_agents, int(n_steps), float(gamma)
         self.agent_rewards = np.zeros((self.buffer_size, self.n_envs, n_agents), dtype=np.float32)
 
     def add(self, obs, next_obs, action, reward, done, infos: list[dict[str, Any]]) -> None:
@@ -49,6 +67,8 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         super().add(obs, next_obs, action, reward, done, infos)
 
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> MultiAgentReplayBufferSamples:
+        if self.n_steps > 1:
+            return self._n_step_samples(batch_inds, env)
         # SB3 draws the env column of each sample inside _get_samples: replay that draw so the
         # agent rewards come from the same transitions (and the RNG stream stays TD3's)
         before = np.random.get_state()
@@ -59,3 +79,21 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         np.random.set_state(after)
         agent_rewards = self._normalize_reward(self.agent_rewards[batch_inds, env_indices], env)
         return MultiAgentReplayBufferSamples(*samples, agent_rewards=self.to_torch(agent_rewards))
+
+    def _n_step_samples(self, batch_inds: np.ndarray, env: VecNormalize | None) -> MultiAgentReplayBufferSamples:
+        env_indices = np.random.randint(0, self.n_envs, size=batch_inds.shape)  # as NStepReplayBuffer draws them
+        window = n_step_window(self, batch_inds, env_indices, self.n_steps, self.gamma)
+        column = env_indices[:, None]
+        rewards = n_step_return(self._normalize_reward(self.rewards[window.indices, column], env), window)
+        agent_rewards = n_step_return(self._normalize_reward(self.agent_rewards[window.indices, column], env), window)
+        dones = self.dones[window.last, env_indices] * (1.0 - self.timeouts[window.last, env_indices])  # a time-out bootstraps
+        return MultiAgentReplayBufferSamples(
+            observations=self.to_torch(self._normalize_obs(self.observations[batch_inds, env_indices], env)),
+            actions=self.to_torch(self.actions[batch_inds, env_indices]),
+            next_observations=self.to_torch(self._normalize_obs(self.next_observations[window.last, env_indices], env)),
+            dones=self.to_torch(dones[:, None].astype(np.float32)),
+            rewards=self.to_torch(rewards),
+            discounts=self.to_torch(window.discounts),
+            agent_rewards=self.to_torch(agent_rewards),
+            step_next_observations=self.to_torch(self._normalize_obs(self.next_observations[batch_inds, env_indices], env)),
+        )

@@ -114,7 +114,7 @@ class MATD3(RegularizedTD3):
             a[:, group.actions] = actions[:, group.actions]
             joint.append(a)
         q = self.critic.agent_q1(obs, th.stack(joint), mean=getattr(self, "actor_q_mean", False))  # (N, B, 1)
-        penalties, logs = self._caps_penalty(obs, replay_data.next_observations, actions, groups)
+        penalties, logs = self._caps_penalty(obs, self._temporal_next(replay_data), actions, groups)
         losses = [-q[i].mean() + penalties[i] for i in range(len(joint))]
         if len(losses) > 1:
             logs.update({f"train/{name}/actor_loss": loss.item() for name, loss in zip(self.agent_names, losses)})

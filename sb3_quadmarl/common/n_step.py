@@ -1,0 +1,45 @@
+"""n-step returns over a replay buffer's storage (Sutton & Barto, ch. 7): for a sampled transition
+t, the rewards r_t .. r_{t+k-1} of up to n transitions of the same episode, discounted, and the
+bootstrap from s_{t+k} with gamma^k. The window is cut after the first transition that ends an
+episode (termination or time-out) and at the newest transition, whose successor is not written
+yet, as SB3's ``NStepReplayBuffer`` does (tested equal to it)."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from stable_baselines3.common.buffers import ReplayBuffer
+
+
+class NStepWindow(NamedTuple):
+    """:param indices: (B, n) storage rows of the window. :param weights: (B, n) gamma^j inside
+    the window and 0 after its end. :param last: (B,) the row of its last transition.
+    :param discounts: (B, 1) gamma^k for the bootstrap, k the window's length."""
+
+    indices: np.ndarray
+    weights: np.ndarray
+    last: np.ndarray
+    discounts: np.ndarray
+
+
+def n_step_window(buffer: ReplayBuffer, batch_inds: np.ndarray, env_indices: np.ndarray, n_steps: int, gamma: float) -> NStepWindow:
+    """The n-step window of each sampled transition (``batch_inds``, ``env_indices``) of ``buffer``."""
+    steps = np.arange(n_steps).reshape(1, -1)
+    indices = (batch_inds[:, None] + steps) % buffer.buffer_size
+    column = env_indices[:, None]
+    ended = np.logical_or(buffer.dones[indices, column], buffer.timeouts[indices, column])
+    ended |= indices == (buffer.pos - 1) % buffer.buffer_size  # what follows the newest one is not its episode yet
+    length = np.where(ended.any(axis=1), ended.argmax(axis=1), n_steps - 1)  # offset of the window's last transition
+    inside = steps <= length[:, None]
+    weights = gamma ** np.arange(n_steps, dtype=np.float32).reshape(1, -1) * inside
+    discounts = gamma ** inside.sum(axis=1, keepdims=True).astype(np.float32)
+    return NStepWindow(indices, weights, (batch_inds + length) % buffer.buffer_size, discounts)
+
+
+def n_step_return(rewards: np.ndarray, window: NStepWindow) -> np.ndarray:
+    """sum_j gamma^j r_{t+j} over the window: ``rewards`` (B, n) gives (B, 1); (B, n, A), one
+    column per agent, gives (B, A)."""
+    if rewards.ndim == 2:
+        return (rewards * window.weights).sum(axis=1, keepdims=True)
+    return (rewards * window.weights[..., None]).sum(axis=1)
