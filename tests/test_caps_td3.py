@@ -111,7 +111,7 @@ def test_nominal_action_defaults_to_hover_and_converts_physical_units():
 def test_bad_configurations_are_refused():
     env = gym.make("Pendulum-v1")
     with pytest.raises(ValueError, match="next observation"):  # it replaces s_{t+1}, which L_T needs
-        CAPSTD3("MlpPolicy", env, optimize_memory_usage=True, handle_timeout_termination=False, nominal_action=[0.0])
+        CAPSTD3("MlpPolicy", env, optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False}, nominal_action=[0.0])
     with pytest.raises(ValueError, match="lambda_s"):
         CAPSTD3("MlpPolicy", env, lambda_s=-1.0)
     with pytest.raises(ValueError, match="sgdr_kwargs"):
@@ -120,7 +120,7 @@ def test_bad_configurations_are_refused():
         CAPSTD3("MlpPolicy", env, final_action_noise=0.05)
     with pytest.raises(TypeError):
         CAPSTD3("MlpPolicy", env, lambda_typo=1.0)
-    CAPSTD3("MlpPolicy", env, optimize_memory_usage=True, handle_timeout_termination=False, lambda_t=0.0)  # fine without L_T
+    CAPSTD3("MlpPolicy", env, optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False}, lambda_t=0.0)  # fine without L_T
 
 
 def test_sgdr_schedule_follows_torch_cosine_warm_restarts():

@@ -159,7 +159,7 @@ def test_bad_configurations_are_refused():
     with pytest.raises(ValueError, match="lambda_m"):
         MATD3("MlpPolicy", env, lambda_m=[0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match="optimize_memory_usage"):  # n-step returns need every s_{t+1}
-        MATD3("MlpPolicy", env, n_steps=3, optimize_memory_usage=True, handle_timeout_termination=False)
+        MATD3("MlpPolicy", env, n_steps=3, optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False})
     with pytest.raises(ValueError, match="action shape"):
         MATD3("MlpPolicy", env, nominal_action=[1.0])
 
