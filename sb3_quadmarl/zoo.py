@@ -4,6 +4,7 @@ namespace, optuna samplers, and a check of hyperparameter files before anything 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterator
 import inspect
 import json
 import tempfile
@@ -246,31 +247,31 @@ NO_DEFAULT = inspect.Parameter.empty
 
 
 def hyperparam_default(algo: str, key: str) -> Any:
-    """The value ``key`` takes in ``algo`` when a config leaves it out: the default of the
-    nearest ``__init__`` along the MRO that names it, else :data:`NO_DEFAULT` (a zoo key such
-    as ``env_kwargs``, or a required argument).
+    """The value ``key`` takes in ``algo`` when a config leaves it out: its default in the
+    nearest ``__init__`` that names it (:func:`_init_parameters`), else :data:`NO_DEFAULT` (a
+    zoo key such as ``env_kwargs``, or a required argument).
 
     :param algo: a zoo algorithm name. :param key: a hyperparameter.
     """
-    for klass in rl_zoo3.ALGOS[algo].__mro__:
-        init = klass.__dict__.get("__init__")
-        if init is not None and key in (params := inspect.signature(init).parameters):
-            return params[key].default
-    return NO_DEFAULT
+    return next((p.default for p in _init_parameters(rl_zoo3.ALGOS[algo]) if p.name == key), NO_DEFAULT)
 
 
-def _accepted_kwargs(cls: type) -> set[str]:
-    """Named parameters of ``cls.__init__`` along its MRO, past ``*args``/``**kwargs`` forwarding."""
-    names: set[str] = set()
+def _init_parameters(cls: type) -> Iterator[inspect.Parameter]:
+    """The named parameters of ``cls.__init__`` along its MRO, nearest first, past
+    ``*args``/``**kwargs`` forwarding (a class whose ``__init__`` takes no ``**kwargs`` ends it)."""
     for klass in cls.__mro__:
         init = klass.__dict__.get("__init__")
         if init is None:
             continue
         params = inspect.signature(init).parameters.values()
-        names |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"}
+        yield from (p for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self")
         if not any(p.kind == p.VAR_KEYWORD for p in params):
-            break
-    return names
+            return
+
+
+def _accepted_kwargs(cls: type) -> set[str]:
+    """Named parameters of ``cls.__init__`` along its MRO, past ``*args``/``**kwargs`` forwarding."""
+    return {p.name for p in _init_parameters(cls)}
 
 
 def _looks_numeric(value: str) -> bool:

@@ -179,8 +179,9 @@ class RegularizedTD3(HookedTD3):
         if self.critic_zoom and self.env is not None:  # load() without an env keeps the saved columns
             columns = self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
             self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, columns, self.observation_space.shape[0])}
+        ours = self._n_step_buffer()
         with warnings.catch_warnings():
-            if self._n_step_buffer():  # SB3 warns that n_steps is ignored by a custom buffer class; ours takes it
+            if ours:  # SB3 warns that n_steps is ignored by a custom buffer class; ours takes it
                 warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored because a custom `replay_buffer_class`")
             super()._setup_model()
         if self.symmetries is None:  # load() restores them without an env

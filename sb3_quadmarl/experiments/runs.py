@@ -241,7 +241,7 @@ def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: floa
     return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_sitting"], record["cpu_s"])
 
 
-def _plain(value: Any) -> Any:
+def json_plain(value: Any) -> Any:
     """``value`` as JSON has it (tuples as lists, OrderedDicts as dicts), for comparing."""
     return json.loads(json.dumps(value))
 
@@ -251,10 +251,10 @@ def hyperparam_differences(algo: str, saved: dict[str, Any], wanted: dict[str, A
     where a key one of them leaves out counts as the algorithm's default
     (:func:`sb3_quadmarl.zoo.hyperparam_default`). ``n_timesteps`` is left out: a run's steps are
     its own field."""
-    saved, wanted = _plain(saved), _plain(wanted)
+    saved, wanted = json_plain(saved), json_plain(wanted)
     out = []
     for key in sorted((set(saved) | set(wanted)) - {"n_timesteps"}):
-        default = _plain(d) if (d := zoo.hyperparam_default(algo, key)) is not zoo.NO_DEFAULT else "<no default>"
+        default = json_plain(d) if (d := zoo.hyperparam_default(algo, key)) is not zoo.NO_DEFAULT else "<no default>"
         mine, theirs = saved.get(key, default), wanted.get(key, default)
         if mine != theirs:
             out.append(f"{key}: {mine!r} there, {theirs!r} here")
@@ -272,10 +272,10 @@ def adoption_problems(spec: RunSpec, source: Path, ev: Evaluation) -> list[str]:
     problems = [f"{key} {result.get(key)!r}, not {want!r}" for key, want in (
         ("method", spec.method.name), ("algo", spec.method.algo), ("env", spec.method.env), ("seed", spec.seed),
         ("train_steps", spec.n_timesteps)) if result.get(key) != want]
-    if _plain(result.get("evaluation")) != _plain(asdict(ev)):
+    if json_plain(result.get("evaluation")) != json_plain(asdict(ev)):
         theirs = result.get("evaluation") or {}
         problems.append("evaluation differs in " + ", ".join(
-            f"{k} ({theirs.get(k)!r} there, {v!r} here)" for k, v in _plain(asdict(ev)).items() if theirs.get(k) != v))
+            f"{k} ({theirs.get(k)!r} there, {v!r} here)" for k, v in json_plain(asdict(ev)).items() if theirs.get(k) != v))
     config = source / spec.method.env / "config.yml"
     if not config.exists():
         problems.append(f"it has no {config.relative_to(source)} (the zoo's record of its hyperparameters)")
