@@ -303,3 +303,18 @@ def test_a_finished_run_of_the_same_training_is_adopted_instead_of_trained_again
     (bare / RESULT).write_text((source / RESULT).read_text())
     refused = _reproduce_fails("--budget", "recipe", "--runs-dir", "runs", *args, "--adopt", str(bare), cwd=tmp_path)
     assert "has no QuadrotorMARL-v0/config.yml" in refused
+
+
+def test_adopt_names_a_folder_that_is_no_finished_run_and_a_run_the_plan_lacks(tmp_path, capsys):
+    adopt = _reproduce_module().adopt
+    plan = load_plan("quick", methods=["ctde"], seeds=[0], n_timesteps=600)
+    unfinished = tmp_path / "unfinished"
+    unfinished.mkdir()
+    assert adopt([unfinished], plan, tmp_path / "runs") == 2
+    assert f"--adopt {unfinished}: no {RESULT} there (not a finished run)" in capsys.readouterr().err
+    other_seed = tmp_path / "other_seed"
+    other_seed.mkdir()
+    (other_seed / RESULT).write_text(json.dumps({"method": "ctde", "seed": 5}))
+    assert adopt([other_seed], plan, tmp_path / "runs") == 2
+    assert "the plan has no run of method 'ctde', seed 5" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()  # nothing copied
