@@ -125,7 +125,9 @@ def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):
     assert "| CTDE | ours |" in md and "| | paper | 5.81 | 1.81 | 5.81 | 13.60 | 5.90 | 1.89 | 10.10 | 16.00 |" in md
     assert "| geometric | ours |" in md and "DTDE" not in md  # only what was run
     checks = json.loads((out / "targets.json").read_text())  # no DTDE run: no ordering check
-    assert [c["target"] for c in checks if "CTDE <= DTDE" in c["target"]] == [] and len(checks) == 3
+    assert [c["target"] for c in checks if "CTDE <= DTDE" in c["target"]] == [] and len(checks) == 5
+    assert checks[-1]["passed"] and checks[-1]["target"].startswith("CTDE trains one seed in at most 1 h")  # its wall time
+    assert not any("collapse" in c["target"] for c in checks)  # the quick budget keeps no best-protocol model
     assert "The reproduction's targets:" in md and "- missed: CTDE, training env, 30 deg" in md  # 600 steps
     for fig in ("learning_curves.png", "trajectories_ode.png", "trajectories_pybullet.png"):
         assert mpimg.imread(out / fig).shape[0] > 100
@@ -153,12 +155,31 @@ def test_target_checks_follow_the_issue():
     rows = [{"method": m, "physics": p, "yaw0_deg": y, "ex_cm": ex, "eb1_deg": eb, "crashes": 0, "n_starts": 100, "train_steps": 300_000}
             for m, (ex, eb) in paper_like.items() for p in ("ode", "pybullet") for y in (30, 150)]
     checks = target_checks(rows)
-    assert len(checks) == 7 and all(c["passed"] for c in checks)
-    rows[-1] = {**rows[-1], "ex_cm": 12.5, "crashes": 1}  # CTDE, pybullet, 150: worse than DTDE, one crash
+    assert len(checks) == 8 and all(c["passed"] for c in checks)
+    assert checks[5]["target"] == "CTDE, PyBullet, 150 deg: e_x <= 10.1 cm and e_b1 <= 16.0 deg"
+    rows[-1] = {**rows[-1], "ex_cm": 12.5, "crashes": 1}  # CTDE, pybullet, 150: worse than DTDE and the paper, one crash
     failed = [c["target"] for c in target_checks(rows) if not c["passed"]]
-    assert failed == ["e_x: CTDE <= DTDE < SARL (pybullet, 150 deg)", "no CTDE crash in any condition"]
+    assert failed == ["e_x: CTDE <= DTDE < SARL (pybullet, 150 deg)", "CTDE, PyBullet, 150 deg: e_x <= 10.1 cm and e_b1 <= 16.0 deg",
+                      "no CTDE crash in any condition"]
     rows = [{**r, "train_steps": 1_500_000} for r in rows if r["yaw0_deg"] == 30 and r["physics"] == "ode"]
     assert [c["passed"] for c in target_checks(rows)] == [True, True, True, False]  # ordering, 30 deg, crashes, steps
+
+
+def test_collapse_and_wall_time_are_checked_per_ctde_seed():
+    def ctde(ex_per_seed, walls=None):
+        row = {"method": "ctde", "physics": "ode", "yaw0_deg": 30, "ex_cm": sum(ex_per_seed) / 3, "eb1_deg": 1.0, "crashes": 0,
+               "n_starts": 300, "train_steps": 300_000, "seed_ids": [0, 1, 2], "ex_cm_per_seed": ex_per_seed}
+        return [{**row, "wall_h_per_seed": walls}] if walls else [row]
+
+    best = ctde([4.0, 4.0, 4.0])
+    checks = {c["target"].split(":")[0]: c for c in target_checks(ctde([5.0, 3.0, 4.9], [0.8, 0.95, 1.0]), best)}
+    assert checks["no CTDE collapse"]["passed"]  # 5.0 is 25 % above 4.0, and a final better than the best is fine
+    assert checks["CTDE trains one seed in at most 1 h (the aim)"]["passed"]
+    checks = {c["target"].split(":")[0]: c for c in target_checks(ctde([4.0, 5.1, 4.0], [0.8, 1.2, 1.0]), best)}
+    assert not checks["no CTDE collapse"]["passed"] and "seed 1: 5.10 against 4.00 cm (1.27x)" in checks["no CTDE collapse"]["detail"]
+    assert not checks["CTDE trains one seed in at most 1 h (the aim)"]["passed"]
+    assert "seed 1: 1.20 h" in checks["CTDE trains one seed in at most 1 h (the aim)"]["detail"]
+    assert not any("collapse" in c["target"] or "1 h" in c["target"] for c in target_checks(ctde([9.0, 9.0, 9.0])))  # no best rows
 
 
 @pytest.mark.parametrize(

@@ -111,13 +111,18 @@ def markdown_table(rows: list[dict]) -> str:
 
 
 TARGET_STEPS = 300_000  # a fifth of the paper's 1.5M
+COLLAPSE_TOLERANCE = 0.25  # a final model more than 25 % above its run's best-protocol model has collapsed
+WALL_AIM_H = 1.0  # hours to train one seed on the 2-core machine, two runs side by side
 
 
-def target_checks(rows: list[dict]) -> list[dict]:
-    """The reproduction issue's targets, checked on table rows: the ordering CTDE <= DTDE < SARL
-    in e_x for every physics and psi0, CTDE at 30 deg in the training env within the paper's
-    5.81 cm / 1.81 deg, no CTDE crash, all of it within a fifth of the paper's steps. Each check:
-    {"target", "passed", "detail"}; a check whose methods were not run is left out."""
+def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None) -> list[dict]:
+    """The reproduction issues' targets, checked on table rows: the ordering CTDE <= DTDE < SARL
+    in e_x for every physics and psi0; CTDE within the paper's 5.81 cm / 1.81 deg at 30 deg in the
+    training env and its 10.1 cm / 16.0 deg in PyBullet at 150 deg; no CTDE crash; at most a fifth
+    of the paper's steps; and, given the best-protocol models' rows, no collapse (each CTDE seed's
+    e_x at 30 deg in the training env within 25 % of its best-protocol model's); and the aim of
+    at most 1 h of training per CTDE seed where the rows carry wall times. Each check:
+    {"target", "passed", "detail"}; a check whose methods or conditions were not run is left out."""
     cells = {(r["method"], r["physics"], r["yaw0_deg"]): r for r in rows}
     checks = []
     for physics, yaw0 in CONDITIONS:
@@ -129,17 +134,32 @@ def target_checks(rows: list[dict]) -> list[dict]:
     ctde = [r for r in rows if r["method"] == "ctde"]
     if not ctde:
         return checks
-    ex_paper, eb1_paper = PAPER_TABLE["ctde"][("ode", 30)]
-    at30 = cells.get(("ctde", "ode", 30))
-    if at30:
-        checks.append({"target": f"CTDE, training env, 30 deg: e_x <= {ex_paper} cm and e_b1 <= {eb1_paper} deg",
-                       "passed": at30["ex_cm"] <= ex_paper and at30["eb1_deg"] <= eb1_paper,
-                       "detail": f"{at30['ex_cm']:.2f} cm, {at30['eb1_deg']:.2f} deg"})
+    for physics, yaw0, where in (("ode", 30, "training env"), ("pybullet", 150, "PyBullet")):
+        ex_paper, eb1_paper = PAPER_TABLE["ctde"][(physics, yaw0)]
+        row = cells.get(("ctde", physics, yaw0))
+        if row:
+            checks.append({"target": f"CTDE, {where}, {yaw0} deg: e_x <= {ex_paper} cm and e_b1 <= {eb1_paper} deg",
+                           "passed": row["ex_cm"] <= ex_paper and row["eb1_deg"] <= eb1_paper,
+                           "detail": f"{row['ex_cm']:.2f} cm, {row['eb1_deg']:.2f} deg"})
     crashes = sum(r["crashes"] for r in ctde)
     checks.append({"target": "no CTDE crash in any condition", "passed": crashes == 0,
                    "detail": f"{crashes} of {sum(r['n_starts'] for r in ctde)} starts crashed"})
     steps = max(r["train_steps"] for r in ctde)
     checks.append({"target": f"CTDE trained at most {TARGET_STEPS} steps", "passed": steps <= TARGET_STEPS, "detail": f"{steps} steps"})
+    best = {(r["method"], r["physics"], r["yaw0_deg"]): r for r in best_protocol_rows or ()}.get(("ctde", "ode", 30))
+    final = cells.get(("ctde", "ode", 30))
+    if best and final:
+        best_of = dict(zip(best["seed_ids"], best["ex_cm_per_seed"]))
+        pairs = [(s, ex, best_of[s]) for s, ex in zip(final["seed_ids"], final["ex_cm_per_seed"]) if s in best_of]
+        checks.append({"target": f"no CTDE collapse: each seed's final e_x (training env, 30 deg) within "
+                                 f"{COLLAPSE_TOLERANCE:.0%} of its best-protocol model's",
+                       "passed": all(ex <= (1 + COLLAPSE_TOLERANCE) * b for _, ex, b in pairs),
+                       "detail": ", ".join(f"seed {s}: {ex:.2f} against {b:.2f} cm ({ex / b:.2f}x)" for s, ex, b in pairs)})
+    walls = ctde[0].get("wall_h_per_seed")
+    if walls:
+        checks.append({"target": f"CTDE trains one seed in at most {WALL_AIM_H:g} h (the aim)",
+                       "passed": max(walls) <= WALL_AIM_H,
+                       "detail": ", ".join(f"seed {s}: {h:.2f} h" for s, h in zip(ctde[0]["seed_ids"], walls))})
     return checks
 
 
@@ -170,14 +190,15 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
     """The tables, targets, raw runs and figures of one recipe's runs."""
     out.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
+    tables = {model: table_rows([*results, geometric_res], model) for model, _ in MODELS}
     for model, fname in MODELS:
-        rows = table_rows([*results, geometric_res], model)
+        rows = tables[model]
         if not any(r["method"] != "geometric" for r in rows):  # runs made before this model was kept
             continue
         written[fname] = out / fname
         written[fname].write_text(json.dumps(rows, indent=1))
         md = out / fname.replace(".json", ".md")
-        checks = target_checks(rows)
+        checks = target_checks(rows, tables["best_protocol"] if model == "final" else None)  # collapse: final against best
         md.write_text(markdown_table(rows) + "\n\nThe reproduction's targets:\n\n" + markdown_checks(checks) + "\n")
         written[md.name] = md
         name = fname.replace("table", "targets")
