@@ -77,6 +77,9 @@ def test_arms_expand_into_runs_with_their_overrides_in_order():
     assert plan.evaluation == load_plan("quick").evaluation  # the reproduction's methods and evaluation
     assert all(a.description for a in plan.arms)
     assert load_plan("quick").arms == [] and load_plan("quick").runs[0].name == "ctde_seed0"  # no arms: as before
+    half = load_plan("precision_150k", ABLATION, methods=["ctde"], hyperparams={"gamma": 0.995})
+    assert [(r.name, r.n_timesteps) for r in half.runs] == [(r.name, 150_000) for r in plan.runs]  # the same runs, half the steps
+    assert [r.hyperparams for r in half.runs] == [{**r.hyperparams, "buffer_size": 150_000} for r in plan.runs]
 
 
 def test_bad_arms_are_refused(tmp_path):

@@ -8,11 +8,15 @@ budgets:
   precision:                       # the issue's budget: at most 300k env steps, 3 seeds
     n_timesteps: 300000
     seeds: [0, 1, 2]
-    hyperparams:
+    hyperparams: &precision
       buffer_size: 300000          # never wraps in 300k steps
       mixed_precision: false       # bf16 cannot resolve Q near the goal (tests/test_precision.py)
       callback:                    # the short protocol every 10k steps keeps best_protocol_model.zip
         - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+  precision_150k:                  # half the steps, toward the 1 h aim: for arms that reach the goal early (n-step returns).
+    n_timesteps: 150000            # the schedules are fractions of the run, so they end at 150k
+    seeds: [0, 1, 2]
+    hyperparams: *precision
 arms:
   fp32_w256:
     description: >-
