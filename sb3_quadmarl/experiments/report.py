@@ -89,10 +89,15 @@ CONDITIONS = (("ode", 30), ("ode", 150), ("pybullet", 30), ("pybullet", 150))
 MODELS = (("final", "table.json"), ("best", "table_best.json"), ("best_protocol", "table_best_protocol.json"))
 
 
+def cells_of(rows: list[dict]) -> dict[tuple[str, str, int], dict]:
+    """Table rows by (method, physics, psi0)."""
+    return {(r["method"], r["physics"], r["yaw0_deg"]): r for r in rows}
+
+
 def markdown_table(rows: list[dict]) -> str:
     """The paper's Table II layout: a line per method (ours, then the paper's), ē_x [cm] and
     ē_b1 [deg] for each physics and psi0, and our crash counts per condition."""
-    cells = {(r["method"], r["physics"], r["yaw0_deg"]): r for r in rows}
+    cells = cells_of(rows)
     head = " | ".join(f"{'training env' if p == 'ode' else 'PyBullet'} {y}°: ē_x | ē_b1" for p, y in CONDITIONS)
     lines = [f"| method | | {head} | crashes (per condition) | seeds |", "|---|---|" + "---|---|" * len(CONDITIONS) + "---|---|"]
     for method in METHOD_ORDER:
@@ -123,7 +128,7 @@ def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None
     e_x at 30 deg in the training env within 25 % of its best-protocol model's); and the aim of
     at most 1 h of training per CTDE seed where the rows carry wall times. Each check:
     {"target", "passed", "detail"}; a check whose methods or conditions were not run is left out."""
-    cells = {(r["method"], r["physics"], r["yaw0_deg"]): r for r in rows}
+    cells = cells_of(rows)
     checks = []
     for physics, yaw0 in CONDITIONS:
         sarl, dtde, ctde = (cells.get((m, physics, yaw0)) for m in ("sarl", "dtde", "ctde"))
@@ -146,7 +151,7 @@ def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None
                    "detail": f"{crashes} of {sum(r['n_starts'] for r in ctde)} starts crashed"})
     steps = max(r["train_steps"] for r in ctde)
     checks.append({"target": f"CTDE trained at most {TARGET_STEPS} steps", "passed": steps <= TARGET_STEPS, "detail": f"{steps} steps"})
-    best = {(r["method"], r["physics"], r["yaw0_deg"]): r for r in best_protocol_rows or ()}.get(("ctde", "ode", 30))
+    best = cells_of(best_protocol_rows or []).get(("ctde", "ode", 30))
     final = cells.get(("ctde", "ode", 30))
     if best and final:
         best_of = dict(zip(best["seed_ids"], best["ex_cm_per_seed"]))
