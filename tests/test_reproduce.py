@@ -2,6 +2,7 @@
 a second invocation that skips what is done, and clear errors on a bad plan."""
 
 import json
+import shutil
 import subprocess
 import sys
 import time
@@ -137,6 +138,13 @@ def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):
     assert (tmp_path / "runs" / "ctde_seed0" / "QuadrotorMARL-v0.zip").stat().st_mtime == stamp
     listing = reproduce("--list", *args, cwd=tmp_path)
     assert listing.count("done") == 2
+    # a fresh checkout has the published outputs but not the runs: --report restores them and keeps
+    # the figures of flights it cannot redraw
+    published = {f: (out / f).read_bytes() for f in ("table.json", "trajectories_ode.png", "trajectories_pybullet.png")}
+    shutil.rmtree(tmp_path / "runs")
+    fresh = reproduce("--report", *args, cwd=tmp_path)
+    assert "2 run(s) restored from the published results" in fresh
+    assert {f: (out / f).read_bytes() for f in published} == published
 
 
 def test_table_averages_over_seeds_and_sums_crashes():

@@ -217,16 +217,19 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
     if by_method:
         written["learning_curves.png"] = learning_curves(by_method, out / "learning_curves.png")
     for physics in ev.physics:  # the lowest seed of each method, the same start, psi0 = max
-        trajectories = {}
+        trajectories, lacking = {}, False
         for method in METHOD_ORDER[:-1]:
             mine = sorted((r for r in results if r["method"] == method), key=lambda r: r["seed"])
             path = run_dir_of(mine[0], run_root) / TRAJECTORIES if mine else None
-            if path is not None and path.exists():  # a run restored from published results has none
+            if path is not None and path.exists():
                 traj = json.loads(path.read_text())
                 if traj.get(physics) and traj[physics]["t"]:
                     trajectories[f"{method.upper()} (seed {mine[0]['seed']})"] = traj[physics]
+            lacking |= path is not None and not path.exists()  # a run restored from published results has none
         trajectories["geometric"] = geo_traj[physics]
         name = f"trajectories_{physics}.png"
+        if lacking and (out / name).exists():  # the published figure has the flights this checkout lacks: keep it
+            continue
         written[name] = trajectory_figure(
             trajectories, out / name, f"start {ev.trajectory_start}, ψ0 = {max(ev.yaw0_deg):.0f}°, {physics}")
     return written
