@@ -38,7 +38,7 @@ import numpy as np
 from rl_zoo3.utils import StoreDict
 
 from sb3_quadmarl.experiments.plan import PLAN_FILE, Plan, RunSpec, load_plan
-from sb3_quadmarl.experiments.runs import ADOPTED, RESULT, adopt_run, eval_curve, json_plain, run_hyperparams, run_job
+from sb3_quadmarl.experiments.runs import ADOPTED, RESTORED, RESULT, adopt_run, eval_curve, json_plain, run_hyperparams, run_job
 from sb3_quadmarl.resume import checkpoint_info
 from sb3_quadmarl.zoo import ConfigError
 
@@ -135,7 +135,7 @@ def restore_published(runs: list[RunSpec], root: Path, out: Path) -> list[str]:
         if curve and not (run_dir / "evaluations.npz").exists():  # per-eval means: what the learning curves draw
             np.savez(run_dir / "evaluations.npz", timesteps=np.array(curve["timesteps"]),
                      results=np.array(curve["mean_return"])[:, None], ep_lengths=np.zeros((len(curve["timesteps"]), 1)))
-        (run_dir / RESULT).write_text(json.dumps({**match[0], "restored_from": str(published)}, indent=1))
+        (run_dir / RESULT).write_text(json.dumps({**match[0], RESTORED: str(published)}, indent=1))
         restored.append(spec.name)
     return restored
 

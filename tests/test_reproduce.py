@@ -16,7 +16,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 
 from sb3_quadmarl.experiments.plan import load_plan
 from sb3_quadmarl.experiments.report import table_rows, target_checks
-from sb3_quadmarl.experiments.runs import ADOPTED, CHECKPOINT, RESULT, adoption_problems, run_job, run_lock
+from sb3_quadmarl.experiments.runs import ADOPTED, CHECKPOINT, RESTORED, RESULT, adoption_problems, run_job, run_lock
 from sb3_quadmarl.zoo import ConfigError
 
 pytestmark = pytest.mark.slow  # trains models or runs the CLIs end to end
@@ -140,7 +140,7 @@ def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):
     assert listing.count("done") == 2
     # a fresh checkout has the published outputs but not the runs: --report restores them and keeps
     # the figures of flights it cannot redraw
-    published = {f: (out / f).read_bytes() for f in ("table.json", "trajectories_ode.png", "trajectories_pybullet.png")}
+    published = {f: (out / f).read_bytes() for f in ("table.json", "runs.json", "trajectories_ode.png", "trajectories_pybullet.png")}
     shutil.rmtree(tmp_path / "runs")
     fresh = reproduce("--report", *args, cwd=tmp_path)
     assert "2 run(s) restored from the published results" in fresh
@@ -263,7 +263,7 @@ def test_published_results_stand_in_for_runs_a_fresh_checkout_lacks(tmp_path):
     (out / "runs.json").write_text(json.dumps([published, wrong_steps]))
     assert restore_published(plan.runs, tmp_path / "runs", out) == [mine.name]
     result = json.loads((tmp_path / "runs" / mine.name / RESULT).read_text())
-    assert result["eval_curve"] == published["eval_curve"] and result["restored_from"] == str(out / "runs.json")
+    assert result["eval_curve"] == published["eval_curve"] and result[RESTORED] == str(out / "runs.json")
     assert not (tmp_path / "runs" / other.name / RESULT).exists()
     assert restore_published(plan.runs, tmp_path / "runs", out) == []  # already there
 

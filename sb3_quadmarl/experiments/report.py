@@ -11,7 +11,7 @@ import numpy as np
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.experiments.plan import Arm, Evaluation, run_name
-from sb3_quadmarl.experiments.runs import TRAJECTORIES, evaluate_policy_protocol
+from sb3_quadmarl.experiments.runs import RESTORED, TRAJECTORIES, evaluate_policy_protocol
 from sb3_quadmarl.plots import learning_curves, trajectory_figure
 
 METHOD_ORDER = ("sarl", "dtde", "ctde", "geometric")
@@ -210,7 +210,7 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
         written[name] = out / name
         written[name].write_text(json.dumps(checks, indent=1))
     written["runs.json"] = out / "runs.json"
-    written["runs.json"].write_text(json.dumps(results, indent=1))
+    written["runs.json"].write_text(json.dumps([{k: v for k, v in r.items() if k != RESTORED} for r in results], indent=1))
     by_method: dict[str, list[Path]] = {}
     for r in sorted(results, key=lambda r: (METHOD_ORDER.index(r["method"]), r["seed"])):
         by_method.setdefault(r["method"].upper(), []).append(run_dir_of(r, run_root))

@@ -39,6 +39,7 @@ from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupt
 RESULT = "result.json"
 TRAJECTORIES = "trajectories.json"
 ADOPTED = "adopted_from"  # in result.json: the finished run this one's files were copied from
+RESTORED = "restored_from"  # in result.json: the published runs.json it was rebuilt from (no model files)
 
 
 def eval_curve(run_dir: Path) -> dict[str, list] | None:
