@@ -182,7 +182,10 @@ def yaw_gradients(run: Run, seconds: float, n_starts: int = 4) -> dict:
     q, _ = agent_q(run.model, obs, action, agent=1)
     return {"eb1_deg": [round(r["eb1_deg"], 3) for r in g], "true_dq_dM3": [round(float(r["true"][0]), 4) for r in g],
             "critic_dq_dM3": [round(float(r["critic"][0]), 4) for r in g], "sign_agrees": [r["cosine"] > 0 for r in g],
-            "M3": action[:, 4].round(4).tolist(), "q_twin_gap": float(np.abs(q[0] - q[1]).mean())}
+            "M3": action[:, 4].round(4).tolist(), "q_twin_gap": float(np.abs(q[0] - q[1]).mean()),
+            # L_M's per-sample pull on M3 toward 0, 2 lambda_M,yaw M3 (one action component): the
+            # dQ/dM3 the critic must show for the actor to hold this M3
+            "lm_dq_dM3": (2 * _lambda_m(run.model, 1) * action[:, 4]).round(4).tolist()}
 
 
 def gradients_along_flight(run: Run, times: list[float], n_starts: int = 4) -> list[dict]:
@@ -196,9 +199,9 @@ def gradients_along_flight(run: Run, times: list[float], n_starts: int = 4) -> l
     return rows
 
 
-def _lambda_m(model) -> float:
+def _lambda_m(model, agent: int = 0) -> float:
     lam = model.lambda_m
-    return float(lam[0] if isinstance(lam, (list, tuple)) else lam)
+    return float(lam[agent] if isinstance(lam, (list, tuple)) else lam)
 
 
 def gains(model, obs: np.ndarray, cols: slice, out: slice, eps: float = 0.02) -> np.ndarray:
