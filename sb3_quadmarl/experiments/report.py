@@ -220,12 +220,15 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
         trajectories, lacking = {}, False
         for method in METHOD_ORDER[:-1]:
             mine = sorted((r for r in results if r["method"] == method), key=lambda r: r["seed"])
-            path = run_dir_of(mine[0], run_root) / TRAJECTORIES if mine else None
-            if path is not None and path.exists():
-                traj = json.loads(path.read_text())
-                if traj.get(physics) and traj[physics]["t"]:
-                    trajectories[f"{method.upper()} (seed {mine[0]['seed']})"] = traj[physics]
-            lacking |= path is not None and not path.exists()  # a run restored from published results has none
+            if not mine:
+                continue
+            path = run_dir_of(mine[0], run_root) / TRAJECTORIES
+            if not path.exists():  # a run restored from published results has none
+                lacking = True
+                continue
+            traj = json.loads(path.read_text())
+            if traj.get(physics) and traj[physics]["t"]:
+                trajectories[f"{method.upper()} (seed {mine[0]['seed']})"] = traj[physics]
         trajectories["geometric"] = geo_traj[physics]
         name = f"trajectories_{physics}.png"
         if lacking and (out / name).exists():  # the published figure has the flights this checkout lacks: keep it
