@@ -31,7 +31,7 @@ import sb3_quadmarl  # noqa: F401  (registers the envs)
 from sb3_quadmarl import validation
 from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy
 from sb3_quadmarl.common.schedules import SGDRSchedule
-from sb3_quadmarl.envs.config import QuadrotorEnvConfig
+from sb3_quadmarl.envs.config import TIME_LIMIT, QuadrotorEnvConfig, without_time_limit
 from sb3_quadmarl.matd3 import MATD3, MATD3Policy
 from sb3_quadmarl.resume import MODEL, CheckpointOptions, TrainingCheckpoint, TrainingInterrupted, checkpoint_dir, remove_checkpoint, restore_checkpoint
 
@@ -309,7 +309,9 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str)
     """
     if env_id in QUADROTOR_ENVS and env_kwargs:
         try:
-            QuadrotorEnvConfig.from_kwargs(**env_kwargs)
+            if TIME_LIMIT in env_kwargs:
+                validation.check("env", TIME_LIMIT, env_kwargs[TIME_LIMIT])
+            QuadrotorEnvConfig.from_kwargs(**without_time_limit(env_kwargs))
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"{where}: env_kwargs: {exc}") from exc
 

@@ -106,6 +106,14 @@ def test_evaluate_with_the_env_options_the_model_was_trained_with(tmp_path):
     assert "| 150 |" in ok.stdout
 
 
+def test_max_episode_steps_shortens_the_training_episodes(tmp_path):
+    """gym.make's time limit reaches the training env inside the zoo's Monitor, which counts its episodes."""
+    run("train.py", "--algo", "matd3", "--env", "QuadrotorMARL-v0", *TINY, "--env-kwargs", "max_episode_steps:60", cwd=tmp_path)
+    (monitor,) = tmp_path.glob("logs/matd3/*/0.monitor.csv")
+    lengths = [int(line.split(",")[1]) for line in monitor.read_text().splitlines()[2:]]
+    assert max(lengths) == 60 and len(lengths) >= 300 // 60
+
+
 def test_learning_curve_plot_over_seeds(tmp_path):
     for seed in ("0", "1"):
         run("train.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", *TINY[:-4], "--seed", seed, *TINY[-2:], cwd=tmp_path)

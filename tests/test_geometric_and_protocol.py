@@ -44,6 +44,15 @@ def test_geometric_controller_without_heading_observation():
     assert all(r.crashes == 0 for r in rows) and rows[0].eb1_deg <= 2.5
 
 
+def test_a_training_episode_length_does_not_cut_the_protocol_short():
+    """A run's env_kwargs may carry gym.make's max_episode_steps; the protocol flies its own 7 s."""
+    env = QuadrotorVecEnv("marl", 1)
+    config = ProtocolConfig(n_starts=3, yaw0_deg=[30.0])
+    (plain,) = run_protocol(GeometricController(env), "marl", config)
+    (short,) = run_protocol(GeometricController(env), "marl", config, env_kwargs={"max_episode_steps": 50})
+    assert short.to_dict() == plain.to_dict()
+
+
 def test_protocol_starts_are_seeded_and_shared_by_every_yaw():
     cfg = ProtocolConfig(n_starts=100, seed=3)
     a, b = protocol_starts(cfg, 30.0), protocol_starts(cfg, 150.0)

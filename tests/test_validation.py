@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from sb3_quadmarl import CAPSTD3, MATD3, QuadrotorVecEnv, validation, zoo
-from sb3_quadmarl.envs.config import InitialStateDistribution, QuadrotorEnvConfig
+from sb3_quadmarl.envs.config import TIME_LIMIT, InitialStateDistribution, QuadrotorEnvConfig
 from sb3_quadmarl.evaluation import ProtocolConfig
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -40,7 +40,8 @@ def _one_line(message: str) -> str:
 
 @pytest.mark.parametrize("section, cls", [("env", QuadrotorEnvConfig), ("init", InitialStateDistribution), ("protocol", ProtocolConfig)])
 def test_every_option_has_exactly_one_row(section, cls):
-    assert set(validation.RANGES[section]) == {f.name for f in fields(cls)}
+    gym_make_keys = {TIME_LIMIT} if cls is QuadrotorEnvConfig else set()  # gym.make's own, not a field
+    assert set(validation.RANGES[section]) == {f.name for f in fields(cls)} | gym_make_keys
 
 
 def test_every_hyperparameter_row_is_a_key_something_accepts():
@@ -110,6 +111,14 @@ def test_the_pre_check_refuses_a_bad_env_option_from_the_flags_and_from_the_file
     conf.write_text("QuadrotorSARL-v0:\n  n_timesteps: 100\n  env_kwargs: {k_x: .nan}\n")
     with pytest.raises(zoo.ConfigError, match=r"c.yml \[QuadrotorSARL-v0\]: env_kwargs: env option k_x .* got nan$"):
         train.prepare(["--algo", "caps_td3", "--conf-file", str(conf)])
+
+
+def test_a_training_episode_length_is_checked_and_kept_out_of_the_eval_env():
+    with pytest.raises(zoo.ConfigError, match=r"env option max_episode_steps must be an integer >= 1 .* got 0$"):
+        zoo.check_env_kwargs("QuadrotorMARL-v0", {"max_episode_steps": 0}, "here")
+    argv = train.prepare(["--algo", "matd3", "--env", "QuadrotorMARL-v0", "--env-kwargs", "max_episode_steps:500", "k_x_abs:3.0"])
+    eval_kwargs = argv[argv.index("--eval-env-kwargs") + 1:]
+    assert sorted(eval_kwargs) == ["domain_randomization:False", "k_x_abs:3.0"]  # evaluated over the registered 10 s
 
 
 def test_physics_is_checked_against_the_backend_registry_before_anything_runs():

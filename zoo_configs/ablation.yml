@@ -206,6 +206,26 @@ arms:
       the heading target is missed (1.96 deg against 1.81). The actions after t are the behaviour policy's, noise
       included, so the return is biased toward it; over 15 ms (3 steps at 200 Hz) that bias is small.
       L_T still reads s_{t+1}.
-    hyperparams:
+    hyperparams: &n3
       <<: *w128_sym_mb05_zoom
       n_steps: 3
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_ep500_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 with 2.5 s training episodes (max_episode_steps 500,
+      gym.make's time limit; evaluation keeps 10 s and the protocol 7 s) instead of 10 s. Every start
+      turns the heading through up to 180 deg, and the turn is over within about 1 s, so a 10 s episode
+      spends a tenth of its samples turning; four times as many starts put four times as many turns in
+      the buffer. The n3 arm misses only the heading (2.42 deg against 1.81 at 150k), lost in the turn,
+      where its yaw critic's dQ/dM3 has the wrong sign at most starts. Timeouts still bootstrap (SB3's
+      handle_timeout_termination), so the return a state is worth does not change.
+    hyperparams:
+      <<: *n3
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, max_episode_steps: 500}
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_ep1000_kxabs3:
+    description: >-
+      The ep500 arm with 5 s training episodes (max_episode_steps 1000): twice the turns of 10 s, while
+      each episode still holds 3-4 s near the goal, where the position integral winds to the value the
+      protocol's 7 s flight reaches.
+    hyperparams:
+      <<: *n3
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, max_episode_steps: 1000}

@@ -136,6 +136,18 @@ class QuadrotorEnvConfig:
         return _build(cls, kwargs, "env")
 
 
+TIME_LIMIT = "max_episode_steps"  # gym.make's own keyword, not a QuadrotorEnvConfig field
+
+
+def without_time_limit(env_kwargs: dict | None) -> dict:
+    """``env_kwargs`` less ``max_episode_steps``, the training episodes' length in steps.
+
+    ``gym.make`` takes it (its ``TimeLimit`` sits inside the zoo's Monitor, which then counts those
+    episodes); an env built to evaluate or to analyse a policy keeps its own length and must not.
+    """
+    return {k: v for k, v in (env_kwargs or {}).items() if k != TIME_LIMIT}
+
+
 def _build(cls, kwargs: dict, what: str):
     valid = {f.name for f in fields(cls)}
     unknown = sorted(set(kwargs) - valid)
