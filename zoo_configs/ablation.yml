@@ -209,6 +209,16 @@ arms:
     hyperparams: &n3
       <<: *w128_sym_mb05_zoom
       n_steps: 3
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qmean_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 whose actors follow the mean of their agent's twin
+      critics (actor_q_mean, as the qmean arm). The n3 arm misses only the heading (2.42 deg at 150k), lost in
+      the turn: on seed 1 the yaw critic's dQ/dM3 spans -0.21 to +0.25 where the true one is -0.03 to
+      -0.04, of the wrong sign at 2 of 4 starts. The twins are fitted apart, so the mean halves the variance
+      of the part of their errors that is independent.
+    hyperparams:
+      <<: *n3
+      actor_q_mean: true
   w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_ep500_kxabs3:
     description: >-
       w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 with 2.5 s training episodes (max_episode_steps 500,
