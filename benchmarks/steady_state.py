@@ -41,7 +41,7 @@ import torch as th
 
 from sb3_quadmarl.callbacks import BEST_PROTOCOL_MODEL, RAW_FINAL_MODEL
 from sb3_quadmarl.common.zoo_files import read_zoo_yaml, saved_zoo_file
-from sb3_quadmarl.envs.config import without_time_limit
+from sb3_quadmarl.envs.config import without_training_options
 from sb3_quadmarl.envs.observations import translation_layout, sarl_layout
 from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
@@ -94,7 +94,7 @@ def fly(run: Run, n_starts: int, seconds: float, copies_of: int | None = None) -
     """Observations at the end, e_x over the last 2 s (steps, n, 3) and each start's crash time
     [s] (NaN if it stayed up). With ``copies_of=k``, every vehicle flies the protocol's start k."""
     model = run.model
-    env = QuadrotorVecEnv(run.task, n_starts, max_episode_steps=10**9, **without_time_limit(run.env_kwargs))
+    env = QuadrotorVecEnv(run.task, n_starts, max_episode_steps=10**9, **without_training_options(run.env_kwargs))
     starts = protocol_starts(ProtocolConfig(n_starts=max(n_starts, (copies_of or 0) + 1), yaw0_deg=(30.0,)), 30.0)
     env.set_options([starts[copies_of]] * n_starts if copies_of is not None else starts[:n_starts])
     obs = env.reset()

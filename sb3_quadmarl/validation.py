@@ -210,6 +210,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "randomization_spread": Range(low=0.0, high=1.0, high_open=True, note="relative half-width of domain randomization"),
         "nominal": Range("nested", note="QuadrotorParams or a dict of its fields, which it checks"),
         "init": Range("nested", note="the init options, section 'init'"),
+        "heading_step_rate": Range(low=0.0, note="commanded-heading steps per second of training"),
         "physics": Range("choice", choices=_backend_names, note="physics backend"),
         "physics_kwargs": Range("dict", note="keywords of the physics backend, which it checks"),
         "dt": Range(**_POSITIVE, note="control period [s]"),

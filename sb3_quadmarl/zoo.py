@@ -31,7 +31,7 @@ import sb3_quadmarl  # noqa: F401  (registers the envs)
 from sb3_quadmarl import validation
 from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy
 from sb3_quadmarl.common.schedules import SGDRSchedule
-from sb3_quadmarl.envs.config import TIME_LIMIT, QuadrotorEnvConfig, without_time_limit
+from sb3_quadmarl.envs.config import TIME_LIMIT, QuadrotorEnvConfig
 from sb3_quadmarl.matd3 import MATD3, MATD3Policy
 from sb3_quadmarl.resume import MODEL, CheckpointOptions, TrainingCheckpoint, TrainingInterrupted, checkpoint_dir, remove_checkpoint, restore_checkpoint
 
@@ -311,7 +311,7 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str)
         try:
             if TIME_LIMIT in env_kwargs:
                 validation.check("env", TIME_LIMIT, env_kwargs[TIME_LIMIT])
-            QuadrotorEnvConfig.from_kwargs(**without_time_limit(env_kwargs))
+            QuadrotorEnvConfig.from_kwargs(**{k: v for k, v in env_kwargs.items() if k != TIME_LIMIT})
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"{where}: env_kwargs: {exc}") from exc
 

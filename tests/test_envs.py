@@ -173,6 +173,33 @@ def test_goal_shift_during_episode_moves_the_observed_error():
     np.testing.assert_allclose(obs[0:3], [0.0, 0.5, 0.0], atol=1e-7)
 
 
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_heading_steps_redraw_the_heading_error_mid_episode_and_keep_the_rest(env_id):
+    rate, steps, half_width = 10.0, 400, 60.0
+    env = gym.make(env_id, domain_randomization=False, heading_step_rate=rate, init={"yaw_error_deg": half_width})
+    u = env.unwrapped
+    obs, _ = env.reset(seed=3, options={"state": {"x": [0.1, 0.0, 0.0]}})
+    hover = u.nominal_action.astype(np.float32)
+    headings = [u.goal.b1.copy()]
+    for _ in range(steps):
+        obs, _, terminated, _, info = env.step(hover)
+        assert not terminated
+        if not np.allclose(u.goal.b1, headings[-1]):  # a step: the error is a start's, the rest is kept
+            assert abs(np.rad2deg(info["e_b1"])) <= half_width + 1.0
+            np.testing.assert_array_equal(u.goal.x, 0.0)
+        headings.append(u.goal.b1.copy())
+        np.testing.assert_array_equal(obs, u._core.refresh()[0].astype(np.float32))  # what the agent sees next
+    n_steps = sum(not np.allclose(a, b) for a, b in zip(headings, headings[1:]))
+    expected = rate * u.config.dt * steps  # 20
+    assert 0.5 * expected <= n_steps <= 1.5 * expected
+    # off (the default), stepping draws nothing from the env's random stream: seeded runs fly as before
+    flown, fresh = gym.make(env_id), gym.make(env_id)
+    flown.reset(seed=3), fresh.reset(seed=3)
+    for _ in range(50):
+        flown.step(hover)
+    assert flown.unwrapped.np_random.random() == fresh.unwrapped.np_random.random()
+
+
 def test_leaky_integral_matches_its_ode():
     """e_I_dot = -alpha e_I + e with constant e: e_I(t) = e (1 - exp(-alpha t)) / alpha."""
     I, e, alpha, dt = np.zeros(3), np.array([0.1, -0.2, 0.05]), 0.5, 0.005

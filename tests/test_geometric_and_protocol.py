@@ -44,12 +44,13 @@ def test_geometric_controller_without_heading_observation():
     assert all(r.crashes == 0 for r in rows) and rows[0].eb1_deg <= 2.5
 
 
-def test_a_training_episode_length_does_not_cut_the_protocol_short():
-    """A run's env_kwargs may carry gym.make's max_episode_steps; the protocol flies its own 7 s."""
+def test_training_only_options_do_not_reach_the_protocol():
+    """A run's env_kwargs may carry gym.make's max_episode_steps and heading steps; the protocol
+    flies its own 7 s to a fixed goal."""
     env = QuadrotorVecEnv("marl", 1)
     config = ProtocolConfig(n_starts=3, yaw0_deg=[30.0])
     (plain,) = run_protocol(GeometricController(env), "marl", config)
-    (short,) = run_protocol(GeometricController(env), "marl", config, env_kwargs={"max_episode_steps": 50})
+    (short,) = run_protocol(GeometricController(env), "marl", config, env_kwargs={"max_episode_steps": 50, "heading_step_rate": 50.0})
     assert short.to_dict() == plain.to_dict()
 
 

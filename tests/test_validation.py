@@ -113,10 +113,12 @@ def test_the_pre_check_refuses_a_bad_env_option_from_the_flags_and_from_the_file
         train.prepare(["--algo", "caps_td3", "--conf-file", str(conf)])
 
 
-def test_a_training_episode_length_is_checked_and_kept_out_of_the_eval_env():
+def test_training_only_options_are_checked_and_kept_out_of_the_eval_env():
     with pytest.raises(zoo.ConfigError, match=r"env option max_episode_steps must be an integer >= 1 .* got 0$"):
         zoo.check_env_kwargs("QuadrotorMARL-v0", {"max_episode_steps": 0}, "here")
-    argv = train.prepare(["--algo", "matd3", "--env", "QuadrotorMARL-v0", "--env-kwargs", "max_episode_steps:500", "k_x_abs:3.0"])
+    with pytest.raises(zoo.ConfigError, match=r"env option heading_step_rate must be a finite number >= 0 .* got -1"):
+        zoo.check_env_kwargs("QuadrotorMARL-v0", {"heading_step_rate": -1}, "here")
+    argv = train.prepare(["--algo", "matd3", "--env", "QuadrotorMARL-v0", "--env-kwargs", "max_episode_steps:500", "heading_step_rate:0.2", "k_x_abs:3.0"])
     eval_kwargs = argv[argv.index("--eval-env-kwargs") + 1:]
     assert sorted(eval_kwargs) == ["domain_randomization:False", "k_x_abs:3.0"]  # evaluated over the registered 10 s
 

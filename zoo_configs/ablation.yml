@@ -239,3 +239,16 @@ arms:
     hyperparams:
       <<: *n3
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, max_episode_steps: 1000}
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_hs02_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 with commanded-heading steps in its 10 s training
+      episodes (heading_step_rate 0.2 per s: one every 5 s on average, each drawing the heading error anew
+      as a start does, uniform in +-180 deg), so an episode holds three turns on average instead of one.
+      Shorter episodes (the ep500 / ep1000 arms) sped the turn up: from 30 deg, seed 1's final model is
+      14.1 / 12.0 deg off at 0.5 s against 17.0, and from 150 deg 30 / 44 deg at 1 s against 56. But
+      its heading then drifted off, 4.2 -> 7.1 deg from 2 s to 7 s (ep500) where the 10 s arm holds 0.02:
+      a hold longer than the training episode is not learned. Heading steps add turns and keep the
+      episode. The protocol and the zoo's eval env fly without them.
+    hyperparams:
+      <<: *n3
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, heading_step_rate: 0.2}

@@ -76,6 +76,11 @@ class QuadrotorEnvConfig:
     :param nominal: parameters the controller side assumes: action scaling, mixer and the
         decoupled-moment conversion use them; the randomized vehicle is only in the physics.
     :param init: distribution of training starts.
+    :param heading_step_rate: mean rate of commanded-heading steps during an episode [1/s],
+        beyond the paper (0: none, as in the paper). At each step the heading error is drawn
+        anew as a start's (uniform in ``init.yaw_error_deg`` about the vehicle's heading); the
+        position goal and the integrals are kept. More turns per episode without shorter
+        episodes; a training option only (:func:`without_training_options`).
     :param physics: physics backend name (``"ode"``).
     :param physics_kwargs: keyword arguments of that backend.
     :param dt: control period [s] (200 Hz).
@@ -105,6 +110,7 @@ class QuadrotorEnvConfig:
     randomization_spread: float = 0.05
     nominal: QuadrotorParams = field(default_factory=QuadrotorParams)
     init: InitialStateDistribution = field(default_factory=InitialStateDistribution)
+    heading_step_rate: float = 0.0
     physics: str = "ode"
     physics_kwargs: dict = field(default_factory=dict)
     dt: float = 0.005
@@ -137,15 +143,16 @@ class QuadrotorEnvConfig:
 
 
 TIME_LIMIT = "max_episode_steps"  # gym.make's own keyword, not a QuadrotorEnvConfig field
+TRAINING_ONLY = (TIME_LIMIT, "heading_step_rate")
 
 
-def without_time_limit(env_kwargs: dict | None) -> dict:
-    """``env_kwargs`` less ``max_episode_steps``, the training episodes' length in steps.
-
-    ``gym.make`` takes it (its ``TimeLimit`` sits inside the zoo's Monitor, which then counts those
-    episodes); an env built to evaluate or to analyse a policy keeps its own length and must not.
+def without_training_options(env_kwargs: dict | None) -> dict:
+    """``env_kwargs`` less the options that shape training episodes only: ``max_episode_steps``
+    (gym.make's time limit, whose ``TimeLimit`` sits inside the zoo's Monitor, which then counts
+    those episodes) and ``heading_step_rate``. An env built to evaluate or to analyse a policy
+    (the protocol, the zoo's eval env) keeps its own episode and a fixed goal.
     """
-    return {k: v for k, v in (env_kwargs or {}).items() if k != TIME_LIMIT}
+    return {k: v for k, v in (env_kwargs or {}).items() if k not in TRAINING_ONLY}
 
 
 def _build(cls, kwargs: dict, what: str):

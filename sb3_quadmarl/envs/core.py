@@ -113,6 +113,18 @@ class QuadrotorCore:
         self._set_goal_arrays(k, new)
         self.refresh()
 
+    def maybe_step_heading(self, k: int, rng: np.random.Generator) -> bool:
+        """With probability ``heading_step_rate`` dt, command env ``k`` a new heading: the heading
+        error drawn as a start's, uniform in +-``init.yaw_error_deg`` about the vehicle's heading
+        (training only; ``rng`` is drawn from only when the rate is positive). True if it stepped."""
+        rate = self.cfg.heading_step_rate
+        if rate <= 0.0 or rng.random() >= rate * self.cfg.dt:
+            return False
+        R = self.backend.state.R[k]
+        heading = np.arctan2(R[1, 0], R[0, 0]) + rng.uniform(-1.0, 1.0) * np.deg2rad(self.cfg.init.yaw_error_deg)
+        self.set_goal(k, b1=(np.cos(heading), np.sin(heading), 0.0))
+        return True
+
     def _set_goal_arrays(self, k: int, goal: Goal) -> None:
         self.goals[k] = goal
         self.x_d[k], self.v_d[k], self.W_d[k], self.R_goal[k] = goal.x, goal.v, goal.W, goal.frame

@@ -155,6 +155,8 @@ class QuadrotorEnv(gym.Env):
         a = check_action(action, self.action_space.shape)
         obs, reward, agent_rewards, crashed = self._core.step(a[None])
         terminated = bool(crashed[0])
+        if not terminated and self._core.maybe_step_heading(0, self.np_random):
+            obs = self._core.obs
         self._needs_reset = terminated
         self._steps, self._crashed = self._steps + 1, terminated
         info = step_info(self._core, 0, agent_rewards, terminated)
