@@ -28,7 +28,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from sb3_quadmarl import validation, zoo
-from sb3_quadmarl.envs.config import without_training_options
+from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.resume import checkpoint_info
 
 # what a run without --algo gets for each flag it leaves out (the quickstart); -P/--progress is
@@ -132,7 +132,7 @@ def prepare(argv: list[str], interactive: bool | None = None) -> list[str]:
     env_kwargs = given.env_kwargs if given.env_kwargs is not None else hyperparams.get("env_kwargs") or {}  # the zoo's precedence
     zoo.check_env_kwargs(env_id, env_kwargs, where)
     if given.eval_env_kwargs is None:  # evaluate in the training env's options, on the nominal vehicle
-        eval_kwargs = {**without_training_options(env_kwargs), "domain_randomization": False}  # and the registered length
+        eval_kwargs = evaluation_env_kwargs(env_kwargs)  # and the registered length
         argv += ["--eval-env-kwargs", *(f"{k}:{v!r}" for k, v in eval_kwargs.items())]
     return argv
 

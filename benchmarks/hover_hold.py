@@ -27,7 +27,6 @@ import numpy as np
 import torch as th
 
 from steady_state import MODELS, Run, load_run, write_rows
-from sb3_quadmarl.envs.config import without_training_options
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 
 YAW = 4  # M3 in the MARL joint action (f, tau_1, tau_2, tau_3, M3)
@@ -37,7 +36,7 @@ AXIS_CHANNELS = {"x": 2, "y": TAU1, "z": 0}  # the joint action's channel that m
 
 def _at_rest(run: Run, n: int, x: np.ndarray | None = None, v: np.ndarray | None = None) -> tuple[QuadrotorVecEnv, np.ndarray]:
     """n vehicles level and heading on the goal, at positions x (n, 3) with velocities v (n, 3); both 0 if left out."""
-    env = QuadrotorVecEnv(run.task, n, max_episode_steps=10**9, **without_training_options(run.env_kwargs))
+    env = QuadrotorVecEnv(run.task, n, max_episode_steps=10**9, **run.env_kwargs)
     x = np.zeros((n, 3)) if x is None else x
     v = np.zeros((n, 3)) if v is None else v
     env.set_options([{"state": {"x": x[k], "v": v[k], "R": np.eye(3), "W": np.zeros(3)},

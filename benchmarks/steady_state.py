@@ -20,7 +20,8 @@ for longer than the protocol, then, at each start's final state o*:
 
 A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
 rest. The protocol flies 7 s; training episodes last 10 s. The env takes the run's own
-``env_kwargs`` (from the zoo's saved config.yml) with domain randomization off, so a run trained
+``env_kwargs`` (from the zoo's saved config.yml) as an evaluation env takes them (domain
+randomization and the training-only options off: ``envs.config.evaluation_env_kwargs``), so a run trained
 with other rewards is measured against its own; the run need not be finished.
 
 Example (a run of benchmarks/reproduce.py):
@@ -41,7 +42,7 @@ import torch as th
 
 from sb3_quadmarl.callbacks import BEST_PROTOCOL_MODEL, RAW_FINAL_MODEL
 from sb3_quadmarl.common.zoo_files import read_zoo_yaml, saved_zoo_file
-from sb3_quadmarl.envs.config import without_training_options
+from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.envs.observations import translation_layout, sarl_layout
 from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
@@ -74,7 +75,7 @@ def load_run(run_dir: Path, which: str) -> Run:
     """The final (or latest checkpoint), raw final (before ActorAveragingCallback's swap), best-return
     or best-protocol model of a reproduce.py run."""
     args = _zoo_saved(run_dir, "args.yml")
-    env_kwargs = {**(_zoo_saved(run_dir, "config.yml").get("env_kwargs") or {}), "domain_randomization": False}
+    env_kwargs = evaluation_env_kwargs(_zoo_saved(run_dir, "config.yml").get("env_kwargs"))
     if which == "best":
         path = run_dir / "best_model.zip"
     elif which == "best_protocol":
@@ -94,7 +95,7 @@ def fly(run: Run, n_starts: int, seconds: float, copies_of: int | None = None) -
     """Observations at the end, e_x over the last 2 s (steps, n, 3) and each start's crash time
     [s] (NaN if it stayed up). With ``copies_of=k``, every vehicle flies the protocol's start k."""
     model = run.model
-    env = QuadrotorVecEnv(run.task, n_starts, max_episode_steps=10**9, **without_training_options(run.env_kwargs))
+    env = QuadrotorVecEnv(run.task, n_starts, max_episode_steps=10**9, **run.env_kwargs)
     starts = protocol_starts(ProtocolConfig(n_starts=max(n_starts, (copies_of or 0) + 1), yaw0_deg=(30.0,)), 30.0)
     env.set_options([starts[copies_of]] * n_starts if copies_of is not None else starts[:n_starts])
     obs = env.reset()

@@ -80,7 +80,7 @@ class QuadrotorEnvConfig:
         beyond the paper (0: none, as in the paper). At each step the heading error is drawn
         anew as a start's (uniform in ``init.yaw_error_deg`` about the vehicle's heading); the
         position goal and the integrals are kept. More turns per episode without shorter
-        episodes; a training option only (:func:`without_training_options`).
+        episodes; a training option only (:func:`evaluation_env_kwargs`).
     :param physics: physics backend name (``"ode"``).
     :param physics_kwargs: keyword arguments of that backend.
     :param dt: control period [s] (200 Hz).
@@ -146,13 +146,16 @@ TIME_LIMIT = "max_episode_steps"  # gym.make's own keyword, not a QuadrotorEnvCo
 TRAINING_ONLY = (TIME_LIMIT, "heading_step_rate")
 
 
-def without_training_options(env_kwargs: dict | None) -> dict:
-    """``env_kwargs`` less the options that shape training episodes only: ``max_episode_steps``
-    (gym.make's time limit, whose ``TimeLimit`` sits inside the zoo's Monitor, which then counts
-    those episodes) and ``heading_step_rate``. An env built to evaluate or to analyse a policy
-    (the protocol, the zoo's eval env) keeps its own episode and a fixed goal.
+def evaluation_env_kwargs(env_kwargs: dict | None) -> dict:
+    """A training env's options as an env that evaluates or analyses its policy takes them (the
+    protocol, the zoo's eval env, the benchmarks): the same rewards and scales, on the nominal
+    vehicle (no domain randomization), less the options that shape training episodes only,
+    ``TRAINING_ONLY``: ``max_episode_steps`` (gym.make's time limit, whose ``TimeLimit`` sits inside
+    the zoo's Monitor, which then counts those episodes) and ``heading_step_rate``. Such an env
+    keeps its own episode length and a fixed goal.
     """
-    return {k: v for k, v in (env_kwargs or {}).items() if k not in TRAINING_ONLY}
+    kept = {k: v for k, v in (env_kwargs or {}).items() if k not in TRAINING_ONLY}
+    return {**kept, "domain_randomization": False}
 
 
 def _build(cls, kwargs: dict, what: str):

@@ -17,7 +17,7 @@ import numpy as np
 
 from sb3_quadmarl import validation
 from sb3_quadmarl.dynamics.so3 import rotation_z
-from sb3_quadmarl.envs.config import without_training_options
+from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.metrics import caps_smoothness
 
@@ -117,8 +117,7 @@ def run_protocol(
         [rad] of every start (what the row's means are taken over, step by step) and each agent's
         reward (n_starts, n_agents), the crash penalty where a start crashed.
     """
-    kwargs = without_training_options(env_kwargs)  # its own window, and a fixed goal
-    kwargs["domain_randomization"] = False
+    kwargs = evaluation_env_kwargs(env_kwargs)  # its own window, a fixed goal, the nominal vehicle
     if kwargs.get("physics") == "pybullet":  # seeded noise: the same numbers on every run
         kwargs["physics_kwargs"] = {"seed": config.seed, **kwargs.get("physics_kwargs", {})}
     dt = kwargs.get("dt", 0.005)

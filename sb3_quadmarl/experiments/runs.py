@@ -32,7 +32,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from sb3_quadmarl import zoo
 from sb3_quadmarl.common.zoo_files import read_zoo_yaml
 from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL, RAW_FINAL_MODEL
-from sb3_quadmarl.envs.config import without_training_options
+from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
 from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupted, checkpoint_dir, remove_checkpoint  # noqa: F401  (CHECKPOINT: re-exported for the scripts)
@@ -81,7 +81,7 @@ def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str
     exp = ExperimentManager(
         args, spec.method.algo, spec.method.env, str(run_dir.parent), tensorboard_log=str(run_dir / "tb"),
         n_timesteps=spec.n_timesteps, eval_freq=ev.eval_freq, n_eval_episodes=ev.n_eval_episodes,
-        hyperparams=spec.hyperparams, eval_env_kwargs={**without_training_options(env_kwargs), "domain_randomization": False},
+        hyperparams=spec.hyperparams, eval_env_kwargs=evaluation_env_kwargs(env_kwargs),
         trained_agent=trained_agent, seed=spec.seed, verbose=0, config=str(spec.method.conf_path),
     )
     exp.save_path, exp.params_path = str(run_dir), str(run_dir / spec.method.env)  # one fixed folder per run
