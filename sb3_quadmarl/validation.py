@@ -268,7 +268,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "mode": Range("choice", choices=("ctde", "dtde"), note="MATD3 mode"),
         "mixed_precision": Range("bool"),
         "flush_denormal": Range("bool"),
-        "actor_q_mean": Range("bool"),
+        "actor_q_mean": Range("bool", items="per_agent"),
         "optimize_memory_usage": Range("bool"),
         "sgdr_kwargs": Range("dict", none_ok=True),
         "n_envs": _COUNT,

@@ -219,6 +219,18 @@ arms:
     hyperparams:
       <<: *n3
       actor_q_mean: true
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qmeanyaw_kxabs3:
+    description: >-
+      The n3 + qmean arm with the twins' mean for the yaw agent alone (actor_q_mean [false, true]); the
+      translation agent follows its first critic, as in the n3 arm. At 150k the twins' mean turned faster on
+      both paired seeds (heading 2.30 / 2.01 deg against n3's 2.40 / 3.37) but seed 0's final model holds a
+      static 8 cm offset flown from rest on the goal (benchmarks/hover_hold.py): tau_1 = +0.059 at the goal
+      over a position gain of 1.37 /m, with the integral observation wound up to 0.98 m s and ignored, where
+      n3's finals hold 1.4-1.6 cm with gains of 2.0-2.3 /m. The turn is the yaw agent's, the offset the
+      translation agent's.
+    hyperparams:
+      <<: *n3
+      actor_q_mean: [false, true]
   w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_ep500_kxabs3:
     description: >-
       w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 with 2.5 s training episodes (max_episode_steps 500,

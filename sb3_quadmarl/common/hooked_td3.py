@@ -62,7 +62,8 @@ class HookedTD3(TD3):
         first (TD3's Q1; the default, False). The heads are initialized and fitted apart, so
         their errors in dQ/da partly cancel in the mean: near the goal, where the true action
         gradient is a few hundredths, the first head's alone can point either way (beyond the
-        paper; docs/results.md). The critic targets keep the minimum.
+        paper; docs/results.md). The critic targets keep the minimum. MATD3 takes one flag per
+        agent too, e.g. ``[False, True]`` for the yaw agent alone.
     :param flush_denormal: make ``learn()`` switch on flush-to-zero while it runs, on every torch
         thread (``torch.set_flush_denormal``, x86 CPUs), and put each thread's previous setting
         back when it returns or raises: the host process's arithmetic is its own again. Over long
@@ -104,7 +105,7 @@ class HookedTD3(TD3):
         sgdr_kwargs: dict[str, Any] | None = None,
         mixed_precision: bool = False,
         flush_denormal: bool = True,
-        actor_q_mean: bool = False,
+        actor_q_mean: bool | list[bool] = False,
         _init_setup_model: bool = True,
     ) -> None:
         self.actor_q_mean = actor_q_mean
@@ -213,11 +214,19 @@ class HookedTD3(TD3):
         with ``actor_q_mean``)."""
         return -self._actor_q(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
 
+    def _actor_q_mean_flags(self, n_agents: int) -> list[bool]:
+        """``actor_q_mean`` per agent: one flag for all, or a list of one per agent."""
+        value = getattr(self, "actor_q_mean", False)  # models saved before the option have none
+        flags = list(value) if isinstance(value, (list, tuple)) else [value] * n_agents
+        if len(flags) != n_agents or not all(isinstance(f, (bool, np.bool_)) for f in flags):
+            raise ValueError(f"actor_q_mean must be true, false or one of them per agent ({n_agents}), got {value!r}")
+        return [bool(f) for f in flags]
+
     def _actor_q(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Q1(s, a) (or, with ``actor_q_mean``, the heads' mean) for the actor loss, with the
         critic's own weight gradients skipped."""
         with frozen(self.critic):
-            if getattr(self, "actor_q_mean", False):  # models saved before the option have none
+            if self._actor_q_mean_flags(1)[0]:
                 return th.cat(self.critic(observations, actions), dim=1).mean(dim=1, keepdim=True)
             return self.critic.q1_forward(observations, actions)
 

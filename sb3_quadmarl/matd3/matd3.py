@@ -113,7 +113,7 @@ class MATD3(RegularizedTD3):
             a = replay_data.actions.clone()
             a[:, group.actions] = actions[:, group.actions]
             joint.append(a)
-        q = self.critic.agent_q1(obs, th.stack(joint), mean=getattr(self, "actor_q_mean", False))  # (N, B, 1)
+        q = self.critic.agent_q1(obs, th.stack(joint), mean=self._actor_q_mean_flags(len(joint)))  # (N, B, 1)
         penalties, logs = self._caps_penalty(obs, self._temporal_next(replay_data), actions, groups)
         losses = [-q[i].mean() + penalties[i] for i in range(len(joint))]
         if len(losses) > 1:

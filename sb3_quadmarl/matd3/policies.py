@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import torch as th
@@ -176,13 +177,17 @@ class MultiAgentCritic(BaseModel):
             q = th.stack([head(x[:, cols]) for head, cols in zip(self.heads, self._inputs)])
         return q.view(self.n_agents, self.n_critics, *q.shape[1:])
 
-    def agent_q1(self, obs: th.Tensor, agent_actions: th.Tensor, mean: bool = False) -> th.Tensor:
+    def agent_q1(self, obs: th.Tensor, agent_actions: th.Tensor, mean: bool | Sequence[bool] = False) -> th.Tensor:
         """Q_{i,1}(s, a^(i)) for each agent i with its own joint action a^(i) (n_agents, B, A):
-        (n_agents, B, 1); with ``mean``, the mean over agent i's ``n_critics`` heads instead.
-        The critic's own parameters get no gradient from this call."""
+        (n_agents, B, 1); with ``mean``, the mean over agent i's ``n_critics`` heads instead
+        (one flag for every agent, or one per agent). The critic's own parameters get no
+        gradient from this call."""
+        flags = [bool(m) for m in mean] if isinstance(mean, (list, tuple)) else [bool(mean)] * self.n_agents
+        if len(flags) != self.n_agents:
+            raise ValueError(f"mean must be one flag or one per agent ({self.n_agents}), got {list(mean)!r}")
         features = self.extract_features(obs, self.features_extractor)
         x = th.cat([features.expand(self.n_agents, -1, -1), agent_actions], dim=-1)
-        k = self.n_critics if mean else 1
+        k = self.n_critics if any(flags) else 1
         heads = th.arange(self.n_agents * self.n_critics, device=x.device).view(self.n_agents, self.n_critics)[:, :k].reshape(-1)
         x = x.repeat_interleave(k, dim=0)  # the agent's own joint action for each of its heads
         with frozen(self):
@@ -190,7 +195,10 @@ class MultiAgentCritic(BaseModel):
                 q = self._batched(x, None if k == self.n_critics else heads)
             else:
                 q = th.stack([self.heads[h](x[j][:, self._inputs[h]]) for j, h in enumerate(heads.tolist())])
-        return q.view(self.n_agents, k, *q.shape[1:]).mean(dim=1)
+        q = q.view(self.n_agents, k, *q.shape[1:])
+        if all(flags) or k == 1:
+            return q.mean(dim=1)
+        return th.stack([q[i].mean(dim=0) if flag else q[i, 0] for i, flag in enumerate(flags)])
 
 
 class MATD3Policy(CachedTrainingMode, TD3Policy):
