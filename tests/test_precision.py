@@ -10,6 +10,7 @@ import torch as th
 
 import sb3_quadmarl  # noqa: F401
 from sb3_quadmarl import CAPSTD3, MATD3
+from sb3_quadmarl.common.precision import with_fp32_output
 
 Q_NEAR_GOAL = 90.0
 
@@ -90,3 +91,62 @@ def test_mixed_precision_fits_a_near_goal_slope_as_well_as_fp32():
     mixed = _fit_slope(True, slope)
     assert abs(fp32 - slope) < 0.3 * slope, fp32  # the fit itself works
     assert abs(mixed - slope) < max(1.5 * abs(fp32 - slope), 0.1 * slope), (mixed, fp32)
+
+
+# ---- q_offset: the critics fit Q - q_offset ------------------------------------------------------
+
+
+def _fit_rmse(q_offset: float, steps: int = 2000) -> float:
+    """rms error of a 64-wide ReLU net (AdamW defaults, lr 3e-4) fitted to a value function at the
+    near-goal scale, Q = 92 + O(1) structure + a 0.03 action slope."""
+    th.manual_seed(0)
+    net = with_fp32_output(th.nn.Sequential(th.nn.Linear(8, 64), th.nn.ReLU(), th.nn.Linear(64, 64), th.nn.ReLU(), th.nn.Linear(64, 1)), q_offset)
+    optimizer = th.optim.AdamW(net.parameters(), lr=3e-4)
+
+    def value(x: th.Tensor) -> th.Tensor:
+        return 92.0 + 0.5 * th.tanh(2 * x[:, :4]).sum(1, keepdim=True) - 0.03 * x[:, -1:]
+
+    for _ in range(steps):
+        x = th.rand(128, 8) * 2 - 1
+        loss = (net(x) - value(x)).pow(2).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    x = th.rand(2048, 8) * 2 - 1
+    with th.no_grad():
+        return float((net(x) - value(x)).pow(2).mean().sqrt())
+
+
+def test_an_offset_near_the_value_lets_the_same_critic_fit_it_far_more_closely():
+    """Carried in the weights, Q ~ 92 takes thousands of AdamW steps to reach and is then pulled
+    down by the weight decay; as an offset it costs nothing and the net fits the structure."""
+    with_offset, without = _fit_rmse(90.0), _fit_rmse(0.0)
+    assert with_offset < 0.2
+    assert without > 10 * with_offset
+
+
+@pytest.mark.parametrize("kind", ["ctde", "ctde_unbatched", "sarl"])
+def test_q_offset_shifts_every_head_and_target_by_exactly_the_offset_and_survives_save_load(kind, tmp_path):
+    env = gym.make("QuadrotorSARL-v0" if kind == "sarl" else "QuadrotorMARL-v0")
+    models = []
+    for offset in (0.0, 90.0):
+        if kind == "sarl":
+            models.append(CAPSTD3("MlpPolicy", env, seed=0, policy_kwargs=dict(net_arch=[32, 32], q_offset=offset)))
+        else:
+            models.append(MATD3("MlpPolicy", env, seed=0, policy_kwargs=dict(critic_net_arch=[32, 32], batched_critics=kind == "ctde", q_offset=offset)))
+    obs, act = th.rand(6, env.observation_space.shape[0]) * 2 - 1, th.rand(6, env.action_space.shape[0]) * 2 - 1
+    with th.no_grad():
+        for net in ("critic", "critic_target"):
+            plain, shifted = (th.stack(list(getattr(m, net)(obs, act))) for m in models)
+            th.testing.assert_close(shifted - plain, th.full_like(plain, 90.0))
+    models[1].save(tmp_path / "m")
+    loaded = type(models[1]).load(tmp_path / "m")
+    assert loaded.policy.q_offset == 90.0
+    with th.no_grad():
+        th.testing.assert_close(th.stack(list(loaded.critic(obs, act))), th.stack(list(models[1].critic(obs, act))))
+
+
+def test_a_bad_q_offset_is_refused_by_name():
+    for bad in (float("nan"), "90", True):
+        with pytest.raises(ValueError, match="q_offset must be a finite number"):
+            MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), policy_kwargs=dict(q_offset=bad))

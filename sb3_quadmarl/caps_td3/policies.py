@@ -9,7 +9,7 @@ from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.td3.policies import TD3Policy
 
 from sb3_quadmarl.common.optim import CachedTrainingMode, optimizer_defaults
-from sb3_quadmarl.common.precision import with_fp32_output
+from sb3_quadmarl.common.precision import check_q_offset, with_fp32_output
 from sb3_quadmarl.common.zoom import Zoom, ZoomExtractor
 
 PAPER_NET_ARCH = {"pi": [16, 16], "qf": [512, 512]}
@@ -26,6 +26,9 @@ class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
     :param critic_zoom: (observation column, factor) pairs the critics also read at a finer
         scale (:mod:`sb3_quadmarl.common.zoom`; the algorithm's ``critic_zoom`` fills it). The
         critics then have their own features extractor.
+    :param q_offset: a constant added to every Q-head's output, outside the weights (not trained,
+        not weight-decayed), so the heads fit Q - q_offset (0: none, as in the paper;
+        :func:`~sb3_quadmarl.common.precision.with_fp32_output`).
     """
 
     def __init__(
@@ -35,8 +38,10 @@ class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
         optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW,
         optimizer_kwargs: dict[str, Any] | None = None,
         critic_zoom: Zoom | None = None,
+        q_offset: float = 0.0,
         **kwargs: Any,
     ) -> None:
+        self.q_offset = check_q_offset(q_offset)
         self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
         if self.critic_zoom and kwargs.get("share_features_extractor"):
             raise ValueError("critic_zoom gives the critics their own features extractor: it needs share_features_extractor=False")
@@ -49,14 +54,14 @@ class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
         )
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
-        return {**super()._get_constructor_parameters(), "critic_zoom": self.critic_zoom}
+        return {**super()._get_constructor_parameters(), "critic_zoom": self.critic_zoom, "q_offset": self.q_offset}
 
     def make_critic(self, features_extractor=None) -> ContinuousCritic:
         if self.critic_zoom and features_extractor is None:
             features_extractor = ZoomExtractor(self.observation_space, self.critic_zoom)
         critic = super().make_critic(features_extractor)
         for q_net in critic.q_networks:
-            with_fp32_output(q_net)
+            with_fp32_output(q_net, self.q_offset)
         return critic
 
 

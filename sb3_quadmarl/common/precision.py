@@ -10,6 +10,7 @@ rounding does not grow with the value (tests/test_precision.py).
 
 from __future__ import annotations
 
+import math
 from contextlib import nullcontext
 
 import torch as th
@@ -26,15 +27,34 @@ def fp32_output(x: th.Tensor) -> th.autocast | nullcontext:
 
 class Fp32Linear(nn.Linear):
     """``nn.Linear`` that computes in fp32 even under autocast (the same parameters and state
-    dict as the Linear it replaces, so fp32 training is unchanged bit for bit)."""
+    dict as the Linear it replaces, so fp32 training is unchanged bit for bit), plus a constant
+    ``offset`` (0 unless :func:`with_fp32_output` sets one; see ``q_offset`` there)."""
+
+    offset: float = 0.0
 
     def forward(self, x: th.Tensor) -> th.Tensor:
         with fp32_output(x):
-            return super().forward(x.float())
+            y = super().forward(x.float())
+        return y + self.offset if self.offset else y
 
 
-def with_fp32_output(net: nn.Sequential) -> nn.Sequential:
-    """``net`` with its last ``nn.Linear`` turned into an :class:`Fp32Linear` in place."""
+def with_fp32_output(net: nn.Sequential, q_offset: float = 0.0) -> nn.Sequential:
+    """``net`` with its last ``nn.Linear`` turned into an :class:`Fp32Linear` in place.
+
+    :param q_offset: a constant added to the output, outside the weights: neither trained nor
+        weight-decayed. A critic then fits Q - q_offset, which stays small near the goal where
+        Q ~ 90-100, instead of carrying that value in its weights (which AdamW's decay pulls
+        toward 0); with an offset near that value the same network fits a value function at
+        that scale several times more closely (tests/test_precision.py).
+    """
     last = max(i for i, m in enumerate(net) if isinstance(m, nn.Linear))
     net[last].__class__ = Fp32Linear
+    net[last].offset = float(q_offset)
     return net
+
+
+def check_q_offset(q_offset: float) -> float:
+    """``q_offset`` as a float; ``ValueError`` naming it unless it is a finite number."""
+    if isinstance(q_offset, bool) or not isinstance(q_offset, (int, float)) or not math.isfinite(q_offset):
+        raise ValueError(f"q_offset must be a finite number (a value in Q's units), got {q_offset!r}")
+    return float(q_offset)

@@ -16,7 +16,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
 from sb3_quadmarl.common.optim import CachedTrainingMode, frozen, optimizer_defaults
-from sb3_quadmarl.common.precision import fp32_output, with_fp32_output
+from sb3_quadmarl.common.precision import check_q_offset, fp32_output, with_fp32_output
 from sb3_quadmarl.common.zoom import Zoom, ZoomExtractor
 
 Slices = list[tuple[int, int]]
@@ -91,6 +91,8 @@ class MultiAgentCritic(BaseModel):
 
     :param zoom: (observation column, factor) pairs the heads also read as clip(k o_c, -1, 1)
         (:mod:`sb3_quadmarl.common.zoom`); a DTDE head reads those of its agent's columns.
+    :param q_offset: a constant added to every head's output, outside the weights
+        (:func:`~sb3_quadmarl.common.precision.with_fp32_output`).
     """
 
     def __init__(
@@ -105,8 +107,10 @@ class MultiAgentCritic(BaseModel):
         activation_fn: type[nn.Module] = nn.ReLU,
         batched: bool = True,
         zoom: Zoom | None = None,
+        q_offset: float = 0.0,
     ) -> None:
         super().__init__(observation_space, action_space, features_extractor=ZoomExtractor(observation_space, zoom))
+        self.q_offset = float(q_offset)
         self.zoom = self.features_extractor.zoom
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -124,7 +128,7 @@ class MultiAgentCritic(BaseModel):
         # initial weights match stock TD3 for the same seed
         heads = [nn.Sequential(*create_mlp(len(inputs[i]), 1, net_arch, activation_fn)) for i in range(self.n_agents) for _ in range(n_critics)]
         if not batched:
-            self.heads = nn.ModuleList(with_fp32_output(head) for head in heads)
+            self.heads = nn.ModuleList(with_fp32_output(head, self.q_offset) for head in heads)
             self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
             return
         width = max(len(cols) for cols in inputs)
@@ -166,7 +170,7 @@ class MultiAgentCritic(BaseModel):
             else:
                 with fp32_output(h):  # Q ~ 100 must resolve 0.01: never a bf16 output
                     h = th.baddbmm(b, h.float(), w)
-        return h
+        return h + self.q_offset if self.q_offset else h
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Every head on the same joint (obs, actions): (n_agents, n_critics, B, 1)."""
@@ -212,6 +216,10 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
     :param batched_critics: evaluate all heads as one batched network (fast path).
     :param critic_zoom: (observation column, factor) pairs the critics also read at a finer
         scale (:mod:`sb3_quadmarl.common.zoom`; the algorithm's ``critic_zoom`` fills it).
+    :param q_offset: a constant added to every Q-head's output, outside the weights (not trained,
+        not weight-decayed), so the heads fit Q - q_offset (0: none, as in the paper; about the
+        near-goal value, e.g. 90 at gamma 0.99 with rewards up to 1, keeps that small;
+        :func:`~sb3_quadmarl.common.precision.with_fp32_output`).
     :param optimizer_class: AdamW, as in the paper (fused when torch has it and no
         ``optimizer_kwargs`` are given); one optimizer per role over all agents.
     Other arguments as ``TD3Policy``.
@@ -233,8 +241,10 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         optimizer_kwargs: dict[str, Any] | None = None,
         n_critics: int = 2,
         critic_zoom: Zoom | None = None,
+        q_offset: float = 0.0,
     ) -> None:
         self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
+        self.q_offset = check_q_offset(q_offset)
         self.obs_slices = [tuple(s) for s in obs_slices] if obs_slices else [(0, observation_space.shape[0])]
         self.action_slices = [tuple(s) for s in action_slices] if action_slices else [(0, get_action_dim(action_space))]
         if len(self.obs_slices) != len(self.action_slices):
@@ -270,6 +280,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             critic_net_arch=self.critic_net_arch,
             batched_critics=self.batched_critics,
             critic_zoom=self.critic_zoom,
+            q_offset=self.q_offset,
         )
         return data
 
@@ -280,7 +291,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         return MultiAgentCritic(
             self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.critic_net_arch,
             mode=self.mode, n_critics=self.critic_kwargs["n_critics"], activation_fn=self.activation_fn, batched=self.batched_critics,
-            zoom=self.critic_zoom,
+            zoom=self.critic_zoom, q_offset=self.q_offset,
         ).to(self.device)
 
 
