@@ -240,7 +240,7 @@ arms:
       decay (lr x 0.01 x 92 per step on the output bias alone is 0.92 of Adam's largest step). Fitted by the
       same 128-wide net and AdamW, a function 92 + O(1) structure + a 0.03 action slope is matched to an
       rms error of 0.015 with the offset against 0.12 without, and its slope to 0.065 against 0.16, after
-      20k steps (tests/test_precision.py has a short version).
+      20k steps (benchmarks/value_offset_fit.py; tests/test_precision.py has a short version).
     hyperparams:
       <<: *n3
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"

@@ -1,0 +1,81 @@
+"""How closely a critic-sized net fits a value function at the near-goal scale, with and without q_offset.
+
+A regression stand-in for the critic near the goal: Q(x) = 92 + 0.5 sum_j tanh(x W)_j - 0.03 a (1 + x_0)
+over x in [-1, 1]^D, a the last column (an action whose effect on Q is a few hundredths, as the
+quadrotor's near the goal). The same ReLU net (the runs' 128 x 128 critic) and optimizer (AdamW,
+torch defaults, lr 3e-4) fit it from fresh batches, once carrying the value in its weights, once with
+AdamW's weight decay off, once with the value as a constant offset outside the weights
+(``q_offset``, sb3_quadmarl/common/precision.py). Reported on 4096 fresh points: the mean error
+(bias), its rms, the rms error of dQ/da and the share of points where dQ/da has the true sign.
+
+    python benchmarks/value_offset_fit.py --steps 20000 --json docs/results/precision150k/value_offset_fit.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import torch as th
+from torch import nn
+
+from sb3_quadmarl.common.precision import with_fp32_output
+
+CASES = {  # name: (AdamW weight decay, q_offset)
+    "AdamW (weight decay 0.01)": (0.01, 0.0),
+    "Adam (weight decay 0)": (0.0, 0.0),
+    "AdamW, q_offset 92": (0.01, 92.0),
+}
+
+
+def fit(weight_decay: float, q_offset: float, steps: int, dim: int = 25, width: int = 128, batch: int = 256, seed: int = 0) -> dict:
+    features = th.randn(dim, 8, generator=th.Generator().manual_seed(0))
+
+    def value(x: th.Tensor) -> th.Tensor:
+        return 92.0 + 0.5 * th.tanh(x @ features).sum(1, keepdim=True) - 0.03 * x[:, -1:] * (1 + x[:, :1])
+
+    th.manual_seed(seed)
+    net = with_fp32_output(nn.Sequential(nn.Linear(dim, width), nn.ReLU(), nn.Linear(width, width), nn.ReLU(), nn.Linear(width, 1)), q_offset)
+    optimizer = th.optim.AdamW(net.parameters(), lr=3e-4, weight_decay=weight_decay)
+    start = time.perf_counter()
+    for _ in range(steps):
+        x = th.rand(batch, dim) * 2 - 1
+        loss = (net(x) - value(x)).pow(2).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    x = (th.rand(4096, dim) * 2 - 1).requires_grad_(True)
+    q = net(x)
+    dq = th.autograd.grad(q.sum(), x)[0][:, -1]
+    x_true = x.detach().requires_grad_(True)
+    true = value(x_true)
+    dq_true = th.autograd.grad(true.sum(), x_true)[0][:, -1]
+    error = (q - true).detach()
+    return {
+        "bias": error.mean().item(),
+        "rms": error.pow(2).mean().sqrt().item(),
+        "dq_da_rms_error": (dq - dq_true).pow(2).mean().sqrt().item(),
+        "dq_da_sign_right": ((dq * dq_true) > 0).float().mean().item(),
+        "seconds": time.perf_counter() - start,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000, help="AdamW steps per fit")
+    parser.add_argument("--json", help="write the rows here")
+    args = parser.parse_args()
+    th.set_num_threads(1)
+    rows = []
+    for name, (weight_decay, q_offset) in CASES.items():
+        row = {"case": name, "steps": args.steps, **fit(weight_decay, q_offset, args.steps)}
+        print(json.dumps(row), flush=True)
+        rows.append(row)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
