@@ -118,8 +118,8 @@ def _fit_rmse(q_offset: float, steps: int = 2000) -> float:
 
 
 def test_an_offset_near_the_value_lets_the_same_critic_fit_it_far_more_closely():
-    """Carried in the weights, Q ~ 92 takes thousands of AdamW steps to reach and is then pulled
-    down by the weight decay; as an offset it costs nothing and the net fits the structure."""
+    """Carried in the weights, Q ~ 92 takes thousands of AdamW steps to reach, and the structure
+    on top of it is fitted late; as an offset it costs nothing and the net fits the structure."""
     with_offset, without = _fit_rmse(90.0), _fit_rmse(0.0)
     assert with_offset < 0.2
     assert without > 10 * with_offset

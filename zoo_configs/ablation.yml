@@ -236,11 +236,11 @@ arms:
       w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 whose critics fit Q - 90 (q_offset 90: a constant
       added to every Q-head's output, neither trained nor weight-decayed; sb3_quadmarl/common/precision.py).
       Near the goal both agents' values are 90-100, and what the actors need is a difference of 0.1-1 in
-      them and a dQ/da of a few hundredths. Carried in the weights, that value is pulled toward 0 by AdamW's
-      decay (lr x 0.01 x 92 per step on the output bias alone is 0.92 of Adam's largest step). Fitted by the
-      same 128-wide net and AdamW, a function 92 + O(1) structure + a 0.03 action slope is matched to an
-      rms error of 0.015 with the offset against 0.12 without, and its slope to 0.065 against 0.16, after
-      20k steps (benchmarks/value_offset_fit.py; tests/test_precision.py has a short version).
+      them and a dQ/da of a few hundredths, which the critics must fit on top of carrying that level in
+      their weights. Fitted by the same 128-wide net and AdamW, a function 92 + O(1) structure + a 0.03
+      action slope is matched to an rms error of 0.015 with the offset against 0.12 without (0.13 with
+      weight decay off), and its slope to 0.065 against 0.16, after 20k steps
+      (benchmarks/value_offset_fit.py; tests/test_precision.py has a short version).
     hyperparams:
       <<: *n3
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"

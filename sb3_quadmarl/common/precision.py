@@ -43,9 +43,9 @@ def with_fp32_output(net: nn.Sequential, q_offset: float = 0.0) -> nn.Sequential
 
     :param q_offset: a constant added to the output, outside the weights: neither trained nor
         weight-decayed. A critic then fits Q - q_offset, which stays small near the goal where
-        Q ~ 90-100, instead of carrying that value in its weights (which AdamW's decay pulls
-        toward 0); with an offset near that value the same network fits a value function at
-        that scale several times more closely (tests/test_precision.py).
+        Q ~ 90-100, instead of carrying that level in its weights; with an offset near that value
+        the same network fits a value function at that scale several times more closely
+        (tests/test_precision.py, benchmarks/value_offset_fit.py).
     """
     last = max(i for i, m in enumerate(net) if isinstance(m, nn.Linear))
     net[last].__class__ = Fp32Linear
