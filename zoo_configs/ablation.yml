@@ -248,8 +248,8 @@ arms:
     description: >-
       w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_kxabs3 with the yaw agent alone on the mean of its twin
       critics (actor_q_mean [false, true]). The offset turned fastest on seeds 0 and 1 (1.78 / 1.98 deg) but
-      seed 2's final model left 1.88 deg at 7 s; the twins' mean held 0.03-0.04 deg at 7 s on both seeds it
-      was run on, and for the translation agent it cost seed 0 its position (a static 8 cm offset).
+      seed 2's final model left 1.88 deg at 7 s; the twins' mean left 0.35 and 0.03 deg at 7 s on the two
+      seeds it was run on, and for the translation agent it cost seed 0 its position (a static 8 cm offset).
     hyperparams:
       <<: *n3
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
