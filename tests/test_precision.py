@@ -3,6 +3,9 @@ and the actor needs differences of a few hundredths (docs/benchmarks.md, "Mixed 
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -10,7 +13,6 @@ import torch as th
 
 import sb3_quadmarl  # noqa: F401
 from sb3_quadmarl import CAPSTD3, MATD3
-from sb3_quadmarl.common.precision import with_fp32_output
 
 Q_NEAR_GOAL = 90.0
 
@@ -96,25 +98,14 @@ def test_mixed_precision_fits_a_near_goal_slope_as_well_as_fp32():
 # ---- q_offset: the critics fit Q - q_offset ------------------------------------------------------
 
 
-def _fit_rmse(q_offset: float, steps: int = 2000) -> float:
+def _fit_rmse(q_offset: float, steps: int = 3000) -> float:
     """rms error of a 64-wide ReLU net (AdamW defaults, lr 3e-4) fitted to a value function at the
-    near-goal scale, Q = 92 + O(1) structure + a 0.03 action slope."""
-    th.manual_seed(0)
-    net = with_fp32_output(th.nn.Sequential(th.nn.Linear(8, 64), th.nn.ReLU(), th.nn.Linear(64, 64), th.nn.ReLU(), th.nn.Linear(64, 1)), q_offset)
-    optimizer = th.optim.AdamW(net.parameters(), lr=3e-4)
-
-    def value(x: th.Tensor) -> th.Tensor:
-        return 92.0 + 0.5 * th.tanh(2 * x[:, :4]).sum(1, keepdim=True) - 0.03 * x[:, -1:]
-
-    for _ in range(steps):
-        x = th.rand(128, 8) * 2 - 1
-        loss = (net(x) - value(x)).pow(2).mean()
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-    x = th.rand(2048, 8) * 2 - 1
-    with th.no_grad():
-        return float((net(x) - value(x)).pow(2).mean().sqrt())
+    near-goal scale, Q = 92 + O(1) structure + a 0.03 action slope: benchmarks/value_offset_fit.py's
+    fit, smaller."""
+    spec = importlib.util.spec_from_file_location("value_offset_fit", Path(__file__).resolve().parents[1] / "benchmarks" / "value_offset_fit.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.fit(0.01, q_offset, steps, dim=8, width=64, batch=128)["rms"]
 
 
 def test_an_offset_near_the_value_lets_the_same_critic_fit_it_far_more_closely():

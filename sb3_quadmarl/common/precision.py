@@ -10,11 +10,12 @@ rounding does not grow with the value (tests/test_precision.py).
 
 from __future__ import annotations
 
-import math
 from contextlib import nullcontext
 
 import torch as th
 from torch import nn
+
+from sb3_quadmarl import validation
 
 
 def fp32_output(x: th.Tensor) -> th.autocast | nullcontext:
@@ -54,7 +55,6 @@ def with_fp32_output(net: nn.Sequential, q_offset: float = 0.0) -> nn.Sequential
 
 
 def check_q_offset(q_offset: float) -> float:
-    """``q_offset`` as a float; ``ValueError`` naming it unless it is a finite number."""
-    if isinstance(q_offset, bool) or not isinstance(q_offset, (int, float)) or not math.isfinite(q_offset):
-        raise ValueError(f"q_offset must be a finite number (a value in Q's units), got {q_offset!r}")
+    """``q_offset`` (in Q's units) as a float; ``ValueError`` naming it unless it is a finite number."""
+    validation.Range().check(q_offset, "q_offset", "policy option")
     return float(q_offset)
