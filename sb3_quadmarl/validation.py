@@ -269,6 +269,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "mixed_precision": Range("bool"),
         "flush_denormal": Range("bool"),
         "actor_q_mean": Range("bool", items="per_agent"),
+        "equivariant_actor": Range("bool", items="per_agent"),
         "optimize_memory_usage": Range("bool"),
         "sgdr_kwargs": Range("dict", none_ok=True),
         "n_envs": _COUNT,

@@ -254,6 +254,20 @@ arms:
       <<: *n3
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
       actor_q_mean: [false, true]
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_kxabs3 whose yaw actor is its [8, 8] MLP averaged over
+      the mirror through the heading, M3(o) = (pi(o) - pi(g o)) / 2 (equivariant_actor [false, true];
+      sb3_quadmarl/common/equivariance.py), so it commands M3 = 0 exactly where the heading is on the goal.
+      Seed 2 of the offset arm settled 1.88 deg off: there its yaw actor is linear, M3 = -1.95 (e_b1 - 0.0104)
+      - 0.42 (e_Ib1 - 0.0498) in the normalized observation, so it commands M3 = +0.041 at e_b1 = e_Ib1 = 0,
+      and the leaky integral winds to 4.8 e_b1 and stops there; the heading critic's dQ/dM3 is +0.08 where the
+      true one is -0.07 (benchmarks/steady_state.py --yaw), so nothing trains the bias away. L_sym (weight 0.067
+      for yaw) asks for the same softly and did not hold it.
+    hyperparams:
+      <<: *n3
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
+      equivariant_actor: [false, true]
   w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_ep500_kxabs3:
     description: >-
       w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 with 2.5 s training episodes (max_episode_steps 500,

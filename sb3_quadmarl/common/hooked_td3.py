@@ -214,13 +214,18 @@ class HookedTD3(TD3):
         with ``actor_q_mean``)."""
         return -self._actor_q(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
 
-    def _actor_q_mean_flags(self, n_agents: int) -> list[bool]:
-        """``actor_q_mean`` per agent: one flag for all, or a list of one per agent."""
-        value = getattr(self, "actor_q_mean", False)  # models saved before the option have none
+    def _per_agent_flags(self, name: str, n_agents: int) -> list[bool]:
+        """Option ``name`` per agent: one flag for all, or a list of one per agent (False where
+        a model saved before the option has none)."""
+        value = getattr(self, name, False)
         flags = list(value) if isinstance(value, (list, tuple)) else [value] * n_agents
         if len(flags) != n_agents or not all(isinstance(f, (bool, np.bool_)) for f in flags):
-            raise ValueError(f"actor_q_mean must be true, false or one of them per agent ({n_agents}), got {value!r}")
+            raise ValueError(f"{name} must be true, false or one of them per agent ({n_agents}), got {value!r}")
         return [bool(f) for f in flags]
+
+    def _actor_q_mean_flags(self, n_agents: int) -> list[bool]:
+        """``actor_q_mean`` per agent."""
+        return self._per_agent_flags("actor_q_mean", n_agents)
 
     def _actor_q(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Q1(s, a) (or, with ``actor_q_mean``, the heads' mean) for the actor loss, with the

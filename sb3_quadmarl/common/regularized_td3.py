@@ -129,6 +129,10 @@ class RegularizedTD3(HookedTD3):
         self.symmetries = symmetries
         self.symmetry_agents = tuple(a.name for a in env.get_attr("agents")[0]) if env is not None and env.has_attr("agents") else ()
 
+    def _symmetry_policy_kwargs(self) -> dict[str, Any]:
+        """Policy keywords built from the env's mirrors before the policy is (none here)."""
+        return {}
+
     def _mirrors_for_every_agent(self) -> tuple[int, ...]:
         """Indices of the mirrors that hold for every agent of the env."""
         return tuple(k for k, s in enumerate(self.symmetries) if set(self.symmetry_agents) <= set(s.agents))
@@ -179,13 +183,14 @@ class RegularizedTD3(HookedTD3):
         if self.critic_zoom and self.env is not None:  # load() without an env keeps the saved columns
             columns = self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
             self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, columns, self.observation_space.shape[0])}
+        if self.symmetries is None:  # load() restores them without an env
+            self._read_symmetries()
+        self.policy_kwargs = {**self.policy_kwargs, **self._symmetry_policy_kwargs()}
         ours = self._n_step_buffer()
         with warnings.catch_warnings():
             if ours:  # SB3 warns that n_steps is ignored by a custom buffer class; ours takes it
                 warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored because a custom `replay_buffer_class`")
             super()._setup_model()
-        if self.symmetries is None:  # load() restores them without an env
-            self._read_symmetries()
         self._mirror_maps = [MirrorMap(s, self.device) for s in self.symmetries]
         self._joint_mirrors = [self._mirror_maps[k] for k in self._mirrors_for_every_agent()]
         if not (np.isfinite(self.mirror_batch) and 0.0 <= self.mirror_batch <= 1.0):

@@ -36,6 +36,13 @@ class MATD3(RegularizedTD3):
 
     :param mode: ``"ctde"`` (critics see all observations and actions) or ``"dtde"`` (each
         critic sees only its agent); overrides ``policy_kwargs["mode"]``.
+    :param equivariant_actor: one flag for every agent or one per agent (beyond the paper; False,
+        the default, is the paper's actor): the agent's actor is its MLP averaged over the group
+        its mirrors generate, pi_G(o) = 1/|G| sum_g rho(g)^-1 pi(g o)
+        (:mod:`sb3_quadmarl.common.equivariance`), equivariant by construction, so it commands
+        no moment where the state is its own mirror image. ``QuadrotorMARL-v0``: the yaw agent's
+        group has 2 maps (identity and the mirror through the heading), the translation agent's 8.
+        The deployed actor is that average (:meth:`agent_actor`, the export).
 
     An env without ``agents`` is one agent that sees and does everything: MATD3 is then TD3.
     """
@@ -43,8 +50,10 @@ class MATD3(RegularizedTD3):
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy, "MATD3Policy": MATD3Policy}
     policy: MATD3Policy
 
-    def __init__(self, policy: str | type[MATD3Policy], env: GymEnv | str, *args: Any, mode: str = "ctde", _init_setup_model: bool = True, **kwargs: Any) -> None:
+    def __init__(self, policy: str | type[MATD3Policy], env: GymEnv | str, *args: Any, mode: str = "ctde",
+                 equivariant_actor: bool | list[bool] = False, _init_setup_model: bool = True, **kwargs: Any) -> None:
         self.mode = mode
+        self.equivariant_actor = equivariant_actor
         self.agent_names: list[str] | None = None
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:
@@ -72,6 +81,29 @@ class MATD3(RegularizedTD3):
         if self.agent_names == ["agent"]:  # an env without agents: one agent owning everything
             return super()._agent_mirrors()
         return [tuple(k for k, s in enumerate(self.symmetries) if name in s.agents) for name in self.agent_names]
+
+    def _symmetry_policy_kwargs(self) -> dict[str, Any]:
+        """``actor_mirrors`` for the policy: per agent with ``equivariant_actor``, its mirrors as
+        maps of its own observation and action; raises for an agent that has none."""
+        flags = self._per_agent_flags("equivariant_actor", len(self.agent_names))
+        if not any(flags):
+            return {"actor_mirrors": None}
+        obs_slices, action_slices = self.policy_kwargs["obs_slices"], self.policy_kwargs["action_slices"]
+        per_agent = []
+        for i, (flag, mirrors) in enumerate(zip(flags, self._agent_mirrors())):
+            if not flag:
+                per_agent.append([])
+                continue
+            if not mirrors:
+                raise ValueError(
+                    f"equivariant_actor for agent {self.agent_names[i]}, but the env declares no mirror symmetry that holds for it "
+                    "(QuadrotorMARL-v0 has them, unless frame stacking or observation normalization changes its observation): set it false")
+            (o0, o1), (a0, a1) = obs_slices[i], action_slices[i]
+            per_agent.append([
+                ((s.obs_index[o0:o1] - o0).tolist(), s.obs_sign[o0:o1].tolist(), (s.action_index[a0:a1] - a0).tolist(), s.action_sign[a0:a1].tolist())
+                for s in (self.symmetries[k] for k in mirrors)
+            ])
+        return {"actor_mirrors": per_agent}
 
     def _setup_model(self) -> None:
         if self.agent_names is None:  # first construction; load() restores these

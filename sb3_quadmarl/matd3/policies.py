@@ -15,6 +15,7 @@ from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
+from sb3_quadmarl.common.equivariance import GroupAveragedNet, Mirror
 from sb3_quadmarl.common.optim import CachedTrainingMode, frozen, optimizer_defaults
 from sb3_quadmarl.common.precision import check_q_offset, fp32_output, with_fp32_output
 from sb3_quadmarl.common.zoom import Zoom, ZoomExtractor
@@ -33,6 +34,9 @@ class MultiAgentActor(BasePolicy):
     :param obs_slices: (start, stop) of each agent's observation in the joint observation.
     :param action_slices: (start, stop) of each agent's action; together they tile the joint action.
     :param net_archs: hidden widths of each agent's MLP (tanh output).
+    :param agent_mirrors: per agent, the mirrors its actor is averaged over
+        (:class:`~sb3_quadmarl.common.equivariance.GroupAveragedNet`; an empty list or ``None``:
+        the plain MLP), each as maps of the agent's own observation and action.
     """
 
     def __init__(
@@ -43,6 +47,7 @@ class MultiAgentActor(BasePolicy):
         action_slices: Slices,
         net_archs: list[list[int]],
         activation_fn: type[nn.Module] = nn.ReLU,
+        agent_mirrors: list[list[Mirror]] | None = None,
     ) -> None:
         super().__init__(observation_space, action_space, features_extractor=FlattenExtractor(observation_space), squash_output=True)
         order = sorted(range(len(action_slices)), key=lambda i: action_slices[i][0])
@@ -52,15 +57,18 @@ class MultiAgentActor(BasePolicy):
         self.obs_slices, self.action_slices, self.net_archs = obs_slices, action_slices, net_archs
         self.activation_fn = activation_fn
         self._order = order
-        self.agents = nn.ModuleList(
-            nn.Sequential(*create_mlp(o[1] - o[0], a[1] - a[0], arch, activation_fn, squash_output=True))
-            for o, a, arch in zip(obs_slices, action_slices, net_archs)
-        )
+        self.agent_mirrors = agent_mirrors or [[] for _ in obs_slices]
+        if len(self.agent_mirrors) != len(obs_slices):
+            raise ValueError(f"agent_mirrors needs one list per agent ({len(obs_slices)}), got {len(self.agent_mirrors)}")
+        mlps = [nn.Sequential(*create_mlp(o[1] - o[0], a[1] - a[0], arch, activation_fn, squash_output=True))
+                for o, a, arch in zip(obs_slices, action_slices, net_archs)]
+        self.agents = nn.ModuleList(GroupAveragedNet(mlp, mirrors) if mirrors else mlp for mlp, mirrors in zip(mlps, self.agent_mirrors))
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.pop("normalize_images", None)
-        data.update(obs_slices=self.obs_slices, action_slices=self.action_slices, net_archs=self.net_archs, activation_fn=self.activation_fn)
+        data.update(obs_slices=self.obs_slices, action_slices=self.action_slices, net_archs=self.net_archs, activation_fn=self.activation_fn,
+                    agent_mirrors=self.agent_mirrors)
         return data
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
@@ -75,8 +83,9 @@ class MultiAgentActor(BasePolicy):
         """Each agent's parameter gradients (for per-agent gradient clipping)."""
         return [[p.grad for p in net.parameters() if p.grad is not None] for net in self.agents]
 
-    def agent_network(self, i: int) -> nn.Sequential:
-        """Agent i's own MLP, o_i -> a_i in [-1, 1], for decentralized deployment."""
+    def agent_network(self, i: int) -> nn.Module:
+        """Agent i's own actor, o_i -> a_i in [-1, 1], for decentralized deployment: its MLP, or
+        the MLP's group average with ``agent_mirrors``."""
         return self.agents[i]
 
 
@@ -220,6 +229,8 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         not weight-decayed), so the heads fit Q - q_offset (0: none, as in the paper; about the
         near-goal value, e.g. 90 at gamma 0.99 with rewards up to 1, keeps that small;
         :func:`~sb3_quadmarl.common.precision.with_fp32_output`).
+    :param actor_mirrors: per agent, the mirrors its actor is averaged over (the algorithm's
+        ``equivariant_actor`` fills it from the env's; ``None``: the paper's actors).
     :param optimizer_class: AdamW, as in the paper (fused when torch has it and no
         ``optimizer_kwargs`` are given); one optimizer per role over all agents.
     Other arguments as ``TD3Policy``.
@@ -242,7 +253,9 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         n_critics: int = 2,
         critic_zoom: Zoom | None = None,
         q_offset: float = 0.0,
+        actor_mirrors: list[list[Mirror]] | None = None,
     ) -> None:
+        self.actor_mirrors = actor_mirrors
         self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
         self.q_offset = check_q_offset(q_offset)
         self.obs_slices = [tuple(s) for s in obs_slices] if obs_slices else [(0, observation_space.shape[0])]
@@ -281,11 +294,13 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             batched_critics=self.batched_critics,
             critic_zoom=self.critic_zoom,
             q_offset=self.q_offset,
+            actor_mirrors=self.actor_mirrors,
         )
         return data
 
     def make_actor(self, features_extractor=None) -> MultiAgentActor:
-        return MultiAgentActor(self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.actor_net_archs, self.activation_fn).to(self.device)
+        return MultiAgentActor(self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.actor_net_archs,
+                               self.activation_fn, agent_mirrors=self.actor_mirrors).to(self.device)
 
     def make_critic(self, features_extractor=None) -> MultiAgentCritic:
         return MultiAgentCritic(
