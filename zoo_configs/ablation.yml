@@ -268,20 +268,21 @@ arms:
       <<: *n3
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
       equivariant_actor: [false, true]
-  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_kib0_kxabs3:
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_a1_kxabs3:
     description: >-
-      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_kxabs3 without the reward's heading-integral term
-      (k_Ib1 0 instead of the paper's 0.06). With the paper's leak (alpha 0.01 /s, a 100 s memory) the integral
-      still holds the 30 deg turn at 7 s, and -k_Ib1 |e_Ib1| pays the yaw agent to hold the heading on the other
-      side until it unwinds: the finals of the offset arm's seed 0 and the eqyaw arm's seed 2 hold -0.1 and
-      -0.55 deg at 7 s with e_Ib1 at +0.015-0.018 (8 of 8 starts each), where n3's seed 1 holds +0.02 deg. The
-      protocol scores the heading, not its integral; |e_b1| still pays for any steady error, and the actor
-      still observes e_Ib1.
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_kxabs3 with the integrals' leak alpha 1 /s instead of
+      the paper's 0.01 /s (a 1 s memory instead of 100 s; the observation's definition, so the protocol flies it too).
+      The integral of the start's 30 deg turn is still there at 7 s, and the learned actors use it as integral
+      control does: the final of the eqyaw arm's seed 2 commands M3 = -12.4 e_b1 - 2.5 e_Ib1 (normalized) near the
+      goal, so with e_Ib1 wound up to +0.015 it holds -0.55 deg at 7 s, 8 of 8 starts on that side (the offset
+      arm's seed 0: -0.1 deg, e_Ib1 +0.017), unwinding at 0.001 of the integral's range per second. The
+      reward's -k_Ib1 |e_Ib1| is not why: at gamma 0.99 it is worth 0.5 % of what the held heading costs.
+      With a 1 s memory the turn's integral is 0.2 % of itself at 7 s; a steady error still winds it to e / alpha.
     hyperparams:
       <<: *n3
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
       equivariant_actor: [false, true]
-      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, k_Ib1: 0.0}
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0}
   w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_ep500_kxabs3:
     description: >-
       w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 with 2.5 s training episodes (max_episode_steps 500,
