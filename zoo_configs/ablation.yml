@@ -283,6 +283,20 @@ arms:
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
       equivariant_actor: [false, true]
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0}
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_a1_kxabs3 without the yaw agent's magnitude term
+      (lambda_m [0.4, 0] instead of [0.4, 0.027]). Fed e_Ib1 = 0 from 2 s on, the eqyaw arm's seed 2 holds 0.04 deg
+      over 2-7 s instead of 0.62 and scores 2.01 deg, so what is left is the turn: in its first 0.25 s the learned
+      yaw actors command a mean |M3| of 0.57 where the geometric controller saturates (0.83). L_M pulls M3 toward 0
+      with 2 lambda_M M3 = 0.045 at M3 = 0.83, the size of the true dQ/dM3 mid-turn (0.04-0.05), and the critic's
+      estimate of that is smaller still. The equivariant actor commands M3 = 0 on the goal without it.
+    hyperparams:
+      <<: *n3
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
+      equivariant_actor: [false, true]
+      lambda_m: [0.4, 0.0]
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0}
   w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_ep500_kxabs3:
     description: >-
       w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 with 2.5 s training episodes (max_episode_steps 500,
