@@ -13,6 +13,11 @@ sit just above, flown with the env options (so the reward) of the first run name
 
     python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --which final --json out.json
     python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --env-kwargs k_W3:0.1   # rescored under another reward
+    python benchmarks/error_budget.py R/arm/ctde_seed0 --mask-integral-after 2   # the actors fed e_Ix = e_Ib1 = 0 from 2 s on
+
+With ``--mask-integral-after S`` each run is flown twice, as trained and with the integral
+observations (e_Ix, e_Ib1) fed as 0 from S seconds on: a held offset that vanishes then is the
+integrals' memory of the start's transient (windup), not a bias of the actor.
 """
 
 from __future__ import annotations
@@ -30,6 +35,21 @@ from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.zoo import CheckedStoreDict, ConfigError, check_env_kwargs
 
 WINDOWS_S = (0.0, 0.25, 0.5, 1.0, 2.0, 7.0)
+
+
+class IntegralMasked:
+    """``policy`` fed observation ``columns`` as 0 from its ``after_steps``-th call on (the
+    protocol flies every start at once, one call per control step); one protocol flight each."""
+
+    def __init__(self, policy, columns: list[int], after_steps: int) -> None:
+        self.policy, self.column, self.after_steps, self.calls = policy, columns, after_steps, 0
+
+    def predict(self, observation: np.ndarray, state=None, episode_start=None, deterministic: bool = True):
+        if self.calls >= self.after_steps:
+            observation = observation.copy()
+            observation[:, self.column] = 0.0
+        self.calls += 1
+        return self.policy.predict(observation, state, episode_start, deterministic)
 
 
 def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[float, ...] = WINDOWS_S, gamma: float = 0.99) -> dict:
@@ -75,12 +95,17 @@ def main() -> None:
     p.add_argument("--gamma", type=float, default=None, help="discount of the returns (default: each model's own; 0.99 for geometric alone)")
     p.add_argument("--env-kwargs", nargs="+", action=CheckedStoreDict, default={}, metavar="KEY:VALUE",
                    help="env options laid over every flight's, as train.py's: k_W3:0.1 scores the same flights under another reward")
+    p.add_argument("--mask-integral-after", type=float, default=None, metavar="S",
+                   help="also fly each run with e_Ix and e_Ib1 fed as 0 from S seconds on (the integrals' memory of the transient)")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     try:
         args = p.parse_args()
         check_env_kwargs("QuadrotorMARL-v0", args.env_kwargs, "--env-kwargs")
     except ConfigError as exc:
         raise SystemExit(f"error_budget.py: error: {exc}") from exc
+    if args.mask_integral_after is not None and not 0.0 <= args.mask_integral_after <= ProtocolConfig().duration_s:
+        raise SystemExit(f"error_budget.py: error: --mask-integral-after is a time within the protocol's {ProtocolConfig().duration_s} s, "
+                         f"got {args.mask_integral_after}")
     if args.gamma is not None and not 0.0 <= args.gamma <= 1.0:
         raise SystemExit(f"error_budget.py: error: --gamma is a discount in [0, 1], got {args.gamma}")
     overrides = args.env_kwargs
@@ -91,7 +116,10 @@ def main() -> None:
             raise SystemExit(f"error_budget.py: error: {name} is a {run.task} run; the budget splits M3, a MARL action")
     first = next(iter(runs.values()), None)
     rows = []
-    for name in args.runs:
+    flights = [(name, None) for name in args.runs]
+    if args.mask_integral_after is not None:
+        flights = [(name, mask) for name in args.runs for mask in ((None,) if name == "geometric" else (None, args.mask_integral_after))]
+    for name, mask in flights:
         if name == "geometric":
             env = QuadrotorVecEnv("marl", 1)
             policy, env_kwargs, which, gamma = GeometricController(env), (first.env_kwargs if first else {}), None, (first.model.gamma if first else 0.99)
@@ -100,9 +128,13 @@ def main() -> None:
             run = runs[name]
             policy, env_kwargs, which, gamma = run.model, run.env_kwargs, args.which, run.model.gamma
         env_kwargs = {**env_kwargs, **overrides}
-        row = {"run": name, "which": which, "env_overrides": overrides,
+        if mask is not None:
+            env = QuadrotorVecEnv("marl", 1, **env_kwargs)
+            policy = IntegralMasked(policy, [*env.observation_columns["e_Ix"], *env.observation_columns["e_Ib1"]], int(round(mask / env.config.dt)))
+            env.close()
+        row = {"run": name, "which": which, "env_overrides": overrides, "integrals_zero_after_s": mask,
                **budget(policy, env_kwargs, args.yaw0, gamma=gamma if args.gamma is None else args.gamma)}
-        print(f"{name} ({which or 'controller'}): e_x {row['ex_cm']:.2f} cm, e_b1 {row['eb1_deg']:.2f} deg, "
+        print(f"{name} ({which or 'controller'}{'' if mask is None else f', e_Ix = e_Ib1 = 0 after {mask:g} s'}): e_x {row['ex_cm']:.2f} cm, e_b1 {row['eb1_deg']:.2f} deg, "
               f"discounted return per agent {np.round(row['discounted_return'], 2).tolist()} (gamma {row['gamma']})")
         for w in row["windows"]:
             print(f"  {w['window_s'][0]:4.2f}-{w['window_s'][1]:4.2f} s  e_x {w['ex_cm']:6.2f} cm (share {w['ex_share_cm']:5.2f})"

@@ -96,3 +96,35 @@ def test_the_error_budget_rescores_the_same_flights_under_another_reward(monkeyp
     monkeypatch.setattr(sys, "argv", ["error_budget.py", "geometric", "--env-kwargs", "k_W4:0.1"])
     with pytest.raises(SystemExit, match="--env-kwargs: env_kwargs: .*k_W4"):
         error_budget.main()
+
+
+def test_the_error_budget_can_feed_the_integrals_as_zero_from_a_time_on(monkeypatch) -> None:
+    """``--mask-integral-after``: the policy sees e_Ix and e_Ib1 as they are until then and as 0 after,
+    every other column untouched; a time outside the protocol is refused."""
+    import numpy as np
+
+    from sb3_quadmarl.controllers import GeometricController
+    from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+
+    error_budget = _error_budget()
+    env = QuadrotorVecEnv("marl", 1)
+    columns = [*env.observation_columns["e_Ix"], *env.observation_columns["e_Ib1"]]
+    controller = GeometricController(env)
+    env.close()
+    seen = []
+
+    class Recording:  # the controller, with what it was fed kept
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            seen.append(obs.copy())
+            return controller.predict(obs, state, episode_start, deterministic)
+
+    out = error_budget.budget(error_budget.IntegralMasked(Recording(), columns, after_steps=400), {})
+    assert len(seen) == 1400 and out["windows"][-1]["eb1_deg"] < 0.1
+    before, after = np.array(seen[:400]), np.array(seen[400:])
+    assert np.abs(before[:, :, columns]).max() > 1e-3  # the turn winds the integrals up
+    assert np.all(after[:, :, columns] == 0.0)
+    others = [c for c in range(after.shape[2]) if c not in columns]
+    assert np.abs(after[:, :, others]).max() > 0.0
+    monkeypatch.setattr(sys, "argv", ["error_budget.py", "geometric", "--mask-integral-after", "8"])
+    with pytest.raises(SystemExit, match="--mask-integral-after is a time within the protocol's 7.0 s, got 8.0"):
+        error_budget.main()
