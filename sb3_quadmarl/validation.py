@@ -199,6 +199,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "W_lim": Range(**_POSITIVE, note="body-rate bound and scale [rad/s]"),
         "I_lim": Range(**_POSITIVE, note="integral scale [m s, rad s]"),
         "alpha": Range(low=0.0, note="leak of the integrals [1/s]"),
+        "alpha_b1": Range(low=0.0, none_ok=True, note="leak of the heading integral [1/s]"),
         **{k: _WEIGHT for k in ("k_x", "k_x_abs", "k_Ix", "k_v", "k_b1", "k_Ib1", "k_b3", "k_W", "k_W3", "k_w12")},
         # the crash step's reward is -crash_penalty, so a penalty is >= 0
         "crash_penalty": Range(low=0.0, note="a penalty: the crash step's reward is -crash_penalty"),

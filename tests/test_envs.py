@@ -421,3 +421,27 @@ def test_vec_env_options_apply_to_explicit_resets_only():
     assert not np.allclose(env.core.state(0).x, [0.5, 0.0, 0.0])
     env.reset()
     np.testing.assert_allclose(env.core.state(1).x, [0.5, 0.0, 0.0])
+
+
+def test_the_heading_integral_can_leak_on_its_own_while_the_position_integral_keeps_alpha():
+    """alpha_b1 sets e_Ib1's leak alone: with e_x and e_b1 held constant for 1 s, each integral is
+    its closed form e (1 - exp(-a t)) / a under its own leak; unset, both use alpha, bit for bit."""
+    yaw = np.deg2rad(20.0)
+    R = [[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]]
+    observed = {}
+    for alpha_b1 in (None, 0.01, 2.0):
+        env = gym.make("QuadrotorMARL-v0", domain_randomization=False, alpha_b1=alpha_b1)
+        env.reset(options={"state": {"x": [0.2, 0.0, 0.0], "R": R}})
+        hover = env.unwrapped.nominal_action.astype(np.float32)
+        for _ in range(200):  # hover thrust, no moment: e_x and e_b1 stay where they start
+            obs, *_ = env.step(hover)
+        cols = env.unwrapped.observation_columns
+        e_b1 = abs(obs[cols["e_b1"][0]]) * np.pi  # observed over pi
+        assert e_b1 == pytest.approx(yaw, rel=1e-5)
+        leak = 0.01 if alpha_b1 is None else alpha_b1
+        assert abs(obs[cols["e_Ib1"][0]]) == pytest.approx(e_b1 * (1 - np.exp(-leak)) / leak / 10.0, rel=1e-5)
+        assert obs[cols["e_Ix"][0]] == pytest.approx(0.2 * (1 - np.exp(-0.01)) / 0.01 / 10.0, rel=1e-6)
+        observed[alpha_b1] = obs
+    np.testing.assert_array_equal(observed[None], observed[0.01])
+    with pytest.raises(ValueError, match="alpha_b1"):
+        gym.make("QuadrotorMARL-v0", alpha_b1=-1.0)

@@ -297,6 +297,19 @@ arms:
       equivariant_actor: [false, true]
       lambda_m: [0.4, 0.0]
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0}
+  w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_ab1_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_kxabs3 with the heading integral's own leak
+      alpha_b1 1 /s (a 1 s memory; the observation's definition, so the protocol flies it too); the position
+      integral keeps the paper's 0.01 /s. With both leaks at 1 /s (the a1 arm) seed 2's short protocol turned to
+      1.59-1.67 deg from 90k on, where the eqyaw arm read 2.3-2.7, but stayed 9-10 cm from the goal (final
+      7.4-9.2 cm), where the eqyaw arm read 5-6: the position integral is what holds the hover thrust, with
+      domain randomization moving it every episode.
+    hyperparams:
+      <<: *n3
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
+      equivariant_actor: [false, true]
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha_b1: 1.0}
   w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_ep500_kxabs3:
     description: >-
       w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_kxabs3 with 2.5 s training episodes (max_episode_steps 500,

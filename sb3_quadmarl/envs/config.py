@@ -58,6 +58,10 @@ class QuadrotorEnvConfig:
     :param W_lim: body-rate bound and scale [rad/s]; 2 pi leaves room for a fast 150 deg yaw.
     :param I_lim: scale of the integral observations, which are clipped to [-1, 1] [m s, rad s].
     :param alpha: leak of the integral errors, e_I_dot = -alpha e_I + e (paper eq. SS).
+    :param alpha_b1: the heading integral's own leak [1/s], beyond the paper (``None``, the
+        default: ``alpha``). The paper's 0.01 /s keeps a start's turn in e_Ib1 for the whole
+        flight, where a policy that uses it as integral control holds the heading off until it
+        unwinds; the position integral keeps ``alpha``, which it needs for the hover thrust.
     :param k_x: weight of ||e_x||^2. The other ``k_*`` weight ||e_Ix||^2, ||e_v||^2, |e_b1|,
         |e_Ib1|, |e_b3|, ||e_W||^2 (SARL), e_W3^2 (yaw agent) and ||e_w12||^2 (translation
         agent), all on the normalized errors (angles divided by pi).
@@ -92,6 +96,7 @@ class QuadrotorEnvConfig:
     W_lim: float = ObservationConfig.W_lim
     I_lim: float = ObservationConfig.I_lim
     alpha: float = ObservationConfig.alpha
+    alpha_b1: float | None = ObservationConfig.alpha_b1
     k_x: float = 7.0
     k_x_abs: float = 0.0
     k_Ix: float = 0.04

@@ -145,7 +145,7 @@ class QuadrotorCore:
         self.backend.step(self.thrusts)
         self.invalid = invalid_states(self.backend.state)
         self._compute_errors()
-        advance_integrals(err, self._e_x_prev, self._e_b1_prev, cfg.alpha, cfg.dt)
+        advance_integrals(err, self._e_x_prev, self._e_b1_prev, cfg.alpha, cfg.dt, cfg.alpha_b1)
         obs = self._observe()
         agent_rewards = self._rewards(self.features.values)
         reward = agent_rewards.mean(axis=1)

@@ -197,7 +197,8 @@ def leaky_integral_step(I: np.ndarray, e_prev: np.ndarray, e: np.ndarray, alpha:
     I += (0.5 * dt / (1.0 + a)) * (e_prev + e)
 
 
-def advance_integrals(err: ErrorState, e_x_prev: np.ndarray, e_b1_prev: np.ndarray, alpha: float, dt: float) -> None:
+def advance_integrals(err: ErrorState, e_x_prev: np.ndarray, e_b1_prev: np.ndarray, alpha: float, dt: float,
+                      alpha_b1: float | None = None) -> None:
     """Integrate e_x and e_b1 over the control period that ended at ``err``'s errors, in place,
     and keep those errors as the next period's start.
 
@@ -205,9 +206,10 @@ def advance_integrals(err: ErrorState, e_x_prev: np.ndarray, e_b1_prev: np.ndarr
     :param e_x_prev: (N, 3) e_x at the start of the period (overwritten).
     :param e_b1_prev: (N,) e_b1 at the start of the period (overwritten).
     :param alpha: the integrals' leak [1/s]. :param dt: the control period [s].
+    :param alpha_b1: the heading integral's own leak [1/s]; ``None``: ``alpha``.
     """
     leaky_integral_step(err.I_x, e_x_prev, err.e_x, alpha, dt)
-    leaky_integral_step(err.I_b1, e_b1_prev, err.e_b1, alpha, dt)
+    leaky_integral_step(err.I_b1, e_b1_prev, err.e_b1, alpha if alpha_b1 is None else alpha_b1, dt)
     e_x_prev[:], e_b1_prev[:] = err.e_x, err.e_b1
 
 
@@ -310,6 +312,8 @@ class ObservationConfig:
         normalized integrals are clipped to [-1, 1].
     :param alpha: leak of the integrals, e_I_dot = -alpha e_I + e [1/s].
     :param dt: control period [s]; :meth:`ObservationBuilder.step` integrates over it.
+    :param alpha_b1: the heading integral e_Ib1's own leak [1/s] (beyond the paper); ``None``:
+        ``alpha``, the paper's one leak for both.
     """
 
     task: str
@@ -320,6 +324,7 @@ class ObservationConfig:
     I_lim: float = 10.0
     alpha: float = 0.01
     dt: float = 0.005
+    alpha_b1: float | None = None
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
@@ -329,6 +334,8 @@ class ObservationConfig:
                 raise ValueError(f"observation option {name} must be positive, got {getattr(self, name)!r}")
         if not self.alpha >= 0:
             raise ValueError(f"observation option alpha must be >= 0, got {self.alpha!r}")
+        if self.alpha_b1 is not None and not self.alpha_b1 >= 0:
+            raise ValueError(f"observation option alpha_b1 must be >= 0 or None, got {self.alpha_b1!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -418,7 +425,7 @@ class ObservationBuilder:
         """
         self._check_ready()
         self._errors(x, v, R, W)
-        advance_integrals(self._err, self._e_x_prev, self._e_b1_prev, self.config.alpha, self.config.dt)
+        advance_integrals(self._err, self._e_x_prev, self._e_b1_prev, self.config.alpha, self.config.dt, self.config.alpha_b1)
         return self._observe()
 
     def set_goal(self, x, v, R, W, x_d=None, b1d=None, v_d=None, W_d=None) -> dict[str, np.ndarray]:

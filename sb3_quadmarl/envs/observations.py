@@ -39,7 +39,7 @@ def observation_config(task: str, cfg: QuadrotorEnvConfig) -> ObservationConfig:
 
     :param task: ``"sarl"`` or ``"marl"``. :param cfg: the env's configuration.
     """
-    return ObservationConfig(task, cfg.heading_error_obs, cfg.x_lim, cfg.v_lim, cfg.W_lim, cfg.I_lim, cfg.alpha, cfg.dt)
+    return ObservationConfig(task, cfg.heading_error_obs, cfg.x_lim, cfg.v_lim, cfg.W_lim, cfg.I_lim, cfg.alpha, cfg.dt, cfg.alpha_b1)
 
 
 __all__ = [
