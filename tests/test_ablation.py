@@ -141,27 +141,37 @@ def test_a_budget_or_an_arm_trains_a_named_recipe_of_config_files(tmp_path):
         load_plan("b", plan_file)
 
 
-def test_the_precise_recipe_is_the_arm_that_was_measured():
+RECIPES = [  # (reproduce.yml budget and recipe, its zoo config, the ablation budget and arm it was measured as, steps)
+    ("precise", "matd3_precise.yml", "precision", "w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_kxabs3", 300_000),
+    ("precise_150k", "matd3_precise_150k.yml", "precision_150k", "w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_ab1_kxabs3", 150_000),
+]
+
+
+@pytest.mark.parametrize("recipe, conf, ablation_budget, arm_name, steps", RECIPES)
+def test_each_recipe_is_the_arm_that_was_measured(recipe, conf, ablation_budget, arm_name, steps):
     from sb3_quadmarl.experiments.runs import run_hyperparams
 
-    (precise,) = load_plan("precise", methods=["ctde"], seeds=[0]).runs
-    (arm,) = load_plan("precision", ABLATION, methods=["ctde"], seeds=[0], arms=["w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_kxabs3"]).runs
-    assert precise.recipe == "precise" and precise.method.conf_path.name == "matd3_precise.yml"
-    ours, measured = run_hyperparams(precise), run_hyperparams(arm)
+    (ours_spec,) = load_plan(recipe, methods=["ctde"], seeds=[0]).runs
+    (arm,) = load_plan(ablation_budget, ABLATION, methods=["ctde"], seeds=[0], arms=[arm_name]).runs
+    assert ours_spec.recipe == recipe and ours_spec.method.conf_path.name == conf
+    ours, measured = run_hyperparams(ours_spec), run_hyperparams(arm)
     defaults = {"mixed_precision": False}  # the ablation budget sets it; the recipe leaves the default
     for key in (set(ours) | set(measured)) - {"n_timesteps"}:  # the budget sets the steps of both
         assert ours.get(key, defaults.get(key)) == measured.get(key, defaults.get(key)), key
-    assert precise.n_timesteps == arm.n_timesteps == 300_000
+    assert ours_spec.n_timesteps == arm.n_timesteps == steps
 
 
-def test_the_precise_schemes_differ_only_where_the_paper_compares_them():
-    """DTDE's precise recipe is CTDE's with decentralized critics; SARL's shares every line that has a
-    single-agent form (the per-agent CAPS weights and the mirror terms have none)."""
+@pytest.mark.parametrize("recipe", [r[0] for r in RECIPES])
+def test_the_schemes_of_a_recipe_differ_only_where_the_paper_compares_them(recipe):
+    """DTDE's recipe is CTDE's with decentralized critics; SARL's shares every line that has a
+    single-agent form (the per-agent CAPS weights, the mirror terms and the equivariant actor have none)."""
     from sb3_quadmarl.experiments.runs import run_hyperparams
 
-    ctde, dtde, sarl = (run_hyperparams(spec) for spec in load_plan("precise", seeds=[0]).runs)
+    ctde, dtde, sarl = (run_hyperparams(spec) for spec in load_plan(recipe, seeds=[0]).runs)
     assert (ctde["mode"], dtde["mode"]) == ("ctde", "dtde")
     assert {k for k in set(ctde) | set(dtde) if ctde.get(k) != dtde.get(k)} == {"mode"}
-    multi_agent_only = {"mode", "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "policy_kwargs"}
-    assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} == multi_agent_only
+    multi_agent_only = {"mode", "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "policy_kwargs", "equivariant_actor"}
+    assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} <= multi_agent_only
+    assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} >= multi_agent_only - {"equivariant_actor"}
     assert "qf=[128, 128]" in sarl["policy_kwargs"] and "critic_net_arch=[128, 128]" in ctde["policy_kwargs"]
+    assert ("q_offset=90.0" in sarl["policy_kwargs"]) == ("q_offset=90.0" in ctde["policy_kwargs"])

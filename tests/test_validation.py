@@ -53,7 +53,7 @@ def test_every_hyperparameter_row_is_a_key_something_accepts():
 
 def test_every_shipped_config_and_the_defaults_pass():
     QuadrotorEnvConfig(), InitialStateDistribution(), ProtocolConfig()
-    algo_of = {"caps_td3": "caps_td3", "caps_td3_precise": "caps_td3", "td3": "td3", "quickstart": None}
+    algo_of = {"caps_td3": "caps_td3", "caps_td3_precise": "caps_td3", "caps_td3_precise_150k": "caps_td3", "td3": "td3", "quickstart": None}
     for path in sorted(zoo.CONFIG_DIR.glob("*.yml")):
         if path.stem in ("ablation", "reproduce"):  # plans, not zoo configs
             continue

@@ -7,6 +7,7 @@ methods:
   sarl: {algo: caps_td3, env: QuadrotorSARL-v0, conf: caps_td3.yml}
 recipes:                           # beyond the paper: a zoo config per method; `paper` is the methods' own
   precise: {ctde: matd3_precise.yml, dtde: matd3_dtde_precise.yml, sarl: caps_td3_precise.yml}
+  precise_150k: {ctde: matd3_precise_150k.yml, dtde: matd3_dtde_precise_150k.yml, sarl: caps_td3_precise_150k.yml}
 budgets:
   paper:                           # the paper: 1.5M steps, 5 seeds (a bigger machine or a GPU)
     n_timesteps: 1500000
@@ -34,6 +35,10 @@ budgets:
     n_timesteps: 300000
     seeds: [0, 1, 2]
     recipe: precise
+  precise_150k:                    # the precise_150k recipe in its own 150k steps (docs/results.md, "twelfth sitting")
+    n_timesteps: 150000
+    seeds: [0, 1, 2]
+    recipe: precise_150k
 evaluation:
   eval_freq: 10000                 # eval return without noise, as the paper's learning curves
   n_eval_episodes: 5

@@ -1,0 +1,39 @@
+# CTDE with the precise_150k recipe: beyond the paper, being measured (docs/results.md, "twelfth sitting"):
+# arm w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_ab1_kxabs3 of ablation.yml.
+# The precise recipe (matd3_precise.yml) in 150k steps (its schedules are fractions of the run or per
+# step) with: 3-step returns (n_steps), critics that fit Q - 90 (q_offset), the yaw actor averaged over
+# the mirror through the heading (equivariant_actor), and the heading integral's own 1 s leak (alpha_b1;
+# the position integral keeps the paper's 0.01 /s).
+QuadrotorMARL-v0:
+  n_timesteps: 150000
+  policy: MlpPolicy
+  mode: ctde
+  learning_rate: 3.0e-4
+  sgdr_kwargs: {eta_min: 1.0e-4, t0_fraction: 1.0}   # one cosine over the run, no restart
+  buffer_size: 150000            # never wraps in 150k steps
+  batch_size: 256
+  gamma: 0.99
+  tau: 0.005
+  policy_delay: 3
+  target_policy_noise: 0.2
+  target_noise_clip: 0.5
+  learning_starts: 10000
+  noise_type: normal
+  noise_std: 0.3
+  final_action_noise: 0.05
+  noise_decay_steps: 5000000      # sigma = 0.3 - 5e-8 t, as the released code
+  max_grad_norm: 100.0
+  n_steps: 3                     # beyond the paper: 3-step returns (sb3_quadmarl/common/n_step.py)
+  lambda_t: [0.6, 0.04]          # translation, yaw (0.6 x 0.258^2)
+  lambda_s: [0.3, 0.02]
+  lambda_m: [0.4, 0.027]         # toward (f, tau) = (mg, 0) and M3 = 0
+  lambda_sym: [1.0, 0.067]       # beyond the paper: the goal frame's vertical mirrors
+  mirror_batch: 0.5              # beyond the paper: half of every batch mirrored through the heading
+  critic_zoom: {e_x: 10, e_b1: 18}   # beyond the paper: the critics read e_x, e_b1 at 10x, 18x as well
+  caps_sigma: 0.05
+  equivariant_actor: [false, true]   # beyond the paper: the yaw actor averaged over the mirror through the heading
+  policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
+  callback:
+    - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+    - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 25000, start_fraction: 0.5}
+  env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha_b1: 1.0}   # alpha_b1: the heading integral leaks in 1 s
