@@ -29,4 +29,4 @@ QuadrotorSARL-v0:
   callback:
     - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
     - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 25000, start_fraction: 0.5}
-  env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha_b1: 1.0}   # alpha_b1: the heading integral leaks in 1 s
+  env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0}   # alpha: the integrals leak in 1 s

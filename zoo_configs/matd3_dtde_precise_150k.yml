@@ -23,7 +23,7 @@ QuadrotorMARL-v0:
   n_steps: 3                     # beyond the paper: 3-step returns (sb3_quadmarl/common/n_step.py)
   lambda_t: [0.6, 0.04]          # translation, yaw (0.6 x 0.258^2)
   lambda_s: [0.3, 0.02]
-  lambda_m: [0.4, 0.027]         # toward (f, tau) = (mg, 0) and M3 = 0
+  lambda_m: [0.4, 0.0]           # toward (f, tau) = (mg, 0); none on M3 (the equivariant yaw actor holds M3 = 0 on the goal)
   lambda_sym: [1.0, 0.067]       # beyond the paper: the goal frame's vertical mirrors
   mirror_batch: 0.5              # beyond the paper: half of every batch mirrored through the heading
   critic_zoom: {e_x: 10, e_b1: 18}   # beyond the paper: the critics read e_x, e_b1 at 10x, 18x as well
@@ -33,4 +33,4 @@ QuadrotorMARL-v0:
   callback:
     - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
     - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 25000, start_fraction: 0.5}
-  env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha_b1: 1.0}   # alpha_b1: the heading integral leaks in 1 s
+  env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0}   # alpha: the integrals leak in 1 s

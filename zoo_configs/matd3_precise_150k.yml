@@ -1,9 +1,9 @@
 # CTDE with the precise_150k recipe: beyond the paper, being measured (docs/results.md, "twelfth sitting"):
-# arm w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_ab1_kxabs3 of ablation.yml.
+# arm w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 of ablation.yml.
 # The precise recipe (matd3_precise.yml) in 150k steps (its schedules are fractions of the run or per
 # step) with: 3-step returns (n_steps), critics that fit Q - 90 (q_offset), the yaw actor averaged over
-# the mirror through the heading (equivariant_actor), and the heading integral's own 1 s leak (alpha_b1;
-# the position integral keeps the paper's 0.01 /s).
+# the mirror through the heading (equivariant_actor) without the yaw agent's magnitude term, and both
+# integrals leaking in 1 s (alpha 1 /s, the paper's 0.01 /s keeps a start's transient for the whole flight).
 QuadrotorMARL-v0:
   n_timesteps: 150000
   policy: MlpPolicy
@@ -26,7 +26,7 @@ QuadrotorMARL-v0:
   n_steps: 3                     # beyond the paper: 3-step returns (sb3_quadmarl/common/n_step.py)
   lambda_t: [0.6, 0.04]          # translation, yaw (0.6 x 0.258^2)
   lambda_s: [0.3, 0.02]
-  lambda_m: [0.4, 0.027]         # toward (f, tau) = (mg, 0) and M3 = 0
+  lambda_m: [0.4, 0.0]           # toward (f, tau) = (mg, 0); none on M3 (the equivariant yaw actor holds M3 = 0 on the goal)
   lambda_sym: [1.0, 0.067]       # beyond the paper: the goal frame's vertical mirrors
   mirror_batch: 0.5              # beyond the paper: half of every batch mirrored through the heading
   critic_zoom: {e_x: 10, e_b1: 18}   # beyond the paper: the critics read e_x, e_b1 at 10x, 18x as well
@@ -36,4 +36,4 @@ QuadrotorMARL-v0:
   callback:
     - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
     - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 25000, start_fraction: 0.5}
-  env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha_b1: 1.0}   # alpha_b1: the heading integral leaks in 1 s
+  env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0}   # alpha: the integrals leak in 1 s
