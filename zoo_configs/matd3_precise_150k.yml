@@ -1,5 +1,7 @@
-# CTDE with the precise_150k recipe: beyond the paper, being measured (docs/results.md, "twelfth sitting"):
-# arm w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 of ablation.yml.
+# CTDE with the precise_150k recipe: beyond the paper, measured in docs/results.md ("twelfth sitting"),
+# arm w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 of ablation.yml: final models of
+# 3 seeds at 4.52 +- 0.38 cm / 1.71 +- 0.19 deg (30 deg, training env), 6.89 cm / 17.9 deg in PyBullet at
+# 150 deg, 0 crashes in 1200 starts, 0.49-0.64 h a seed here.
 # The precise recipe (matd3_precise.yml) in 150k steps (its schedules are fractions of the run or per
 # step) with: 3-step returns (n_steps), critics that fit Q - 90 (q_offset), the yaw actor averaged over
 # the mirror through the heading (equivariant_actor) without the yaw agent's magnitude term, and both
