@@ -42,12 +42,12 @@ class IntegralMasked:
     protocol flies every start at once, one call per control step); one protocol flight each."""
 
     def __init__(self, policy, columns: list[int], after_steps: int) -> None:
-        self.policy, self.column, self.after_steps, self.calls = policy, columns, after_steps, 0
+        self.policy, self.columns, self.after_steps, self.calls = policy, columns, after_steps, 0
 
     def predict(self, observation: np.ndarray, state=None, episode_start=None, deterministic: bool = True):
         if self.calls >= self.after_steps:
             observation = observation.copy()
-            observation[:, self.column] = 0.0
+            observation[:, self.columns] = 0.0
         self.calls += 1
         return self.policy.predict(observation, state, episode_start, deterministic)
 

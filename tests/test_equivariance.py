@@ -70,9 +70,8 @@ def test_at_rest_on_the_goal_it_commands_no_moment_whatever_its_weights():
         with th.no_grad():
             assert model.actor(at_goal)[0, moment_free].abs().max().item() < 1e-7
             assert plain.actor(at_goal)[0, moment_free].abs().min().item() > 1e-3
+    np.testing.assert_array_equal(model.actor.agents[1].net[0].weight.shape, (8, 6))  # the average wraps the paper's yaw MLP
     # the yaw flag alone leaves the translation actor as it is
-    with th.no_grad():
-        np.testing.assert_array_equal(model.actor.agents[1].net[0].weight.shape, (8, 6))
     assert isinstance(MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=[False, True], **SMALL).actor.agents[0], th.nn.Sequential)
 
 
