@@ -144,6 +144,7 @@ def test_a_budget_or_an_arm_trains_a_named_recipe_of_config_files(tmp_path):
 RECIPES = [  # (reproduce.yml budget and recipe, its zoo config, the ablation budget and arm it was measured as, steps)
     ("precise", "matd3_precise.yml", "precision", "w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_kxabs3", 300_000),
     ("precise_150k", "matd3_precise_150k.yml", "precision_150k", "w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3", 150_000),
+    ("precise_150k_raw", "matd3_precise_150k_raw.yml", "precision_150k", "w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3", 150_000),
 ]
 
 

@@ -53,12 +53,12 @@ def test_every_hyperparameter_row_is_a_key_something_accepts():
 
 def test_every_shipped_config_and_the_defaults_pass():
     QuadrotorEnvConfig(), InitialStateDistribution(), ProtocolConfig()
-    algo_of = {"caps_td3": "caps_td3", "caps_td3_precise": "caps_td3", "caps_td3_precise_150k": "caps_td3", "td3": "td3", "quickstart": None}
+    algo_of = {"td3": "td3", "quickstart": None}  # caps_td3*.yml are caps_td3's, the rest matd3's
     for path in sorted(zoo.CONFIG_DIR.glob("*.yml")):
         if path.stem in ("ablation", "reproduce"):  # plans, not zoo configs
             continue
         for env_id, entry in yaml.safe_load(path.read_text()).items():
-            algo = algo_of.get(path.stem, "matd3") or zoo.DEFAULT_ALGO[env_id]
+            algo = algo_of.get(path.stem, "caps_td3" if path.stem.startswith("caps_td3") else "matd3") or zoo.DEFAULT_ALGO[env_id]
             zoo.check_hyperparams(algo, dict(entry), path.name)
             zoo.check_env_kwargs(env_id, entry.get("env_kwargs"), path.name)
 

@@ -291,7 +291,7 @@ arms:
       yaw actors command a mean |M3| of 0.57 where the geometric controller saturates (0.83). L_M pulls M3 toward 0
       with 2 lambda_M M3 = 0.045 at M3 = 0.83, the size of the true dQ/dM3 mid-turn (0.04-0.05), and the critic's
       estimate of that is smaller still. The equivariant actor commands M3 = 0 on the goal without it.
-    hyperparams:
+    hyperparams: &lm0yaw
       <<: *n3
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
       equivariant_actor: [false, true]
@@ -343,3 +343,14 @@ arms:
     hyperparams:
       <<: *n3
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, heading_step_rate: 0.2}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k recipe) whose
+      final model is its last actor, without ActorAveragingCallback. The callback only reads the actor, so
+      both arms train the same run; at 150k the average lags: it flew worse than the run's last actor on 2 of
+      3 seeds (final 4.12 / 4.87 / 4.56 cm against 3.56 / 3.00 / 4.83 raw), and on seed 1 the average missed
+      the collapse rule (4.87 cm against a best-protocol 3.00, the last actor itself).
+    hyperparams:
+      <<: *lm0yaw
+      callback:
+        - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}

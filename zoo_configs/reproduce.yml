@@ -8,6 +8,7 @@ methods:
 recipes:                           # beyond the paper: a zoo config per method; `paper` is the methods' own
   precise: {ctde: matd3_precise.yml, dtde: matd3_dtde_precise.yml, sarl: caps_td3_precise.yml}
   precise_150k: {ctde: matd3_precise_150k.yml, dtde: matd3_dtde_precise_150k.yml, sarl: caps_td3_precise_150k.yml}
+  precise_150k_raw: {ctde: matd3_precise_150k_raw.yml, dtde: matd3_dtde_precise_150k_raw.yml, sarl: caps_td3_precise_150k_raw.yml}
 budgets:
   paper:                           # the paper: 1.5M steps, 5 seeds (a bigger machine or a GPU)
     n_timesteps: 1500000
@@ -39,6 +40,10 @@ budgets:
     n_timesteps: 150000
     seeds: [0, 1, 2]
     recipe: precise_150k
+  precise_150k_raw:                # precise_150k whose final models are the runs' last actors (docs/results.md, "thirteenth sitting")
+    n_timesteps: 150000
+    seeds: [0, 1, 2]
+    recipe: precise_150k_raw
 evaluation:
   eval_freq: 10000                 # eval return without noise, as the paper's learning curves
   n_eval_episodes: 5
