@@ -128,3 +128,36 @@ def test_the_error_budget_can_feed_the_integrals_as_zero_from_a_time_on(monkeypa
     monkeypatch.setattr(sys, "argv", ["error_budget.py", "geometric", "--mask-integral-after", "8"])
     with pytest.raises(SystemExit, match="--mask-integral-after is a time within the protocol's 7.0 s, got 8.0"):
         error_budget.main()
+
+
+def _yaw_sweep():
+    _steady_state()  # yaw_sweep.py imports it by name, as benchmarks/ runs it
+    spec = importlib.util.spec_from_file_location("yaw_sweep", ROOT / "benchmarks" / "yaw_sweep.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_yaw_sweep_shows_an_equivariant_actor_stuck_where_its_net_saturates() -> None:
+    """The sweep reads the yaw agent's M3 over the heading; an equivariant actor's M3 is odd in psi,
+    and a plain net pushed to one tanh bound on both mirror images averages to M3 = 0 everywhere."""
+    import gymnasium as gym
+    import numpy as np
+    import torch as th
+
+    from sb3_quadmarl.matd3 import MATD3
+
+    yaw_sweep = _yaw_sweep().yaw_sweep
+    kw = dict(learning_starts=0, buffer_size=100, policy_kwargs=dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[16, 16]), seed=0)
+    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=[False, True], **kw)
+    row = yaw_sweep(model)
+    m3 = np.array(row["M3"])
+    assert row["equivariant"] and row["psi_deg"][0] == -180 and row["psi_deg"][-1] == 180
+    np.testing.assert_allclose(m3, -m3[::-1], atol=1e-4)  # odd in psi: the mirror through the heading
+    assert row["still_fraction"] < 0.5 and not np.allclose(row["plain_net"], m3)
+    with th.no_grad():
+        model.actor.agents[-1].net[-2].bias.fill_(20.0)  # both images at tanh = 1
+    stuck = yaw_sweep(model)
+    assert stuck["still_fraction"] == 1.0 and np.allclose(stuck["plain_net"], 1.0, atol=1e-3)
+    plain = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), **kw)
+    assert not yaw_sweep(plain)["equivariant"]
