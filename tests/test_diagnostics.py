@@ -31,9 +31,10 @@ def test_load_run_names_a_missing_model(tmp_path: Path, which: str) -> None:
 
 
 
-def _error_budget():
-    _steady_state()  # error_budget.py imports it by name, as benchmarks/ runs it
-    spec = importlib.util.spec_from_file_location("error_budget", ROOT / "benchmarks" / "error_budget.py")
+def _benchmark(name: str):
+    """benchmarks/<name>.py as a module (after steady_state, which it imports by name, as benchmarks/ runs it)."""
+    _steady_state()
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -49,7 +50,7 @@ def test_the_error_budget_splits_the_protocols_own_means() -> None:
     from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
     from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts, run_protocol
 
-    error_budget = _error_budget()
+    error_budget = _benchmark("error_budget")
     env = QuadrotorVecEnv("marl", 1)
     controller = GeometricController(env)
     env.close()
@@ -79,7 +80,7 @@ def test_the_error_budget_rescores_the_same_flights_under_another_reward(monkeyp
     from sb3_quadmarl.controllers import GeometricController
     from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 
-    error_budget = _error_budget()
+    error_budget = _benchmark("error_budget")
     env = QuadrotorVecEnv("marl", 1)
     controller = GeometricController(env)
     env.close()
@@ -106,7 +107,7 @@ def test_the_error_budget_can_feed_the_integrals_as_zero_from_a_time_on(monkeypa
     from sb3_quadmarl.controllers import GeometricController
     from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 
-    error_budget = _error_budget()
+    error_budget = _benchmark("error_budget")
     env = QuadrotorVecEnv("marl", 1)
     columns = [*env.observation_columns["e_Ix"], *env.observation_columns["e_Ib1"]]
     controller = GeometricController(env)
@@ -130,14 +131,6 @@ def test_the_error_budget_can_feed_the_integrals_as_zero_from_a_time_on(monkeypa
         error_budget.main()
 
 
-def _yaw_sweep():
-    _steady_state()  # yaw_sweep.py imports it by name, as benchmarks/ runs it
-    spec = importlib.util.spec_from_file_location("yaw_sweep", ROOT / "benchmarks" / "yaw_sweep.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_the_yaw_sweep_shows_an_equivariant_actor_stuck_where_its_net_saturates() -> None:
     """The sweep reads the yaw agent's M3 over the heading; an equivariant actor's M3 is odd in psi,
     and a plain net pushed to one tanh bound on both mirror images averages to M3 = 0 everywhere."""
@@ -147,7 +140,7 @@ def test_the_yaw_sweep_shows_an_equivariant_actor_stuck_where_its_net_saturates(
 
     from sb3_quadmarl.matd3 import MATD3
 
-    yaw_sweep = _yaw_sweep().yaw_sweep
+    yaw_sweep = _benchmark("yaw_sweep").yaw_sweep
     kw = dict(learning_starts=0, buffer_size=100, policy_kwargs=dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[16, 16]), seed=0)
     model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=[False, True], **kw)
     row = yaw_sweep(model)
