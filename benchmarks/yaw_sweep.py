@@ -21,19 +21,25 @@ import torch as th
 from steady_state import MODELS, load_run, write_rows
 from sb3_quadmarl.common.equivariance import GroupAveragedNet
 from sb3_quadmarl.envs.observation_builder import yaw_layout
+from sb3_quadmarl.matd3.policies import MultiAgentActor
 
 
 def yaw_sweep(model, step_deg: float = 15.0) -> dict:
     """M3 over psi for ``model``'s yaw agent (the last agent of a MATD3 actor), and the plain net's output."""
-    yaw = model.actor.agents[-1]
     layout = yaw_layout(heading_error_obs=True)
-    if layout.size != model.actor.obs_slices[-1][1] - model.actor.obs_slices[-1][0]:
-        raise ValueError("yaw_sweep needs a MARL model whose yaw agent observes (b1, e_W3, e_b1, e_Ib1)")
+    actor = getattr(model, "actor", None)
+    if not isinstance(actor, MultiAgentActor) or actor.obs_slices[-1][1] - actor.obs_slices[-1][0] != layout.size:
+        raise ValueError(f"yaw_sweep needs a MARL model whose yaw agent observes {[name for name, _ in layout.fields]}, "
+                         f"got a {type(model).__name__}")
+    yaw = actor.agents[-1]
     deg = np.arange(-180.0, 180.0 + step_deg / 2, step_deg)
     psi = np.deg2rad(deg)
-    zeros = np.zeros_like(psi)
     inside = (deg != 0.0) & (np.abs(deg) < 180.0)
-    obs = th.as_tensor(np.stack([np.cos(psi), np.sin(psi), zeros, zeros, psi / np.pi, zeros], axis=1), dtype=th.float32)
+    fields = layout.slices()  # e_W3 and e_Ib1 stay 0
+    obs = np.zeros((len(psi), layout.size))
+    obs[:, fields["b1"]] = np.stack([np.cos(psi), np.sin(psi), np.zeros_like(psi)], axis=1)
+    obs[:, fields["e_b1"]] = psi[:, None] / np.pi
+    obs = th.as_tensor(obs, dtype=th.float32)
     with th.no_grad():
         m3 = yaw(obs)[:, 0].numpy()
         plain = yaw.net(obs)[:, 0].numpy() if isinstance(yaw, GroupAveragedNet) else m3

@@ -138,6 +138,7 @@ def test_the_yaw_sweep_shows_an_equivariant_actor_stuck_where_its_net_saturates(
     import numpy as np
     import torch as th
 
+    from sb3_quadmarl.caps_td3 import CAPSTD3
     from sb3_quadmarl.matd3 import MATD3
 
     yaw_sweep = _benchmark("yaw_sweep").yaw_sweep
@@ -154,3 +155,6 @@ def test_the_yaw_sweep_shows_an_equivariant_actor_stuck_where_its_net_saturates(
     assert stuck["still_fraction"] == 1.0 and np.allclose(stuck["plain_net"], 1.0, atol=1e-3)
     plain = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), **kw)
     assert not yaw_sweep(plain)["equivariant"]
+    sarl = CAPSTD3("MlpPolicy", gym.make("QuadrotorSARL-v0"), learning_starts=0, buffer_size=100, seed=0)
+    with pytest.raises(ValueError, match=r"yaw_sweep needs a MARL model whose yaw agent observes \['b1', 'e_W3', 'e_b1', 'e_Ib1'\], got a CAPSTD3"):
+        yaw_sweep(sarl)
