@@ -179,6 +179,12 @@ def _plural(text: str) -> str:
     return text.replace("a finite number", "finite numbers").replace("an integer", "integers")
 
 
+def _average_names() -> tuple[str, ...]:
+    from sb3_quadmarl.common.equivariance import AVERAGES  # torch: imported only when checked
+
+    return AVERAGES
+
+
 def _backend_names() -> list[str]:
     from sb3_quadmarl.physics import backend_names  # the registry: a backend registered later counts
 
@@ -271,6 +277,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "flush_denormal": Range("bool"),
         "actor_q_mean": Range("bool", items="per_agent"),
         "equivariant_actor": Range("bool", items="per_agent"),
+        "equivariant_average": Range("choice", choices=_average_names, note="group average"),
         "optimize_memory_usage": Range("bool"),
         "sgdr_kwargs": Range("dict", none_ok=True),
         "n_envs": _COUNT,

@@ -145,6 +145,8 @@ RECIPES = [  # (reproduce.yml budget and recipe, its zoo config, the ablation bu
     ("precise", "matd3_precise.yml", "precision", "w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_kxabs3", 300_000),
     ("precise_150k", "matd3_precise_150k.yml", "precision_150k", "w128_yaw_si_anneal1e4_avg_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3", 150_000),
     ("precise_150k_raw", "matd3_precise_150k_raw.yml", "precision_150k", "w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3", 150_000),
+    ("precise_150k_pretanh", "matd3_precise_150k_pretanh.yml", "precision_150k", "w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyawpre_a1_lm0yaw_kxabs3",
+     150_000),
 ]
 
 
@@ -171,8 +173,9 @@ def test_the_schemes_of_a_recipe_differ_only_where_the_paper_compares_them(recip
     ctde, dtde, sarl = (run_hyperparams(spec) for spec in load_plan(recipe, seeds=[0]).runs)
     assert (ctde["mode"], dtde["mode"]) == ("ctde", "dtde")
     assert {k for k in set(ctde) | set(dtde) if ctde.get(k) != dtde.get(k)} == {"mode"}
-    multi_agent_only = {"mode", "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "policy_kwargs", "equivariant_actor"}
+    equivariant = {"equivariant_actor", "equivariant_average"}
+    multi_agent_only = {"mode", "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "policy_kwargs"} | equivariant
     assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} <= multi_agent_only
-    assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} >= multi_agent_only - {"equivariant_actor"}
+    assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} >= multi_agent_only - equivariant
     assert "qf=[128, 128]" in sarl["policy_kwargs"] and "critic_net_arch=[128, 128]" in ctde["policy_kwargs"]
     assert ("q_offset=90.0" in sarl["policy_kwargs"]) == ("q_offset=90.0" in ctde["policy_kwargs"])

@@ -350,7 +350,19 @@ arms:
       both arms train the same run; at 150k the average lags: it flew worse than the run's last actor on 2 of
       3 seeds (final 4.12 / 4.87 / 4.56 cm against 3.56 / 3.00 / 4.83 raw), and on seed 1 the average missed
       the collapse rule (4.87 cm against a best-protocol 3.00, the last actor itself).
-    hyperparams:
+    hyperparams: &raw
       <<: *lm0yaw
       callback:
         - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyawpre_a1_lm0yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with the
+      yaw actor's group average taken before its tanh (equivariant_average pre_tanh): M3 = tanh((z(o) - z(g o)) / 2)
+      instead of (tanh z(o) - tanh z(g o)) / 2. Exactly as equivariant. DTDE seeds 0 and 2 of the raw recipe learn
+      the wrong turn in 20-30k steps and never leave it (38 and 100 deg): seed 2's [8, 8] net sits at tanh = -1 on
+      a state and on its mirror image, so the output average is M3 = 0 with no gradient, though its critic's
+      dQ/dM3 has the true sign (benchmarks/yaw_sweep.py). Before the tanh the images' pre-activations cancel to
+      0, where tanh' = 1.
+    hyperparams:
+      <<: *raw
+      equivariant_average: pre_tanh

@@ -9,6 +9,7 @@ recipes:                           # beyond the paper: a zoo config per method; 
   precise: {ctde: matd3_precise.yml, dtde: matd3_dtde_precise.yml, sarl: caps_td3_precise.yml}
   precise_150k: {ctde: matd3_precise_150k.yml, dtde: matd3_dtde_precise_150k.yml, sarl: caps_td3_precise_150k.yml}
   precise_150k_raw: {ctde: matd3_precise_150k_raw.yml, dtde: matd3_dtde_precise_150k_raw.yml, sarl: caps_td3_precise_150k_raw.yml}
+  precise_150k_pretanh: {ctde: matd3_precise_150k_pretanh.yml, dtde: matd3_dtde_precise_150k_pretanh.yml, sarl: caps_td3_precise_150k_raw.yml}   # SARL has no equivariant actor
 budgets:
   paper:                           # the paper: 1.5M steps, 5 seeds (a bigger machine or a GPU)
     n_timesteps: 1500000
@@ -44,6 +45,10 @@ budgets:
     n_timesteps: 150000
     seeds: [0, 1, 2]
     recipe: precise_150k_raw
+  precise_150k_pretanh:            # precise_150k_raw with the yaw actor averaged before its tanh (docs/results.md, "fourteenth sitting")
+    n_timesteps: 150000
+    seeds: [0, 1, 2]
+    recipe: precise_150k_pretanh
 evaluation:
   eval_freq: 10000                 # eval return without noise, as the paper's learning curves
   n_eval_episodes: 5

@@ -13,6 +13,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 from torch.nn import functional as F
 
+from sb3_quadmarl.common.equivariance import AVERAGES
 from sb3_quadmarl.common.hooked_td3 import Logs
 from sb3_quadmarl.common.optim import clip_grad_norm
 from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
@@ -43,6 +44,11 @@ class MATD3(RegularizedTD3):
         no moment where the state is its own mirror image. ``QuadrotorMARL-v0``: the yaw agent's
         group has 2 maps (identity and the mirror through the heading), the translation agent's 8.
         The deployed actor is that average (:meth:`agent_actor`, the export).
+    :param equivariant_average: where those actors take the group's mean (beyond the paper):
+        ``"output"`` (the default) averages the net's tanh outputs as above; ``"pre_tanh"``
+        averages its pre-activations and then squashes, pi_G(o) = tanh(1/|G| sum_g rho(g)^-1 z(g o)),
+        as equivariant, and with a gradient where the net saturates at one tanh bound on every
+        image (there the output average is 0 with none: DTDE's yaw trap, docs/results.md).
 
     An env without ``agents`` is one agent that sees and does everything: MATD3 is then TD3.
     """
@@ -51,9 +57,10 @@ class MATD3(RegularizedTD3):
     policy: MATD3Policy
 
     def __init__(self, policy: str | type[MATD3Policy], env: GymEnv | str, *args: Any, mode: str = "ctde",
-                 equivariant_actor: bool | list[bool] = False, _init_setup_model: bool = True, **kwargs: Any) -> None:
+                 equivariant_actor: bool | list[bool] = False, equivariant_average: str = "output", _init_setup_model: bool = True,
+                 **kwargs: Any) -> None:
         self.mode = mode
-        self.equivariant_actor = equivariant_actor
+        self.equivariant_actor, self.equivariant_average = equivariant_actor, equivariant_average
         self.agent_names: list[str] | None = None
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:
@@ -88,6 +95,8 @@ class MATD3(RegularizedTD3):
         flags = self._per_agent_flags("equivariant_actor", len(self.agent_names))
         if not any(flags):
             return {"actor_mirrors": None}
+        if self.equivariant_average not in AVERAGES:
+            raise ValueError(f"equivariant_average must be one of {AVERAGES}, got {self.equivariant_average!r}")
         obs_slices, action_slices = self.policy_kwargs["obs_slices"], self.policy_kwargs["action_slices"]
         per_agent = []
         for i, (flag, mirrors) in enumerate(zip(flags, self._agent_mirrors())):
@@ -103,7 +112,7 @@ class MATD3(RegularizedTD3):
                 ((s.obs_index[o0:o1] - o0).tolist(), s.obs_sign[o0:o1].tolist(), (s.action_index[a0:a1] - a0).tolist(), s.action_sign[a0:a1].tolist())
                 for s in (self.symmetries[k] for k in mirrors)
             ])
-        return {"actor_mirrors": per_agent}
+        return {"actor_mirrors": per_agent, "actor_average": self.equivariant_average}
 
     def _setup_model(self) -> None:
         if self.agent_names is None:  # first construction; load() restores these

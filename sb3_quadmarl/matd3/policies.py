@@ -37,6 +37,8 @@ class MultiAgentActor(BasePolicy):
     :param agent_mirrors: per agent, the mirrors its actor is averaged over
         (:class:`~sb3_quadmarl.common.equivariance.GroupAveragedNet`; an empty list or ``None``:
         the plain MLP), each as maps of the agent's own observation and action.
+    :param agent_average: where those actors take the group's mean, ``"output"`` or
+        ``"pre_tanh"`` (:class:`~sb3_quadmarl.common.equivariance.GroupAveragedNet`'s ``average``).
     """
 
     def __init__(
@@ -48,6 +50,7 @@ class MultiAgentActor(BasePolicy):
         net_archs: list[list[int]],
         activation_fn: type[nn.Module] = nn.ReLU,
         agent_mirrors: list[list[Mirror]] | None = None,
+        agent_average: str = "output",
     ) -> None:
         super().__init__(observation_space, action_space, features_extractor=FlattenExtractor(observation_space), squash_output=True)
         order = sorted(range(len(action_slices)), key=lambda i: action_slices[i][0])
@@ -57,18 +60,18 @@ class MultiAgentActor(BasePolicy):
         self.obs_slices, self.action_slices, self.net_archs = obs_slices, action_slices, net_archs
         self.activation_fn = activation_fn
         self._order = order
-        self.agent_mirrors = agent_mirrors or [[] for _ in obs_slices]
+        self.agent_mirrors, self.agent_average = agent_mirrors or [[] for _ in obs_slices], agent_average
         if len(self.agent_mirrors) != len(obs_slices):
             raise ValueError(f"agent_mirrors needs one list per agent ({len(obs_slices)}), got {len(self.agent_mirrors)}")
         mlps = [nn.Sequential(*create_mlp(o[1] - o[0], a[1] - a[0], arch, activation_fn, squash_output=True))
                 for o, a, arch in zip(obs_slices, action_slices, net_archs)]
-        self.agents = nn.ModuleList(GroupAveragedNet(mlp, mirrors) if mirrors else mlp for mlp, mirrors in zip(mlps, self.agent_mirrors))
+        self.agents = nn.ModuleList(GroupAveragedNet(mlp, mirrors, agent_average) if mirrors else mlp for mlp, mirrors in zip(mlps, self.agent_mirrors))
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.pop("normalize_images", None)
         data.update(obs_slices=self.obs_slices, action_slices=self.action_slices, net_archs=self.net_archs, activation_fn=self.activation_fn,
-                    agent_mirrors=self.agent_mirrors)
+                    agent_mirrors=self.agent_mirrors, agent_average=self.agent_average)
         return data
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
@@ -231,6 +234,8 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         :func:`~sb3_quadmarl.common.precision.with_fp32_output`).
     :param actor_mirrors: per agent, the mirrors its actor is averaged over (the algorithm's
         ``equivariant_actor`` fills it from the env's; ``None``: the paper's actors).
+    :param actor_average: where those actors take the mean, ``"output"`` (the default, and every
+        model saved before the option) or ``"pre_tanh"`` (the algorithm's ``equivariant_average``).
     :param optimizer_class: AdamW, as in the paper (fused when torch has it and no
         ``optimizer_kwargs`` are given); one optimizer per role over all agents.
     Other arguments as ``TD3Policy``.
@@ -254,8 +259,9 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         critic_zoom: Zoom | None = None,
         q_offset: float = 0.0,
         actor_mirrors: list[list[Mirror]] | None = None,
+        actor_average: str = "output",
     ) -> None:
-        self.actor_mirrors = actor_mirrors
+        self.actor_mirrors, self.actor_average = actor_mirrors, actor_average
         self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
         self.q_offset = check_q_offset(q_offset)
         self.obs_slices = [tuple(s) for s in obs_slices] if obs_slices else [(0, observation_space.shape[0])]
@@ -295,12 +301,13 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             critic_zoom=self.critic_zoom,
             q_offset=self.q_offset,
             actor_mirrors=self.actor_mirrors,
+            actor_average=self.actor_average,
         )
         return data
 
     def make_actor(self, features_extractor=None) -> MultiAgentActor:
         return MultiAgentActor(self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.actor_net_archs,
-                               self.activation_fn, agent_mirrors=self.actor_mirrors).to(self.device)
+                               self.activation_fn, agent_mirrors=self.actor_mirrors, agent_average=self.actor_average).to(self.device)
 
     def make_critic(self, features_extractor=None) -> MultiAgentCritic:
         return MultiAgentCritic(
