@@ -4,8 +4,10 @@ The yaw agent observes o2 = (b1, e_W3, e_b1, e_Ib1) (paper, DTDE structure, with
 fields). Here b1 = (cos psi, sin psi, 0) in the goal frame, e_b1 = psi, e_W3 = e_Ib1 = 0, for psi
 over [-180, 180] deg, and the table gives M3 (the action in [-1, 1]) and, for an equivariant yaw
 actor (``equivariant_actor``), its plain network's output pi(o) before the group average. Where
-pi(o) and pi(g o) both sit at the same tanh bound, the average is exactly 0 and passes no gradient:
-a heading the actor cannot leave.
+pi(o) and pi(g o) both sit at the same tanh bound, the output average is exactly 0 and passes no
+gradient: a heading the actor cannot leave. |dM3/dtheta|, the norm of M3's gradient in the yaw
+actor's weights, says how far the actor loss can move M3 at each heading: near 0 wherever the
+squash saturates, whichever side of the mean it is on (``equivariant_average``).
 
     python benchmarks/yaw_sweep.py RUN_DIR [RUN_DIR ...] --which final --json out.json
 """
@@ -22,6 +24,17 @@ from steady_state import MODELS, load_run, write_rows
 from sb3_quadmarl.common.equivariance import GroupAveragedNet
 from sb3_quadmarl.envs.observation_builder import yaw_layout
 from sb3_quadmarl.matd3.policies import MultiAgentActor
+
+
+def _grad_norms(yaw: th.nn.Module, obs: th.Tensor) -> np.ndarray:
+    """|dM3/dtheta| at each observation: how far the actor loss can move M3 there (0 where the
+    squash is saturated, or where an output average cancels two saturated images)."""
+    params = [p for p in yaw.parameters() if p.requires_grad]
+    norms = []
+    for o in obs:
+        grads = th.autograd.grad(yaw(o[None])[0, 0], params, allow_unused=True)
+        norms.append(float(th.sqrt(sum((g ** 2).sum() for g in grads if g is not None))))
+    return np.asarray(norms)
 
 
 def yaw_sweep(model, step_deg: float = 15.0) -> dict:
@@ -44,7 +57,8 @@ def yaw_sweep(model, step_deg: float = 15.0) -> dict:
         m3 = yaw(obs)[:, 0].numpy()
         plain = yaw.net(obs)[:, 0].numpy() if isinstance(yaw, GroupAveragedNet) else m3
     return {"psi_deg": deg.tolist(), "M3": m3.round(4).tolist(), "plain_net": plain.round(4).tolist(),
-            "equivariant": isinstance(yaw, GroupAveragedNet),
+            "grad_norm": _grad_norms(yaw, obs).round(6).tolist(),
+            "equivariant": isinstance(yaw, GroupAveragedNet), "average": getattr(yaw, "average", None),
             # off the goal and short of the far side, where the mirror maps the heading onto itself
             "still_fraction": float(np.mean(np.abs(m3[inside]) < 0.01)),
             "turns_toward_goal": float(np.mean(np.sign(m3[inside]) == -np.sign(psi[inside])))}
@@ -66,6 +80,7 @@ def main() -> None:
         print("  M3   ", " ".join(f"{v:5.2f}" for v in row["M3"]))
         if row["equivariant"]:
             print("  plain", " ".join(f"{v:5.2f}" for v in row["plain_net"]))
+        print("  |dM3/dtheta|", " ".join(f"{v:.0e}" for v in row["grad_norm"]))
     write_rows(args.json, rows)
 
 

@@ -153,6 +153,12 @@ def test_the_yaw_sweep_shows_an_equivariant_actor_stuck_where_its_net_saturates(
         model.actor.agents[-1].net[-2].bias.fill_(20.0)  # both images at tanh = 1
     stuck = yaw_sweep(model)
     assert stuck["still_fraction"] == 1.0 and np.allclose(stuck["plain_net"], 1.0, atol=1e-3)
+    assert max(stuck["grad_norm"]) < 1e-6 < min(row["grad_norm"][k] for k, d in enumerate(row["psi_deg"]) if d != 0)  # no gradient
+    pre = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=[False, True], equivariant_average="pre_tanh", **kw)
+    pre.actor.load_state_dict(model.actor.state_dict())  # the same saturated net, averaged before its tanh
+    unstuck = yaw_sweep(pre)
+    assert unstuck["average"] == "pre_tanh" and stuck["average"] == "output"
+    assert np.allclose(unstuck["plain_net"], 1.0, atol=1e-3) and min(g for g, d in zip(unstuck["grad_norm"], unstuck["psi_deg"]) if abs(d) == 90) > 1e-2
     plain = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), **kw)
     assert not yaw_sweep(plain)["equivariant"]
     sarl = CAPSTD3("MlpPolicy", gym.make("QuadrotorSARL-v0"), learning_starts=0, buffer_size=100, seed=0)
