@@ -1,6 +1,6 @@
 """Why a learned policy stops short of the goal: its fixed point, and what actor and critic see there.
 
-Flies a trained model from the evaluation protocol's starts (psi0 = 30 deg, training env, no noise)
+Flies a trained model from the evaluation protocol's starts (psi0 = 30 deg, or ``--yaw0``; training env, no noise)
 for longer than the protocol, then, at each start's final state o*:
 
 - where it settled: e_x* (mean over the last 2 s), the spread of e_x* over the starts, how fast it
@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +58,7 @@ class Run:
     model: Any
     task: str
     env_kwargs: dict
+    yaw0_deg: float = 30.0  # the protocol's initial heading error the flights start from
 
 
 def _zoo_saved(run_dir: Path, name: str) -> dict:
@@ -96,7 +97,7 @@ def fly(run: Run, n_starts: int, seconds: float, copies_of: int | None = None) -
     [s] (NaN if it stayed up). With ``copies_of=k``, every vehicle flies the protocol's start k."""
     model = run.model
     env = QuadrotorVecEnv(run.task, n_starts, max_episode_steps=10**9, **run.env_kwargs)
-    starts = protocol_starts(ProtocolConfig(n_starts=max(n_starts, (copies_of or 0) + 1), yaw0_deg=(30.0,)), 30.0)
+    starts = protocol_starts(ProtocolConfig(n_starts=max(n_starts, (copies_of or 0) + 1), yaw0_deg=(run.yaw0_deg,)), run.yaw0_deg)
     env.set_options([starts[copies_of]] * n_starts if copies_of is not None else starts[:n_starts])
     obs = env.reset()
     steps, tail = int(seconds / env.config.dt), int(2.0 / env.config.dt)
@@ -292,13 +293,14 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=20.0, help="flight time (the protocol flies 7 s)")
     p.add_argument("--along", type=float, nargs="*", default=[], help="also compare the gradients at these flight times [s]")
     p.add_argument("--yaw", action="store_true", help="also the yaw agent's dQ/dM3 at its settled heading (MARL)")
+    p.add_argument("--yaw0", type=float, default=30.0, help="the protocol's initial heading error [deg] to fly from (30 or 150)")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = p.parse_args()
     th.set_num_threads(1)
     rows = []
     for run_dir in args.run_dirs:
-        run = load_run(run_dir, args.which)
-        row = {"run": str(run_dir), "which": args.which, **analyse(run, args.starts, args.seconds)}
+        run = replace(load_run(run_dir, args.which), yaw0_deg=args.yaw0)
+        row = {"run": str(run_dir), "which": args.which, "yaw0_deg": args.yaw0, **analyse(run, args.starts, args.seconds)}
         if args.along:
             row["along_flight"] = gradients_along_flight(run, args.along)
         if args.yaw and run.task == "marl":

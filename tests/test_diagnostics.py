@@ -164,3 +164,21 @@ def test_the_yaw_sweep_shows_an_equivariant_actor_stuck_where_its_net_saturates(
     sarl = CAPSTD3("MlpPolicy", gym.make("QuadrotorSARL-v0"), learning_starts=0, buffer_size=100, seed=0)
     with pytest.raises(ValueError, match=r"yaw_sweep needs a MARL model whose yaw agent observes \['b1', 'e_W3', 'e_b1', 'e_Ib1'\], got a CAPSTD3"):
         yaw_sweep(sarl)
+
+
+@pytest.mark.parametrize("yaw0", [30.0, 150.0])
+def test_steady_state_flies_from_the_protocols_heading_it_is_given(yaw0: float) -> None:
+    """``--yaw0``: the diagnostics' flights start from that heading error (the turn from 150 deg
+    is where the learned yaw actors lose the PyBullet heading target)."""
+    import gymnasium as gym
+    import numpy as np
+
+    from sb3_quadmarl.matd3 import MATD3
+
+    steady_state = _steady_state()
+    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), learning_starts=0, buffer_size=100, seed=0,
+                  policy_kwargs=dict(critic_net_arch=[16, 16]))
+    run = steady_state.Run(model, "marl", {"domain_randomization": False}, yaw0_deg=yaw0)
+    env, _, _, crash_s = steady_state.fly(run, 3, 0.01)  # two steps: still at the start's heading
+    np.testing.assert_allclose(np.rad2deg(np.abs(env.core.true_err.e_b1)), yaw0, atol=1.0)
+    assert np.isnan(crash_s).all()
