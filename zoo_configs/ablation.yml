@@ -366,3 +366,15 @@ arms:
     hyperparams:
       <<: *raw
       equivariant_average: pre_tanh
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_hs05_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with a
+      commanded-heading step every 2 s on average (heading_step_rate 0.5 /s, training only): about five turns per
+      10 s episode instead of one. The recipe misses only PyBullet's 150 deg heading, lost mid-turn: flown from
+      150 deg, the yaw critic's dQ/dM3 says brake at 0.9 and 1.2 s (psi 60 and 37 deg) on 4 of 4 starts where the
+      return says turn harder (benchmarks/steady_state.py --yaw --yaw0 150), with a twin gap of 0.6-1.2 against a
+      true |dQ/dM3| of 0.02: the turn is a tenth of the data. With the 1 s integral leak (a1) a new turn no
+      longer inherits the last one's windup, which held the hs02 arm's heading off at the paper's leak.
+    hyperparams:
+      <<: *raw
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0, heading_step_rate: 0.5}
