@@ -105,6 +105,8 @@ def test_bad_settings_are_refused_by_name():
         GroupAveragedNet(net, [])
     with pytest.raises(ValueError, match="equivariant_average must be one of"):
         MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=[False, True], equivariant_average="pre-tanh", **SMALL)
+    with pytest.raises(ValueError, match="equivariant_average must be one of"):
+        MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_average="before", **SMALL)
     with pytest.raises(ValueError, match="'pre_tanh' needs an nn.Sequential net whose last layer is nn.Tanh"):
         GroupAveragedNet(th.nn.Sequential(th.nn.Linear(3, 1)), [([0, 1, 2], [1.0, -1.0, 1.0], [0], [-1.0])], average="pre_tanh")
 

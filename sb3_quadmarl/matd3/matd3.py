@@ -93,10 +93,10 @@ class MATD3(RegularizedTD3):
         """``actor_mirrors`` for the policy: per agent with ``equivariant_actor``, its mirrors as
         maps of its own observation and action; raises for an agent that has none."""
         flags = self._per_agent_flags("equivariant_actor", len(self.agent_names))
+        if self.equivariant_average not in AVERAGES:  # refused even where no actor is averaged
+            raise ValueError(f"equivariant_average must be one of {AVERAGES}, got {self.equivariant_average!r}")
         if not any(flags):
             return {"actor_mirrors": None}
-        if self.equivariant_average not in AVERAGES:
-            raise ValueError(f"equivariant_average must be one of {AVERAGES}, got {self.equivariant_average!r}")
         obs_slices, action_slices = self.policy_kwargs["obs_slices"], self.policy_kwargs["action_slices"]
         per_agent = []
         for i, (flag, mirrors) in enumerate(zip(flags, self._agent_mirrors())):
