@@ -17,6 +17,7 @@ second Ctrl-C interrupts at once, as usual.
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import random
@@ -253,7 +254,8 @@ def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_
         model.set_logger(configure(log["dir"], ["stdout", "tensorboard"] if log["stdout"] else ["tensorboard"]))
     for callback in callbacks:
         if isinstance(callback, TrainingCheckpoint):
-            callback.owed = (state["pending_gradient_steps"], state["model"].get("action_noise"))
+            # a copy: learn() resets the model's noise in place, which would wipe a correlated noise's memory
+            callback.owed = (state["pending_gradient_steps"], copy.deepcopy(state["model"].get("action_noise")))
 
 
 class TrainingCheckpoint(BaseCallback):

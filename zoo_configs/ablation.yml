@@ -423,3 +423,17 @@ arms:
     hyperparams:
       <<: *raw
       n_steps: 5
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_ar975yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) whose yaw agent
+      explores with noise correlated in time (noise_correlation [0.0, 0.975]: AR(1) per step, 0.2 s at 200 Hz, the
+      same sigma 0.3); the translation agent keeps white noise. White noise at 200 Hz changes the yaw rate over 1 s
+      by 2 % of what the same sigma held for that second does, so every turn in the replay is the policy's own turn
+      to within 2 %, and the critic must read dQ/dM3 of a later or harder brake from one-step wiggles (true |dQ/dM3|
+      0.02-0.05). With the heads' mean target (tmw0yaw) its critic is right along the turn at 15 of 16 points and the
+      actor still brakes from psi ~ 90 deg (fifteenth sitting): the turns it could learn from are not in the data.
+      Correlated over 0.2 s, it changes the yaw rate over 1 s by 19 % of that (sigma sqrt(2 T_c t)): turns that brake
+      late or early are flown and stored.
+    hyperparams:
+      <<: *raw
+      noise_correlation: [0.0, 0.975]

@@ -42,7 +42,8 @@ def twin_target(next_q: th.Tensor, min_weight: th.Tensor | float, dim: int) -> t
     return min_weight * low + (1 - min_weight) * next_q.mean(dim=dim, keepdim=True)
 
 
-def _base_noises(noise: ActionNoise | None) -> list[ActionNoise]:
+def base_noises(noise: ActionNoise | None) -> list[ActionNoise]:
+    """The per-env noises of ``noise`` (itself where it is not vectorized; none for None)."""
     if noise is None:
         return []
     return list(noise.noises) if isinstance(noise, VectorizedActionNoise) else [noise]
@@ -192,7 +193,7 @@ class HookedTD3(TD3):
         if decay is not None and self.final_action_noise is None:
             raise ValueError("noise_decay_steps needs final_action_noise: the value the noise decays to")
         super()._setup_model()
-        noises = _base_noises(self.action_noise)
+        noises = base_noises(self.action_noise)
         if self.final_action_noise is not None:
             if not noises or not all(isinstance(n, NormalActionNoise) for n in noises):
                 raise ValueError("final_action_noise needs action_noise to be a NormalActionNoise")
@@ -324,7 +325,7 @@ class HookedTD3(TD3):
 
     def _on_step(self) -> None:
         super()._on_step()
-        noises = _base_noises(self.action_noise)
+        noises = base_noises(self.action_noise)
         if self.final_action_noise is not None and noises:
             progress = noise_progress_remaining(self.num_timesteps, self._current_progress_remaining, getattr(self, "noise_decay_steps", None))
             sigma = linear_decay(self.initial_action_noise, self.final_action_noise, progress)

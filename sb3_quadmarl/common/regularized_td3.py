@@ -8,9 +8,11 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3.common.buffers import NStepReplayBuffer
+from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNoise
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
-from sb3_quadmarl.common.hooked_td3 import HookedTD3
+from sb3_quadmarl.common.hooked_td3 import HookedTD3, base_noises
+from sb3_quadmarl.common.noise import correlate
 from sb3_quadmarl.common.regularizers import CAPSGroup, MirrorMap, caps_penalty
 from sb3_quadmarl.common.zoom import zoom_columns
 
@@ -43,6 +45,13 @@ class RegularizedTD3(HookedTD3):
         ``None``, the default, gives the critics the observation alone.
     :param caps_sigma: standard deviation of the observation perturbation of L_S, in the units
         the buffer returns (normalized observations for the quadrotor envs).
+    :param noise_correlation: the exploration noise's AR(1) coefficient rho per env step, one for
+        every agent or one per agent, each in [0, 1) (beyond the paper; 0, the default, is the
+        paper's white noise and draws the same numbers). Each action dimension of an agent with
+        rho > 0 gets noise sigma z_t, z_t = rho z_{t-1} + sqrt(1 - rho^2) N(0, 1): the same
+        standard deviation, correlated over 1 / (1 - rho) steps
+        (:class:`~sb3_quadmarl.common.noise.CorrelatedNormalActionNoise`; 0.975 at 200 Hz is 0.2 s).
+        It needs a ``NormalActionNoise`` (``noise_type: normal``).
     :param nominal_action: a_bar for the joint action in the env's physical units (motor thrusts
         in N for ``QuadrotorSARL-v0``; (f, tau, M3) for ``QuadrotorMARL-v0``), converted to the
         actor's [-1, 1] scale. ``None`` takes the env's own ``nominal_action`` when it has one
@@ -70,9 +79,11 @@ class RegularizedTD3(HookedTD3):
         critic_zoom: dict[str, float] | None = None,
         caps_sigma: float = 0.05,
         nominal_action: np.ndarray | list[float] | None = None,
+        noise_correlation: PerAgent = 0.0,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
+        self.noise_correlation = noise_correlation
         self.lambda_t, self.lambda_s, self.lambda_m, self.lambda_sym = lambda_t, lambda_s, lambda_m, lambda_sym
         self.caps_sigma = caps_sigma
         self.mirror_batch = mirror_batch
@@ -202,6 +213,7 @@ class RegularizedTD3(HookedTD3):
         groups = self._caps_groups()
         self._actor_q_mean_flags(len(groups))  # a bad value is refused here, not at the first update
         self._target_min_weights(len(groups))
+        self._correlate_action_noise(groups)
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")
         if any(g.lambda_t > 0 for g in groups) and (isinstance(self.replay_buffer, NStepReplayBuffer) or self.optimize_memory_usage):
@@ -212,6 +224,31 @@ class RegularizedTD3(HookedTD3):
         if self.nominal_action_scaled is None:  # load() restores it without an env
             self.nominal_action_scaled = self._scaled_nominal_action()
         self._nominal_tensor = th.as_tensor(self.nominal_action_scaled, dtype=th.float32, device=self.device)
+
+    def _correlate_action_noise(self, groups: list[CAPSGroup]) -> None:
+        """Give the exploration noise each agent's ``noise_correlation`` on the agent's action dims."""
+        value = getattr(self, "noise_correlation", 0.0)  # models saved before the option have none
+        per_agent = list(value) if isinstance(value, (list, tuple)) else [value] * len(groups)
+        if len(per_agent) != len(groups) or not all(
+                isinstance(r, (int, float, np.floating)) and not isinstance(r, bool) and 0.0 <= r < 1.0 for r in per_agent):
+            raise ValueError(f"noise_correlation must be a number in [0, 1) or one per agent ({len(groups)}), got {value!r}")
+        rho = np.zeros(self.action_space.shape)
+        for group, r in zip(groups, per_agent):
+            rho[group.actions] = r
+        noises = base_noises(self.action_noise)
+        if not noises:
+            if np.any(rho):
+                raise ValueError("noise_correlation > 0 needs exploration noise: set noise_type normal and noise_std")
+            return
+        if not all(isinstance(n, NormalActionNoise) for n in noises):
+            if np.any(rho):
+                raise ValueError(f"noise_correlation needs a NormalActionNoise (noise_type normal), got {type(noises[0]).__name__}")
+            return
+        correlated = [correlate(n, rho) for n in noises]
+        if isinstance(self.action_noise, VectorizedActionNoise):
+            self.action_noise.noises = correlated
+        else:
+            self.action_noise = correlated[0]
 
     def _scaled_nominal_action(self) -> np.ndarray:
         shape = self.action_space.shape
