@@ -265,6 +265,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "final_action_noise": Range(low=0.0, none_ok=True, note="a standard deviation"),
         "noise_decay_steps": Range("int", low=1, none_ok=True),
         "noise_correlation": Range(low=0.0, high=1.0, high_open=True, items="per_agent", note="the noise's AR(1) coefficient per step"),
+        "noise_scale": Range(low=0.0, items="per_agent", note="a factor on the noise's standard deviation"),
         "max_grad_norm": Range(**_POSITIVE, none_ok=True),
         "lambda_t": Range(low=0.0, items="per_agent", note="a regularizer weight"),
         "lambda_s": Range(low=0.0, items="per_agent", note="a regularizer weight"),

@@ -1,4 +1,4 @@
-"""noise_correlation: exploration noise with an AR(1) memory per agent (CorrelatedNormalActionNoise)."""
+"""noise_correlation and noise_scale: exploration noise with an AR(1) memory and its own size per agent."""
 
 import gymnasium as gym
 import numpy as np
@@ -109,8 +109,28 @@ def test_bad_correlations_are_refused_by_name(bad):
 
 def test_correlation_without_gaussian_noise_is_refused():
     env = gym.make("QuadrotorMARL-v0")
-    with pytest.raises(ValueError, match="noise_correlation > 0 needs exploration noise"):
+    with pytest.raises(ValueError, match="noise_correlation > 0 or noise_scale != 1 needs exploration noise"):
         MATD3("MlpPolicy", env, noise_correlation=0.9, **SMALL)
     ou = OrnsteinUhlenbeckActionNoise(np.zeros(4), np.full(4, 0.3))
-    with pytest.raises(ValueError, match="noise_correlation needs a NormalActionNoise"):
+    with pytest.raises(ValueError, match="noise_correlation and noise_scale need a NormalActionNoise"):
         MATD3("MlpPolicy", env, action_noise=ou, noise_correlation=0.9, **SMALL)
+
+
+def test_noise_scale_shrinks_one_agents_noise_after_the_schedule():
+    env = gym.make("QuadrotorMARL-v0")
+    n = env.action_space.shape[0]
+    base = NormalActionNoise(np.zeros(n), np.full(n, 0.3))
+    model = MATD3("MlpPolicy", env, action_noise=base, noise_scale=[1.0, 0.25], final_action_noise=0.05, noise_decay_steps=1000, **SMALL)
+    noise, yaw = model.action_noise, slice(*model.policy.action_slices[1])
+    assert isinstance(noise, CorrelatedNormalActionNoise) and not np.any(noise.correlation)
+    model.learn(500)  # sigma 0.3 -> 0.175 on every dimension; the factor after it
+    sigma = noise._sigma
+    np.testing.assert_allclose(sigma, 0.175, atol=0.002)
+    x = _draws(noise, 50_000)
+    expected = np.full(n, 1.0)
+    expected[yaw] = 0.25
+    np.testing.assert_allclose(x.std(axis=0), expected * sigma, rtol=0.03)
+    with pytest.raises(ValueError, match="noise_scale must be a number >= 0 or one per agent \\(2\\)"):
+        MATD3("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(n), np.full(n, 0.3)), noise_scale=[1.0, -0.5], **SMALL)
+    with pytest.raises(ValueError, match="hyperparameter noise_scale"):
+        validation.check("hyperparameter", "noise_scale", -0.5)

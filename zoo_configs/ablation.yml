@@ -437,3 +437,15 @@ arms:
     hyperparams:
       <<: *raw
       noise_correlation: [0.0, 0.975]
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_ns033yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) whose yaw agent
+      explores with a third of the noise (noise_scale [1.0, 0.333]: sigma 0.1 on M3, 0.3 on (f, tau)). With the
+      noise correlated over 0.2 s (ar975yaw) both seeds ended further from the goal (8.17 / 6.06 cm against 3.56 /
+      3.00), the yaw actor no longer saturated M3 at 0.3 s into the turn from 150 deg (-0.31 to -0.56 against -1),
+      and the yaw critic's twins were 0.9-1.6 apart mid-turn: more heading disturbance made both agents worse.
+      Less of it: at M3 = -1, noise of 0.3 clipped to the bound flies an average -0.88, so the stored saturated
+      turns are 12 % weaker than commanded; with 0.1, 4 %.
+    hyperparams:
+      <<: *raw
+      noise_scale: [1.0, 0.333]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 from contextlib import nullcontext
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any, TypeVar
 
 import numpy as np
@@ -241,12 +242,15 @@ class HookedTD3(TD3):
     def _target_min_weights(self, n_agents: int) -> list[float]:
         """``target_min_weight`` per agent: one number in [0, 1] for all, or one per agent (1,
         TD3's minimum, where a model saved before the option has none)."""
-        value = getattr(self, "target_min_weight", 1.0)
-        weights = list(value) if isinstance(value, (list, tuple)) else [value] * n_agents
-        if len(weights) != n_agents or not all(
-                isinstance(w, (int, float, np.floating)) and not isinstance(w, bool) and 0.0 <= w <= 1.0 for w in weights):
-            raise ValueError(f"target_min_weight must be a number in [0, 1] or one per agent ({n_agents}), got {value!r}")
-        return [float(w) for w in weights]
+        return self._per_agent_numbers("target_min_weight", 1.0, n_agents, lambda w: 0.0 <= w <= 1.0, "a number in [0, 1]")
+
+    def _per_agent_numbers(self, name: str, default: float, n_agents: int, ok: Callable[[float], bool], what: str) -> list[float]:
+        """Option ``name`` as one number per agent (``default`` where a saved model lacks it); raises naming ``what`` it must be."""
+        value = getattr(self, name, default)  # models saved before the option have none
+        values = list(value) if isinstance(value, (list, tuple)) else [value] * n_agents
+        if len(values) != n_agents or not all(isinstance(v, (int, float, np.floating)) and not isinstance(v, bool) and ok(v) for v in values):
+            raise ValueError(f"{name} must be {what} or one per agent ({n_agents}), got {value!r}")
+        return [float(v) for v in values]
 
     def _actor_q_mean_flags(self, n_agents: int) -> list[bool]:
         """``actor_q_mean`` per agent."""

@@ -1,4 +1,4 @@
-"""Exploration noise correlated in time: Gaussian with an AR(1) memory per action dimension."""
+"""Exploration noise shaped per action dimension: Gaussian, scaled, with an AR(1) memory in time."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from stable_baselines3.common.noise import NormalActionNoise
 
 
 class CorrelatedNormalActionNoise(NormalActionNoise):
-    """N(mu, sigma^2) at every step, each dimension an AR(1) process in time.
+    """N(mu, (scale sigma)^2) at every step, each dimension an AR(1) process in time.
 
-    eps_t = mu + sigma * z_t with z_t = rho z_{t-1} + sqrt(1 - rho^2) xi_t, xi_t ~ N(0, 1), and z
+    eps_t = mu + scale * sigma * z_t with z_t = rho z_{t-1} + sqrt(1 - rho^2) xi_t, xi_t ~ N(0, 1), and z
     drawn from its stationary N(0, 1) at the first step after a reset: every step's noise has
     the standard deviation ``sigma`` (so a decay of ``_sigma``, as ``final_action_noise`` does,
     applies at once), and successive steps correlate as rho^k. With rho = exp(-dt / T) the
@@ -21,26 +21,33 @@ class CorrelatedNormalActionNoise(NormalActionNoise):
 
     :param mean: mu per dimension. :param sigma: the standard deviation per dimension.
     :param correlation: rho per dimension (or one for all), each in [0, 1).
+    :param scale: a factor on sigma per dimension (or one for all), >= 0, that the schedule
+        writing ``_sigma`` leaves alone: one agent explores less than another by it.
     :param dtype: type of the noise returned.
     """
 
-    def __init__(self, mean: np.ndarray, sigma: np.ndarray, correlation: float | np.ndarray, dtype: DTypeLike = np.float32) -> None:
+    scale: np.ndarray | float = 1.0
+
+    def __init__(self, mean: np.ndarray, sigma: np.ndarray, correlation: float | np.ndarray, scale: float | np.ndarray = 1.0,
+                 dtype: DTypeLike = np.float32) -> None:
         super().__init__(mean, sigma, dtype)
         self.correlation = correlation_array(correlation, np.shape(mean))
+        self.scale = scale_array(scale, np.shape(mean))
         self._z: np.ndarray | None = None
 
     def __call__(self) -> np.ndarray:
         xi = np.random.standard_normal(np.shape(self._mu))  # one draw per step, as NormalActionNoise
         rho = self.correlation
         self._z = xi if self._z is None else rho * self._z + np.sqrt(1.0 - rho**2) * xi
-        return (self._mu + self._sigma * self._z).astype(self._dtype)
+        sigma = self._sigma if np.all(self.scale == 1.0) else self.scale * self._sigma
+        return (self._mu + sigma * self._z).astype(self._dtype)
 
     def reset(self) -> None:
         """Forget the memory: the next step draws z from the stationary N(0, 1) (an episode's start)."""
         self._z = None
 
     def __repr__(self) -> str:
-        return f"CorrelatedNormalActionNoise(mu={self._mu}, sigma={self._sigma}, correlation={self.correlation})"
+        return f"CorrelatedNormalActionNoise(mu={self._mu}, sigma={self._sigma}, correlation={self.correlation}, scale={self.scale})"
 
 
 def correlation_array(correlation: float | np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
@@ -54,12 +61,25 @@ def correlation_array(correlation: float | np.ndarray, shape: tuple[int, ...]) -
         raise ValueError(f"noise correlation {correlation!r} does not fit the action shape {shape}") from None
 
 
-def correlate(noise: NormalActionNoise, correlation: np.ndarray) -> NormalActionNoise:
-    """``noise`` as a :class:`CorrelatedNormalActionNoise` with the same mu and sigma (its memory
-    and rho replaced where it is one already); all-zero ``correlation`` leaves a plain one as is."""
+def scale_array(scale: float | np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """The factor on sigma broadcast to ``shape``; refuses negative or non-finite values by name."""
+    factor = np.asarray(scale, dtype=np.float64)
+    if not (np.all(np.isfinite(factor)) and np.all(factor >= 0.0)):
+        raise ValueError(f"noise scale must be a finite number >= 0, got {scale!r}")
+    try:
+        return np.broadcast_to(factor, shape).copy()
+    except ValueError:
+        raise ValueError(f"noise scale {scale!r} does not fit the action shape {shape}") from None
+
+
+def shape_noise(noise: NormalActionNoise, correlation: np.ndarray, scale: np.ndarray) -> NormalActionNoise:
+    """``noise`` as a :class:`CorrelatedNormalActionNoise` with the same mu and sigma (its rho and
+    scale replaced where it is one already, its memory kept); with rho 0 and scale 1 everywhere a
+    plain one is left as it is."""
     if isinstance(noise, CorrelatedNormalActionNoise):
         noise.correlation = correlation_array(correlation, np.shape(noise._mu))
+        noise.scale = scale_array(scale, np.shape(noise._mu))
         return noise
-    if not np.any(correlation):
+    if not np.any(correlation) and np.all(scale == 1.0):
         return noise
-    return CorrelatedNormalActionNoise(noise._mu, noise._sigma, correlation, dtype=noise._dtype)
+    return CorrelatedNormalActionNoise(noise._mu, noise._sigma, correlation, scale, dtype=noise._dtype)

@@ -12,7 +12,7 @@ from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNo
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
 from sb3_quadmarl.common.hooked_td3 import HookedTD3, base_noises
-from sb3_quadmarl.common.noise import correlate
+from sb3_quadmarl.common.noise import shape_noise
 from sb3_quadmarl.common.regularizers import CAPSGroup, MirrorMap, caps_penalty
 from sb3_quadmarl.common.zoom import zoom_columns
 
@@ -52,6 +52,10 @@ class RegularizedTD3(HookedTD3):
         standard deviation, correlated over 1 / (1 - rho) steps
         (:class:`~sb3_quadmarl.common.noise.CorrelatedNormalActionNoise`; 0.975 at 200 Hz is 0.2 s).
         It needs a ``NormalActionNoise`` (``noise_type: normal``).
+    :param noise_scale: a factor on the exploration noise's standard deviation, one for every
+        agent or one per agent, each >= 0 (beyond the paper; 1, the default, is the noise as
+        ``noise_std`` and its schedule give it; 0: the agent explores only by the others' noise).
+        The schedule (``final_action_noise``) decays the noise before the factor applies.
     :param nominal_action: a_bar for the joint action in the env's physical units (motor thrusts
         in N for ``QuadrotorSARL-v0``; (f, tau, M3) for ``QuadrotorMARL-v0``), converted to the
         actor's [-1, 1] scale. ``None`` takes the env's own ``nominal_action`` when it has one
@@ -80,10 +84,11 @@ class RegularizedTD3(HookedTD3):
         caps_sigma: float = 0.05,
         nominal_action: np.ndarray | list[float] | None = None,
         noise_correlation: PerAgent = 0.0,
+        noise_scale: PerAgent = 1.0,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
-        self.noise_correlation = noise_correlation
+        self.noise_correlation, self.noise_scale = noise_correlation, noise_scale
         self.lambda_t, self.lambda_s, self.lambda_m, self.lambda_sym = lambda_t, lambda_s, lambda_m, lambda_sym
         self.caps_sigma = caps_sigma
         self.mirror_batch = mirror_batch
@@ -213,7 +218,7 @@ class RegularizedTD3(HookedTD3):
         groups = self._caps_groups()
         self._actor_q_mean_flags(len(groups))  # a bad value is refused here, not at the first update
         self._target_min_weights(len(groups))
-        self._correlate_action_noise(groups)
+        self._shape_action_noise(groups)
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")
         if any(g.lambda_t > 0 for g in groups) and (isinstance(self.replay_buffer, NStepReplayBuffer) or self.optimize_memory_usage):
@@ -225,30 +230,28 @@ class RegularizedTD3(HookedTD3):
             self.nominal_action_scaled = self._scaled_nominal_action()
         self._nominal_tensor = th.as_tensor(self.nominal_action_scaled, dtype=th.float32, device=self.device)
 
-    def _correlate_action_noise(self, groups: list[CAPSGroup]) -> None:
-        """Give the exploration noise each agent's ``noise_correlation`` on the agent's action dims."""
-        value = getattr(self, "noise_correlation", 0.0)  # models saved before the option have none
-        per_agent = list(value) if isinstance(value, (list, tuple)) else [value] * len(groups)
-        if len(per_agent) != len(groups) or not all(
-                isinstance(r, (int, float, np.floating)) and not isinstance(r, bool) and 0.0 <= r < 1.0 for r in per_agent):
-            raise ValueError(f"noise_correlation must be a number in [0, 1) or one per agent ({len(groups)}), got {value!r}")
-        rho = np.zeros(self.action_space.shape)
-        for group, r in zip(groups, per_agent):
-            rho[group.actions] = r
+    def _shape_action_noise(self, groups: list[CAPSGroup]) -> None:
+        """Give the exploration noise each agent's ``noise_correlation`` and ``noise_scale`` on the agent's action dims."""
+        rho, scale = np.zeros(self.action_space.shape), np.ones(self.action_space.shape)
+        for group, r, k in zip(groups,
+                               self._per_agent_numbers("noise_correlation", 0.0, len(groups), lambda v: 0.0 <= v < 1.0, "a number in [0, 1)"),
+                               self._per_agent_numbers("noise_scale", 1.0, len(groups), lambda v: np.isfinite(v) and v >= 0.0, "a number >= 0")):
+            rho[group.actions], scale[group.actions] = r, k
+        shaped = np.any(rho) or not np.all(scale == 1.0)
         noises = base_noises(self.action_noise)
         if not noises:
-            if np.any(rho):
-                raise ValueError("noise_correlation > 0 needs exploration noise: set noise_type normal and noise_std")
+            if shaped:
+                raise ValueError("noise_correlation > 0 or noise_scale != 1 needs exploration noise: set noise_type normal and noise_std")
             return
         if not all(isinstance(n, NormalActionNoise) for n in noises):
-            if np.any(rho):
-                raise ValueError(f"noise_correlation needs a NormalActionNoise (noise_type normal), got {type(noises[0]).__name__}")
+            if shaped:
+                raise ValueError(f"noise_correlation and noise_scale need a NormalActionNoise (noise_type normal), got {type(noises[0]).__name__}")
             return
-        correlated = [correlate(n, rho) for n in noises]
+        out = [shape_noise(n, rho, scale) for n in noises]
         if isinstance(self.action_noise, VectorizedActionNoise):
-            self.action_noise.noises = correlated
+            self.action_noise.noises = out
         else:
-            self.action_noise = correlated[0]
+            self.action_noise = out[0]
 
     def _scaled_nominal_action(self) -> np.ndarray:
         shape = self.action_space.shape
