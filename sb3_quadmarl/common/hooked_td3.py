@@ -8,9 +8,9 @@ bit-identical weights to ``stable_baselines3.TD3`` for the same seed (tested).
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
 from contextlib import nullcontext
 from pathlib import Path
-from collections.abc import Callable
 from typing import Any, TypeVar
 
 import numpy as np

@@ -12,7 +12,7 @@ class CorrelatedNormalActionNoise(NormalActionNoise):
 
     eps_t = mu + scale * sigma * z_t with z_t = rho z_{t-1} + sqrt(1 - rho^2) xi_t, xi_t ~ N(0, 1), and z
     drawn from its stationary N(0, 1) at the first step after a reset: every step's noise has
-    the standard deviation ``sigma`` (so a decay of ``_sigma``, as ``final_action_noise`` does,
+    the standard deviation ``scale * sigma`` (so a decay of ``_sigma``, as ``final_action_noise`` does,
     applies at once), and successive steps correlate as rho^k. With rho = exp(-dt / T) the
     correlation time is T: at 200 Hz, rho = 0.975 is 0.2 s. White noise (rho = 0) at 200 Hz
     hardly moves a slow mode: its effect on the yaw rate over 1 s is 2 % of what sigma held for
