@@ -48,16 +48,12 @@ def test_reset_forgets_the_memory_and_a_decayed_sigma_applies_at_once():
     np.testing.assert_allclose(noise(), 0.5 * (0.99 * z + np.sqrt(1 - 0.99**2) * xi))
 
 
-def _noise(model) -> CorrelatedNormalActionNoise:
-    return model.action_noise
-
-
 def test_matd3_correlates_the_yaw_agents_dimension_only_and_save_load_keeps_it(tmp_path):
     env = gym.make("QuadrotorMARL-v0")
     n = env.action_space.shape[0]
     base = NormalActionNoise(np.zeros(n), np.full(n, 0.3))
     model = MATD3("MlpPolicy", env, action_noise=base, noise_correlation=[0.0, 0.975], final_action_noise=0.05, **SMALL)
-    noise = _noise(model)
+    noise = model.action_noise
     yaw = model.policy.action_slices[1]
     expected = np.zeros(n)
     expected[slice(*yaw)] = 0.975
@@ -86,13 +82,13 @@ def test_zero_correlation_trains_the_same_run_as_white_noise():
 
 def test_correlated_exploration_changes_the_run():
     env = gym.make("QuadrotorSARL-v0")
-    weights = []
+    actions = []
     for rho in (0.0, 0.9):
         noise = NormalActionNoise(np.zeros(4), np.full(4, 0.3))
         model = CAPSTD3("MlpPolicy", env, action_noise=noise, noise_correlation=rho, **{**SMALL, "policy_kwargs": dict(net_arch=[16, 16])})
         model.learn(100)
-        weights.append(model.replay_buffer.actions[50:100].copy())
-    assert not np.array_equal(weights[0], weights[1])
+        actions.append(model.replay_buffer.actions[50:100].copy())
+    assert not np.array_equal(actions[0], actions[1])
 
 
 @pytest.mark.parametrize("bad", [1.0, -0.1, float("nan"), [0.5], [0.0, 0.5, 0.5], True])
@@ -134,3 +130,15 @@ def test_noise_scale_shrinks_one_agents_noise_after_the_schedule():
         MATD3("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(n), np.full(n, 0.3)), noise_scale=[1.0, -0.5], **SMALL)
     with pytest.raises(ValueError, match="hyperparameter noise_scale"):
         validation.check("hyperparameter", "noise_scale", -0.5)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"correlation": 1.0}, r"noise correlation must lie in \[0, 1\)"),
+    ({"correlation": float("nan")}, r"noise correlation must lie in \[0, 1\)"),
+    ({"correlation": [0.1, 0.2, 0.3]}, r"does not fit the action shape \(2,\)"),
+    ({"correlation": 0.5, "scale": -1.0}, r"noise scale must be a finite number >= 0"),
+    ({"correlation": 0.5, "scale": [1.0, 1.0, 1.0]}, r"noise scale .* does not fit the action shape \(2,\)"),
+])
+def test_the_noise_itself_refuses_bad_settings_by_name(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        CorrelatedNormalActionNoise(np.zeros(2), np.ones(2), **kwargs)

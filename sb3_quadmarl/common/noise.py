@@ -26,7 +26,7 @@ class CorrelatedNormalActionNoise(NormalActionNoise):
     :param dtype: type of the noise returned.
     """
 
-    scale: np.ndarray | float = 1.0
+    scale: np.ndarray | float = 1.0  # noises pickled before the factor existed
 
     def __init__(self, mean: np.ndarray, sigma: np.ndarray, correlation: float | np.ndarray, scale: float | np.ndarray = 1.0,
                  dtype: DTypeLike = np.float32) -> None:
@@ -39,8 +39,7 @@ class CorrelatedNormalActionNoise(NormalActionNoise):
         xi = np.random.standard_normal(np.shape(self._mu))  # one draw per step, as NormalActionNoise
         rho = self.correlation
         self._z = xi if self._z is None else rho * self._z + np.sqrt(1.0 - rho**2) * xi
-        sigma = self._sigma if np.all(self.scale == 1.0) else self.scale * self._sigma
-        return (self._mu + sigma * self._z).astype(self._dtype)
+        return (self._mu + self.scale * self._sigma * self._z).astype(self._dtype)  # scale 1 is exact: white noise's bits
 
     def reset(self) -> None:
         """Forget the memory: the next step draws z from the stationary N(0, 1) (an episode's start)."""
@@ -50,26 +49,25 @@ class CorrelatedNormalActionNoise(NormalActionNoise):
         return f"CorrelatedNormalActionNoise(mu={self._mu}, sigma={self._sigma}, correlation={self.correlation}, scale={self.scale})"
 
 
+def _per_dimension(value: float | np.ndarray, shape: tuple[int, ...], ok, what: str) -> np.ndarray:
+    """``value`` broadcast to ``shape``; refuses non-finite values, those ``ok`` rejects and a wrong shape by ``what``."""
+    array = np.asarray(value, dtype=np.float64)
+    if not (np.all(np.isfinite(array)) and np.all(ok(array))):
+        raise ValueError(f"{what}, got {value!r}")
+    try:
+        return np.broadcast_to(array, shape).copy()
+    except ValueError:
+        raise ValueError(f"{what}: {value!r} does not fit the action shape {shape}") from None
+
+
 def correlation_array(correlation: float | np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     """rho broadcast to ``shape``; refuses values outside [0, 1) by name."""
-    rho = np.asarray(correlation, dtype=np.float64)
-    if not (np.all(np.isfinite(rho)) and np.all((rho >= 0.0) & (rho < 1.0))):
-        raise ValueError(f"noise correlation must lie in [0, 1) (the AR(1) coefficient per step), got {correlation!r}")
-    try:
-        return np.broadcast_to(rho, shape).copy()
-    except ValueError:
-        raise ValueError(f"noise correlation {correlation!r} does not fit the action shape {shape}") from None
+    return _per_dimension(correlation, shape, lambda r: (r >= 0.0) & (r < 1.0), "noise correlation must lie in [0, 1) (the AR(1) coefficient per step)")
 
 
 def scale_array(scale: float | np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     """The factor on sigma broadcast to ``shape``; refuses negative or non-finite values by name."""
-    factor = np.asarray(scale, dtype=np.float64)
-    if not (np.all(np.isfinite(factor)) and np.all(factor >= 0.0)):
-        raise ValueError(f"noise scale must be a finite number >= 0, got {scale!r}")
-    try:
-        return np.broadcast_to(factor, shape).copy()
-    except ValueError:
-        raise ValueError(f"noise scale {scale!r} does not fit the action shape {shape}") from None
+    return _per_dimension(scale, shape, lambda k: k >= 0.0, "noise scale must be a finite number >= 0")
 
 
 def shape_noise(noise: NormalActionNoise, correlation: np.ndarray, scale: np.ndarray) -> NormalActionNoise:
