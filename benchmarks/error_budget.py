@@ -9,7 +9,8 @@ the mean |M3| in each window, and what each agent earns: its reward summed over 
 trained on. A policy that turns slower than the geometric controller and earns more of the yaw
 reward is where the reward puts the optimum; one that earns less has not learned it. Models are
 reproduce.py runs; ``geometric`` is the geometric controller, the reference the paper's targets
-sit just above, flown with the env options (so the reward) of the first run named in the call.
+sit just above, and ``released`` the authors' released CTDE actors (benchmarks/released_actor.py),
+both flown with the env options (so the reward) of the first run named in the call.
 
     python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --which final --json out.json
     python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --env-kwargs k_W3:0.1   # rescored under another reward
@@ -28,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch as th
 
+from released_actor import DEFAULT_MIRROR, ReleasedCTDE, read_weights
 from steady_state import MODELS, load_run, write_rows
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
@@ -89,14 +91,15 @@ def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[floa
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("runs", nargs="+", help="MARL run folders of benchmarks/reproduce.py, or 'geometric'")
+    p.add_argument("runs", nargs="+", help="MARL run folders of benchmarks/reproduce.py, 'geometric' or 'released'")
     p.add_argument("--which", choices=MODELS, default="final")
     p.add_argument("--yaw0", type=float, default=30.0, help="initial heading error [deg]")
-    p.add_argument("--gamma", type=float, default=None, help="discount of the returns (default: each model's own; 0.99 for geometric alone)")
+    p.add_argument("--gamma", type=float, default=None, help="discount of the returns (default: each model's own; 0.99 for geometric or released alone)")
     p.add_argument("--env-kwargs", nargs="+", action=CheckedStoreDict, default={}, metavar="KEY:VALUE",
                    help="env options laid over every flight's, as train.py's: k_W3:0.1 scores the same flights under another reward")
     p.add_argument("--mask-integral-after", type=float, default=None, metavar="S",
                    help="also fly each run with e_Ix and e_Ib1 fed as 0 from S seconds on (the integrals' memory of the transient)")
+    p.add_argument("--gym-rotor", type=Path, default=DEFAULT_MIRROR, help="the gym-rotor repository 'released' reads its actors from")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     try:
         args = p.parse_args()
@@ -110,7 +113,8 @@ def main() -> None:
         raise SystemExit(f"error_budget.py: error: --gamma is a discount in [0, 1], got {args.gamma}")
     overrides = args.env_kwargs
     th.set_num_threads(1)
-    runs = {name: load_run(Path(name), args.which) for name in args.runs if name != "geometric"}
+    controllers = ("geometric", "released")  # not runs: flown as they are
+    runs = {name: load_run(Path(name), args.which) for name in args.runs if name not in controllers}
     for name, run in runs.items():
         if run.task != "marl":
             raise SystemExit(f"error_budget.py: error: {name} is a {run.task} run; the budget splits M3, a MARL action")
@@ -118,11 +122,12 @@ def main() -> None:
     rows = []
     flights = [(name, None) for name in args.runs]
     if args.mask_integral_after is not None:
-        flights = [(name, mask) for name in args.runs for mask in ((None,) if name == "geometric" else (None, args.mask_integral_after))]
+        flights = [(name, mask) for name in args.runs for mask in ((None,) if name in controllers else (None, args.mask_integral_after))]
     for name, mask in flights:
-        if name == "geometric":
-            env = QuadrotorVecEnv("marl", 1)
-            policy, env_kwargs, which, gamma = GeometricController(env), (first.env_kwargs if first else {}), None, (first.model.gamma if first else 0.99)
+        if name in controllers:
+            env_kwargs, which, gamma = (first.env_kwargs if first else {}), None, (first.model.gamma if first else 0.99)
+            env = QuadrotorVecEnv("marl", 1, **env_kwargs)
+            policy = GeometricController(env) if name == "geometric" else ReleasedCTDE(read_weights(args.gym_rotor, None), env.config)
             env.close()
         else:
             run = runs[name]

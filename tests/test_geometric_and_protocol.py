@@ -82,3 +82,52 @@ def test_caps_smoothness_orders_signals():
     fast = np.tile(0.5 * np.sin(2 * np.pi * 20.0 * t)[:, None], (1, 4))
     s = [caps_smoothness(a, 200.0) for a in (const, slow, fast)]
     assert s[0] == 0.0 and s[0] < s[1] < s[2]
+
+
+@pytest.mark.parametrize("task", ["sarl", "marl"])
+def test_decode_physical_recovers_the_state_from_the_observation(task):
+    """What the geometric controller (and the released actors' adapter) reads back is the state the env encoded."""
+    from sb3_quadmarl.dynamics.so3 import rotation_z
+    from sb3_quadmarl.envs.observations import decode_physical
+
+    env = QuadrotorVecEnv(task, 1)
+    tilt = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(0.3), -np.sin(0.3)], [0.0, np.sin(0.3), np.cos(0.3)]])
+    R, W = rotation_z(np.deg2rad(100.0)) @ tilt, np.array([0.4, -1.1, 2.5])
+    state = {"x": np.array([0.1, -0.2, 0.15]), "v": np.array([0.3, 0.0, -0.4]), "R": R, "W": W}
+    env.set_options([{"state": state}])
+    obs = env.reset()
+    s = decode_physical(obs.astype(np.float64), env.core.task.layouts, env.config)
+    tol = {"atol": 2e-6, "rtol": 0.0}  # the observation is float32
+    np.testing.assert_allclose(s["e_x"][0], state["x"], **tol)
+    np.testing.assert_allclose(s["e_v"][0], state["v"], **tol)
+    np.testing.assert_allclose(np.stack([s["b1"][0], s["b2"][0], s["b3"][0]], axis=1), R, **tol)
+    np.testing.assert_allclose(s["W"][0], W, **tol)
+    assert s["e_b1"][0] == pytest.approx(env.core.err.e_b1[0], abs=2e-6) and abs(s["e_b1"][0]) > 1.5
+    env.close()
+
+
+def test_protocol_passes_episode_start_to_the_predictor():
+    """A predictor with memory (the released actors' own integrals) is told where each start begins: on the
+    first step of every psi0 and on the step after a crash (the env resets that start at once)."""
+    env = QuadrotorVecEnv("marl", 1)
+    fall = np.array([[-1.0, 0.0, 0.0, 0.0, 0.0]], dtype=np.float32)  # thrust off: every start falls out
+
+    class Recorder:
+        def __init__(self):
+            self.flags = []
+
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            self.flags.append(np.array(episode_start, dtype=bool))
+            return np.repeat(fall, len(observation), axis=0), None
+
+    policy, crashed = Recorder(), []
+    config = ProtocolConfig(n_starts=4, yaw0_deg=(30.0, 150.0), duration_s=1.5)
+    rows = run_protocol(policy, "marl", config, on_step=lambda yaw0, t, a, ex, eb1, r: crashed.append(r[:, 0] == -env.config.crash_penalty))
+    flags, crashed = np.array(policy.flags), np.array(crashed)
+    steps = len(flags) // 2
+    assert all(r.crashes == 4 for r in rows)
+    for k in (0, steps):  # each psi0 begins afresh
+        assert flags[k].all()
+        np.testing.assert_array_equal(flags[k + 1 : k + steps], crashed[k : k + steps - 1])
+    assert flags[1:steps].any()
+    env.close()

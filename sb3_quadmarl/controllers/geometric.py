@@ -8,7 +8,6 @@ like a trained model. All vectors are in the goal frame, where b1d = e1 and x_d 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,6 +15,7 @@ import numpy as np
 
 from sb3_quadmarl.dynamics.mixer import allocate_thrusts
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
+from sb3_quadmarl.envs.observations import decode_physical
 from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask, decoupled_moments
 
 
@@ -108,35 +108,9 @@ class GeometricController:
 
     # ---- the control law ---------------------------------------------------------------------
 
-    def _decode(self, obs: np.ndarray) -> dict[str, np.ndarray]:
-        c = self.config
-        parts, start = {}, 0
-        for layout in self.task.layouts:
-            n = layout.size
-            parts.update(layout.decode(obs[:, start : start + n]))
-            start += n
-        out = {"e_x": parts["e_x"] * c.x_lim, "e_v": parts["e_v"] * c.v_lim, "e_Ix": parts["e_Ix"] * c.I_lim}
-        if "R" in parts:
-            R = parts["R"].reshape(-1, 3, 3).transpose(0, 2, 1)  # columns b1, b2, b3
-            b1, b2, b3 = R[:, :, 0], R[:, :, 1], R[:, :, 2]
-            W = parts["e_W"] * c.W_lim
-        else:
-            b1, b3 = parts["b1"], parts["b3"]
-            b2 = np.cross(b3, b1)
-            w12 = parts["e_w12"] * c.W_lim
-            W = np.stack([_dot(w12, b1), _dot(w12, b2), parts["e_W3"][:, 0] * c.W_lim], axis=1)
-        out.update(b1=b1, b2=b2, b3=b3, W=W)
-        if "e_b1" in parts:
-            out["e_b1"], out["e_Ib1"] = parts["e_b1"][:, 0] * math.pi, parts["e_Ib1"][:, 0] * c.I_lim
-        else:
-            b1c = np.array([1.0, 0.0, 0.0]) - b3[:, :1] * b3  # (I - b3 b3^T) e1
-            out["e_b1"] = np.arctan2(_dot(np.cross(b1c, b1), b3), _dot(b1c, b1))
-            out["e_Ib1"] = np.zeros(len(b1))
-        return out
-
     def _control(self, obs: np.ndarray) -> np.ndarray:
         """Physical command: (f, tau, M3) for MARL, motor thrusts for SARL."""
-        k, p, s = self.gains, self.config.nominal, self._decode(obs)
+        k, p, s = self.gains, self.config.nominal, decode_physical(obs, self.task.layouts, self.config)
         e3 = np.array([0.0, 0.0, 1.0])
         # translation: the force the thrust must supply, A = -f b3c (e3 down, thrust along -b3)
         A = -k.k_x * s["e_x"] - k.k_v * s["e_v"] - k.k_i * s["e_Ix"] - p.m * p.g * e3

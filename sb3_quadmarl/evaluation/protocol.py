@@ -110,6 +110,8 @@ def run_protocol(
 ) -> list[ProtocolRow]:
     """Fly ``policy`` through the protocol in the ``task`` env (``"sarl"`` or ``"marl"``).
 
+    ``policy.predict`` gets SB3's ``episode_start`` flags (True on each start's first step).
+
     :param env_kwargs: extra env options (e.g. ``physics``); domain randomization is forced off.
     :param record_start: index of a start whose trajectory (t, e_x, R, thrusts) is kept.
     :param on_step: called after every control step as ``on_step(yaw0_deg, t, action, ex, eb1,
@@ -136,10 +138,12 @@ def run_protocol(
             ex, eb1 = np.zeros((steps, n)), np.zeros((steps, n))
             thrusts = np.zeros((steps, n, 4))
             flown = np.zeros((steps, n), dtype=bool)
+            episode_start = np.ones(n, dtype=bool)  # SB3's flag, for a predictor with memory of its own
             traj: dict[str, Any] = {"t": [], "e_x": [], "R": [], "e_b1": [], "thrusts": [], "crash_t": None}
             for t in range(steps):
-                action, _ = policy.predict(obs, deterministic=True)
+                action, _ = policy.predict(obs, episode_start=episode_start, deterministic=True)
                 obs, reward, dones, infos = env.step(action)
+                episode_start = dones  # a crashed start was reset by the env
                 flown[t] = alive
                 ex[t], eb1[t], thrusts[t] = np.linalg.norm(core.true_err.e_x, axis=1), np.abs(core.true_err.e_b1), core.thrusts
                 for k in np.flatnonzero(dones):  # a crash: the env has already been reset

@@ -1,0 +1,158 @@
+"""The authors' released CTDE actors (gym-rotor, branch ACC24, ``models/``) flown through this project's protocol.
+
+The issue that asks for precise learned flight quotes these actors, flown in this env, as proof
+that the env allows about 1 cm. This reproduces that claim, and measures what the same actors do
+at 150 deg and in PyBullet, where our recipe misses the paper's heading. The actors see their own
+observation layout (gym-rotor ``utils/trajectory_generation.py``, ``get_error_state``) built
+from this env's observation: o1 = (e_x / 1 m, e_v / 2 m/s, b3, (W1 b1 + W2 b2) / pi, e_Ix),
+o2 = (b1, W3 / pi, e_b1 / pi, e_Ib1), with integrals of their own (leak 0.1 /s, over 10, as
+their evaluation keeps them). Their commands are in N and N m (thrust through their affine map,
+tau and M3 as they are); this env's mixer then enforces the per-motor limits their training env
+did not have (../shared/reference/gym-rotor.md), so M3 is capped at 0.258 N m here.
+
+    python benchmarks/released_actor.py --gym-rotor /work/.mirror/fdcl-gwu+gym-rotor/repo --json docs/results/released_actor.json
+    python benchmarks/released_actor.py --models DIR       # a folder holding the two .pth files
+    python benchmarks/error_budget.py geometric released R/arm/ctde_seed0 --yaw0 150   # window by window
+
+``--gym-rotor`` is a clone (or the bare mirror that the workplace's ``fetch`` makes) of
+github.com/fdcl-gwu/gym-rotor; the weights are read at ``--ref`` (ACC24) without a checkout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch as th
+
+from sb3_quadmarl.envs.config import QuadrotorEnvConfig
+from sb3_quadmarl.envs.observations import decode_physical
+from sb3_quadmarl.envs.tasks import MARLTask
+from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
+
+CTDE_FILES = ("models/CTDE_2180.0k_steps_agent_0_solved_789.pth", "models/CTDE_1440.0k_steps_agent_1_solved_789.pth")
+DEFAULT_MIRROR = Path("/work/.mirror/fdcl-gwu+gym-rotor/repo")
+# gym-rotor's observation scales and integrals (args_parse.py, trajectory_generation.py)
+X_LIM, V_LIM, W_LIM, I_LIM, LEAK = 1.0, 2.0, math.pi, 10.0, 0.1
+
+
+def read_weights(gym_rotor: Path | None, models: Path | None, ref: str = "ACC24") -> list[dict[str, th.Tensor]]:
+    """The two CTDE actors' state dicts (translation, yaw), from a folder of .pth files or a git repository at ``ref``."""
+    out = []
+    for name in CTDE_FILES:
+        if models is not None:
+            path = models / Path(name).name
+            if not path.is_file():
+                raise SystemExit(f"released_actor.py: error: {path} does not exist")
+            blob = path.read_bytes()
+        else:
+            git_dir = gym_rotor / ".git" if (gym_rotor / ".git").exists() else gym_rotor
+            res = subprocess.run(["git", f"--git-dir={git_dir}", "show", f"{ref}:{name}"], capture_output=True)
+            if res.returncode != 0:
+                raise SystemExit(f"released_actor.py: error: cannot read {ref}:{name} from {git_dir}: {res.stderr.decode().strip()}")
+            blob = res.stdout
+        out.append(th.load(io.BytesIO(blob), map_location="cpu", weights_only=True))
+    return out
+
+
+def actor_net(state_dict: dict[str, th.Tensor]) -> th.nn.Sequential:
+    """gym-rotor's actor, fc1 -> ReLU -> fc2 -> ReLU -> fc3 -> tanh, with ``state_dict`` loaded."""
+    w1, w2, w3 = (state_dict[f"fc{i}.weight"] for i in (1, 2, 3))
+    net = th.nn.Sequential(th.nn.Linear(w1.shape[1], w1.shape[0]), th.nn.ReLU(), th.nn.Linear(w2.shape[1], w2.shape[0]), th.nn.ReLU(),
+                           th.nn.Linear(w3.shape[1], w3.shape[0]), th.nn.Tanh())
+    net.load_state_dict({f"{k}.{p}": state_dict[f"fc{i}.{p}"] for k, i in ((0, 1), (2, 2), (4, 3)) for p in ("weight", "bias")})
+    return net.double().eval()
+
+
+class ReleasedCTDE:
+    """The released CTDE pair as a predictor for this env's MARL observation (SB3's ``predict``).
+
+    :param weights: the translation and yaw actors' state dicts (:func:`read_weights`).
+    :param config: the env's configuration (its observation scales, its vehicle's motor range).
+    """
+
+    def __init__(self, weights: list[dict[str, th.Tensor]], config: QuadrotorEnvConfig | None = None) -> None:
+        self.config = config or QuadrotorEnvConfig()
+        self.task = MARLTask(self.config)
+        self.translation, self.yaw = (actor_net(w) for w in weights)
+        self.I_x = self.I_b1 = self.integrand_x = self.integrand_b1 = None
+
+    def _integrate(self, e_x: np.ndarray, e_b1: np.ndarray, episode_start: np.ndarray, dt: float) -> None:
+        """Their evaluation's integrals (trapezoid of -leak I + e over one step, before acting), zeroed at each start."""
+        n = len(e_x)
+        if self.I_x is None or len(self.I_x) != n:
+            self.I_x, self.integrand_x, self.I_b1, self.integrand_b1 = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n)
+        for a in (self.I_x, self.integrand_x, self.I_b1, self.integrand_b1):
+            a[episode_start] = 0.0
+        new_x, new_b1 = -LEAK * self.I_x + e_x, -LEAK * self.I_b1 + e_b1
+        self.I_x += (self.integrand_x + new_x) * dt / 2.0
+        self.I_b1 += (self.integrand_b1 + new_b1) * dt / 2.0
+        self.integrand_x, self.integrand_b1 = new_x, new_b1
+
+    def predict(self, observation: np.ndarray, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=np.float64).reshape(-1, self.task.obs_dim)
+        n = len(obs)
+        s = decode_physical(obs, self.task.layouts, self.config)
+        b1, b2, b3, W = s["b1"], s["b2"], s["b3"], s["W"]
+        b1c = np.array([1.0, 0.0, 0.0]) - b3[:, :1] * b3  # -hat(b3)^2 b1d, b1d = e1 in the goal frame
+        b1c /= np.linalg.norm(b1c, axis=1, keepdims=True)
+        angle = np.arccos(np.clip(np.einsum("ij,ij->i", b1c, b1), -1.0, 1.0))
+        e_b1 = np.where(np.cross(b1c, b1)[:, 2] < 0.0, -angle, angle)  # their sign: (b1c x b1) . e3
+        starts = np.ones(n, dtype=bool) if episode_start is None or self.I_x is None else np.asarray(episode_start, dtype=bool)
+        self._integrate(s["e_x"], e_b1, starts, self.config.dt)
+        o1 = np.concatenate([s["e_x"] / X_LIM, s["e_v"] / V_LIM, b3, (W[:, :1] * b1 + W[:, 1:2] * b2) / W_LIM,
+                             np.clip(self.I_x / I_LIM, -1.0, 1.0)], axis=1)
+        o2 = np.concatenate([b1, W[:, 2:3] / W_LIM, e_b1[:, None] / math.pi, np.clip(self.I_b1[:, None] / I_LIM, -1.0, 1.0)], axis=1)
+        with th.no_grad():
+            a1, a2 = self.translation(th.from_numpy(o1)).numpy(), self.yaw(th.from_numpy(o2)).numpy()
+        p = self.config.nominal
+        avrg, scale = (p.T_min + p.T_max) / 2.0, p.T_max - (p.T_min + p.T_max) / 2.0
+        f = np.clip(4.0 * (scale * a1[:, 0] + avrg), 4.0 * p.T_min, 4.0 * p.T_max)
+        physical = np.concatenate([f[:, None], a1[:, 1:4], a2[:, :1]], axis=1)  # tau, M3 [N m] as they are
+        action = np.clip(self.task.physical_to_action(physical), -1.0, 1.0).astype(np.float32)
+        return (action[0] if np.ndim(observation) == 1 else action), None
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--gym-rotor", type=Path, default=None, help=f"a gym-rotor git repository (default: {DEFAULT_MIRROR})")
+    src.add_argument("--models", type=Path, default=None, help="a folder holding the two CTDE .pth files instead")
+    p.add_argument("--ref", default="ACC24", help="the branch or commit whose models/ to read")
+    p.add_argument("--n-starts", type=int, default=100)
+    p.add_argument("--presets", nargs="+", choices=["realistic", "matched"], default=["realistic"],
+                   help="PyBullet gap presets to fly (the reproduction's condition is realistic)")
+    p.add_argument("--json", type=Path, default=None, help="write the rows here (refused if it exists)")
+    args = p.parse_args(argv)
+    if args.json is not None and args.json.exists():
+        raise SystemExit(f"released_actor.py: error: {args.json} exists; remove it first")
+    th.set_num_threads(1)
+    policy = ReleasedCTDE(read_weights(args.gym_rotor or DEFAULT_MIRROR, args.models, args.ref))
+    config = ProtocolConfig(n_starts=args.n_starts)
+    rows = []
+    for physics, preset in [("ode", None)] + [("pybullet", preset) for preset in args.presets]:
+        kwargs = {"physics": physics}
+        if preset is not None:  # realistic: the reproduction's PyBullet condition (sb3_quadmarl/experiments/runs.py)
+            kwargs["physics_kwargs"] = {"preset": preset, "seed": 0}
+        t0 = time.perf_counter()
+        for row in run_protocol(policy, "marl", config, env_kwargs=kwargs):
+            rows.append({"physics": physics, "preset": preset, **row.to_dict()})
+            print(f"{physics:8s} {preset or '':10s} psi0 {row.yaw0_deg:5.1f}: e_x {row.ex_cm:6.2f} cm, e_b1 {row.eb1_deg:6.2f} deg, crashes {row.crashes}/{row.n_starts}, "
+                  f"final {row.ex_final_cm} cm / {row.eb1_final_deg} deg", flush=True)
+        print(f"  ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        meta = {"command": "python " + " ".join([Path(sys.argv[0]).as_posix(), *(argv if argv is not None else sys.argv[1:])]),
+                "actors": list(CTDE_FILES), "ref": args.ref, "date": time.strftime("%Y-%m-%d")}
+        args.json.write_text(json.dumps({**meta, "rows": rows}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
