@@ -449,3 +449,19 @@ arms:
     hyperparams:
       <<: *raw
       noise_scale: [1.0, 0.333]
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqall_a1_lm0yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) whose
+      translation actor is equivariant too (equivariant_actor [true, true]: the paper's [16, 16] net averaged over
+      the goal frame's 8 vertical mirrors, the square's group; its observation, action and reward never refer to
+      the heading). The recipe's seeds settle where their translation actor's moment balances, and that point is
+      off the goal's vertical by a different amount on every seed (benchmarks/steady_state.py, 10 starts, 10 s:
+      horizontal (9.6, 5.0), (-3.4, -2.9), (-0.4, -0.1), (3.8, 1.0) cm on seeds 3-6; vertical 1.5-1.7 cm on all),
+      with the actor's tau at the goal 0.02-0.05 off zero and the critic's dQ/dtau there of the wrong sign on seeds
+      3 and 4 (cosine -0.74, -0.85 with the true one): the soft mirror term (lambda_sym) leaves a bias that nothing
+      trains away. An equivariant actor commands tau = 0 wherever the state is its own mirror image, so with
+      equivariant dynamics its unique settled point lies on the goal's vertical: the seed-to-seed spread of the
+      horizontal offset, 0.4-10.8 cm, goes, and what is left is the vertical sag every seed shares.
+    hyperparams:
+      <<: *raw
+      equivariant_actor: [true, true]
