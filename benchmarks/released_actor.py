@@ -96,8 +96,9 @@ class ReleasedCTDE:
         self.I_b1 += (self.integrand_b1 + new_b1) * dt / 2.0
         self.integrand_x, self.integrand_b1 = new_x, new_b1
 
-    def predict(self, observation: np.ndarray, state=None, episode_start=None, deterministic: bool = True):
-        obs = np.asarray(observation, dtype=np.float64).reshape(-1, self.task.obs_dim)
+    def observations(self, obs: np.ndarray, episode_start: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Their o1 (15) and o2 (6) for a batch of this env's observations (N, obs_dim), after one step of
+        their integrals (zeroed first where ``episode_start``)."""
         n = len(obs)
         s = decode_physical(obs, self.task.layouts, self.config)
         b1, b2, b3, W = s["b1"], s["b2"], s["b3"], s["W"]
@@ -110,6 +111,10 @@ class ReleasedCTDE:
         o1 = np.concatenate([s["e_x"] / X_LIM, s["e_v"] / V_LIM, b3, (W[:, :1] * b1 + W[:, 1:2] * b2) / W_LIM,
                              np.clip(self.I_x / I_LIM, -1.0, 1.0)], axis=1)
         o2 = np.concatenate([b1, W[:, 2:3] / W_LIM, e_b1[:, None] / math.pi, np.clip(self.I_b1[:, None] / I_LIM, -1.0, 1.0)], axis=1)
+        return o1, o2
+
+    def predict(self, observation: np.ndarray, state=None, episode_start=None, deterministic: bool = True):
+        o1, o2 = self.observations(np.asarray(observation, dtype=np.float64).reshape(-1, self.task.obs_dim), episode_start)
         with th.no_grad():
             a1, a2 = self.translation(th.from_numpy(o1)).numpy(), self.yaw(th.from_numpy(o2)).numpy()
         p = self.config.nominal

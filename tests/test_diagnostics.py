@@ -36,8 +36,50 @@ def _benchmark(name: str):
     _steady_state()
     spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # error_budget.py imports released_actor.py by name
     spec.loader.exec_module(module)
     return module
+
+
+def test_the_released_actors_adapter_builds_their_observation_and_maps_their_commands() -> None:
+    """benchmarks/released_actor.py: gym-rotor's o1 = (e_x, e_v / 2, b3, (W1 b1 + W2 b2) / pi, e_Ix) and
+    o2 = (b1, W3 / pi, e_b1 / pi, e_Ib1) from this env's observation, their integrals restarted where an
+    episode starts, and their N / N m commands in this env's action scale, clipped at the motors."""
+    import numpy as np
+    import torch as th
+
+    from sb3_quadmarl.dynamics.so3 import rotation_z
+    from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+
+    released = _benchmark("released_actor")
+    out = {"f": 0.5, "tau": 0.05, "M3": 0.5}  # tanh outputs; M3 = 0.5 N m is twice what the motors make
+    weights = []
+    for n_in, width, n_out, values in ((15, 16, 4, [out["f"], out["tau"], -out["tau"], 0.0]), (6, 8, 1, [out["M3"]])):
+        sd = {f"fc{i}.{p}": th.zeros(shape) for i, p, shape in ((1, "weight", (width, n_in)), (1, "bias", (width,)), (2, "weight", (width, width)),
+                                                                   (2, "bias", (width,)), (3, "weight", (n_out, width)))}
+        sd["fc3.bias"] = th.atanh(th.tensor(values, dtype=th.float32))
+        weights.append(sd)
+    env = QuadrotorVecEnv("marl", 1, domain_randomization=False)
+    R, W, x, v = rotation_z(np.deg2rad(60.0)), np.array([0.5, -0.3, 1.2]), np.array([0.1, -0.2, 0.05]), np.array([0.4, 0.0, -0.2])
+    env.set_options([{"state": {"x": x, "v": v, "R": R, "W": W}}])
+    obs = env.reset().astype(np.float64)
+    policy = released.ReleasedCTDE(weights, env.config)
+    o1, o2 = policy.observations(obs, np.array([True]))
+    dt = env.config.dt
+    w12 = (W[0] * R[:, 0] + W[1] * R[:, 1]) / np.pi
+    np.testing.assert_allclose(o1[0], np.concatenate([x, v / 2.0, R[:, 2], w12, x * dt / 2.0 / 10.0]), atol=2e-6, rtol=0)
+    np.testing.assert_allclose(o2[0], np.concatenate([R[:, 0], [W[2] / np.pi, 60.0 / 180.0, np.deg2rad(60.0) * dt / 2.0 / 10.0]]), atol=2e-6, rtol=0)
+    o1_next, _ = policy.observations(obs, np.array([False]))  # one more step of the trapezoid, leak 0.1 /s
+    I1 = x * dt / 2.0
+    np.testing.assert_allclose(o1_next[0, 12:], (I1 + (x + (-0.1 * I1 + x)) * dt / 2.0) / 10.0, atol=2e-7, rtol=0)
+    np.testing.assert_allclose(policy.observations(obs, np.array([True]))[0], o1, atol=1e-12)  # a new episode starts afresh
+    action, _ = policy.predict(obs[0])
+    p = env.config.nominal
+    f = 4.0 * ((p.T_max - p.T_min) / 2.0 * out["f"] + (p.T_max + p.T_min) / 2.0)
+    expected = np.clip(env.core.task.physical_to_action(np.array([f, out["tau"], -out["tau"], 0.0, out["M3"]])), -1.0, 1.0)
+    np.testing.assert_allclose(action, expected, atol=1e-6)
+    assert action[4] == 1.0 and 0.0 < action[1] < 1.0
+    env.close()
 
 
 def test_the_error_budget_splits_the_protocols_own_means() -> None:
