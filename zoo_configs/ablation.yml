@@ -465,3 +465,15 @@ arms:
     hyperparams:
       <<: *raw
       equivariant_actor: [true, true]
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqall_ab1_lm0yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqall_a1_lm0yaw_kxabs3 with the position integral back at the
+      paper's leak (alpha 0.01 /s) and the heading integral's own leak at 1 /s (alpha_b1), as the ab1 arm. With the
+      translation actor equivariant its seeds settle on the goal's vertical, but 2.3-6.0 cm below the goal, the
+      thrust at the goal 0.07-0.16 under hover (seeds 3, 4): with a 1 s memory the integral of a 6 cm sag is
+      0.06 m s, 0.006 of its observation's scale, too weak a signal to hold the hover thrust; at 0.01 /s it grows
+      until the offset goes. The heading keeps its 1 s memory, which ended the windup of the start's turn.
+    hyperparams:
+      <<: *raw
+      equivariant_actor: [true, true]
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 0.01, alpha_b1: 1.0}
