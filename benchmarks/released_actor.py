@@ -10,7 +10,7 @@ their evaluation keeps them). Their commands are in N and N m (thrust through th
 tau and M3 as they are); this env's mixer then enforces the per-motor limits their training env
 did not have (../shared/reference/gym-rotor.md), so M3 is capped at 0.258 N m here.
 
-    python benchmarks/released_actor.py --gym-rotor /work/.mirror/fdcl-gwu+gym-rotor/repo --json docs/results/released_actor.json
+    python benchmarks/released_actor.py --gym-rotor /work/.mirror/fdcl-gwu+gym-rotor/repo --presets realistic matched --json docs/results/released_actor/protocol.json
     python benchmarks/released_actor.py --models DIR       # a folder holding the two .pth files
     python benchmarks/error_budget.py geometric released R/arm/ctde_seed0 --yaw0 150   # window by window
 
@@ -117,11 +117,11 @@ class ReleasedCTDE:
         o1, o2 = self.observations(np.asarray(observation, dtype=np.float64).reshape(-1, self.task.obs_dim), episode_start)
         with th.no_grad():
             a1, a2 = self.translation(th.from_numpy(o1)).numpy(), self.yaw(th.from_numpy(o2)).numpy()
-        p = self.config.nominal
-        avrg, scale = (p.T_min + p.T_max) / 2.0, p.T_max - (p.T_min + p.T_max) / 2.0
-        f = np.clip(4.0 * (scale * a1[:, 0] + avrg), 4.0 * p.T_min, 4.0 * p.T_max)
-        physical = np.concatenate([f[:, None], a1[:, 1:4], a2[:, :1]], axis=1)  # tau, M3 [N m] as they are
-        action = np.clip(self.task.physical_to_action(physical), -1.0, 1.0).astype(np.float32)
+        # their thrust map, f = 4 (avrg + scale a_f) over [T_min, T_max], is this env's: a_f passes as it is
+        physical = np.concatenate([np.zeros((len(a1), 1)), a1[:, 1:4], a2[:, :1]], axis=1)  # tau, M3 [N m] as they are
+        action = self.task.physical_to_action(physical)
+        action[:, 0] = a1[:, 0]
+        action = np.clip(action, -1.0, 1.0).astype(np.float32)
         return (action[0] if np.ndim(observation) == 1 else action), None
 
 
