@@ -224,3 +224,14 @@ def test_steady_state_flies_from_the_protocols_heading_it_is_given(yaw0: float) 
     env, _, _, crash_s = steady_state.fly(run, 3, 0.01)  # two steps: still at the start's heading
     np.testing.assert_allclose(np.rad2deg(np.abs(env.core.true_err.e_b1)), yaw0, atol=1.0)
     assert np.isnan(crash_s).all()
+
+
+def test_the_released_actors_missing_weights_are_named(tmp_path: Path) -> None:
+    released = _benchmark("released_actor")
+    with pytest.raises(SystemExit, match=r"CTDE_2180\.0k_steps_agent_0_solved_789\.pth does not exist"):
+        released.read_weights(None, tmp_path)
+    with pytest.raises(SystemExit, match=r"cannot read ACC24:models/CTDE_2180"):
+        released.read_weights(tmp_path, None)  # not a git repository
+    (tmp_path / "out.json").write_text("{}")
+    with pytest.raises(SystemExit, match="out.json exists"):
+        released.main(["--models", str(tmp_path), "--json", str(tmp_path / "out.json")])
