@@ -477,3 +477,15 @@ arms:
       <<: *raw
       equivariant_actor: [true, true]
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 0.01, alpha_b1: 1.0}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_ab1_lm0yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with the
+      position integral at the paper's leak (alpha 0.01 /s), the heading integral's kept at 1 /s (alpha_b1): the
+      eqall_ab1 arm without the equivariant translation actor. With eqall_ab1 the raw recipe's slowest seeds (3, 4)
+      ended 4.90 and 3.01 cm from the goal (raw 11.33, 6.66), at their best-protocol models, but turned slower
+      (2.16 and 2.45 deg at 30 deg against 1.82 and 1.71); eqall alone turned slower too on 3 seeds of 4. The
+      integral at 0.01 /s removes a horizontal offset as it removes the sag, so this arm asks whether it alone
+      gives the position, with the raw recipe's translation actor and its turn.
+    hyperparams:
+      <<: *raw
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 0.01, alpha_b1: 1.0}
