@@ -218,6 +218,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "nominal": Range("nested", note="QuadrotorParams or a dict of its fields, which it checks"),
         "init": Range("nested", note="the init options, section 'init'"),
         "heading_step_rate": Range(low=0.0, note="commanded-heading steps per second of training"),
+        "motor_time_constant": Range(low=0.0, note="motor lag in training [s]"),
         "physics": Range("choice", choices=_backend_names, note="physics backend"),
         "physics_kwargs": Range("dict", note="keywords of the physics backend, which it checks"),
         "dt": Range(**_POSITIVE, note="control period [s]"),

@@ -445,3 +445,33 @@ def test_the_heading_integral_can_leak_on_its_own_while_the_position_integral_ke
     np.testing.assert_array_equal(observed[None], observed[0.01])
     with pytest.raises(ValueError, match="alpha_b1"):
         gym.make("QuadrotorMARL-v0", alpha_b1=-1.0)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.03])
+def test_motor_lag_climbs_as_the_first_order_lag_integrates(tau):
+    """Level at rest at hover, every motor commanded dT more: the vertical speed is the lag's
+    integral, v_z(t) = -(4 dT / m) (t - tau (1 - exp(-t / tau))) (e3 down; tau 0: instant)."""
+    env = gym.make("QuadrotorSARL-v0", domain_randomization=False, motor_time_constant=tau)
+    u = env.unwrapped
+    env.reset(seed=0, options={"state": {"x": [0.0, 0.0, 0.0]}})
+    action = (u.nominal_action + 0.1).astype(np.float32)
+    m, dt = u.config.nominal.m, u.config.dt
+    for n in range(1, 41):
+        _, _, terminated, _, info = env.step(action)
+        assert not terminated
+        dT = info["motor_thrusts"] - u.config.nominal.hover_thrust
+        assert np.all(dT > 0.1) and np.ptp(dT) < 1e-9  # the same step on every motor
+        t = n * dt
+        lagged = t - tau * (1.0 - np.exp(-t / tau)) if tau > 0 else t
+        np.testing.assert_allclose(u._core.backend.state.v[0], [0.0, 0.0, -4.0 * dT[0] / m * lagged], atol=1e-9)
+    if tau > 0:  # after 0.2 s the lag has lost about tau of the climb's speed
+        assert lagged < 0.2 - 0.9 * tau
+
+
+def test_motor_lag_is_a_training_option_and_is_range_checked():
+    from sb3_quadmarl.envs.config import evaluation_env_kwargs
+
+    kept = evaluation_env_kwargs({"motor_time_constant": 0.03, "k_x_abs": 3.0})
+    assert kept == {"k_x_abs": 3.0, "domain_randomization": False}  # the protocol flies the paper's motors
+    with pytest.raises(ValueError, match="motor_time_constant"):
+        gym.make("QuadrotorMARL-v0", motor_time_constant=-0.01)

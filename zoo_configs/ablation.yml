@@ -489,3 +489,15 @@ arms:
     hyperparams:
       <<: *raw
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 0.01, alpha_b1: 1.0}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_ml30_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) trained with
+      motors that lag their commands by 30 ms (motor_time_constant 0.03, first order, a training option: the
+      protocol's training env keeps the paper's instant motors), the lag of PyBullet's realistic preset. The
+      recipe's seeds turn from 150 deg 1.1-1.5 deg slower in realistic PyBullet than in the training env (seeds
+      3-6: 17.6 / 17.8 / 14.5 / 16.8 against 18.7 / 18.9 / 16.0 / 18.2), and that heading target is the one
+      the recipe misses (16.61 deg on its 3 published seeds against 16.0): a near-bang-bang turn planned for
+      instant motors brakes late on lagging ones. Trained on lagging motors, the policy learns to brake in time.
+    hyperparams:
+      <<: *raw
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0, motor_time_constant: 0.03}

@@ -85,6 +85,12 @@ class QuadrotorEnvConfig:
         anew as a start's (uniform in ``init.yaw_error_deg`` about the vehicle's heading); the
         position goal and the integrals are kept. More turns per episode without shorter
         episodes; a training option only (:func:`evaluation_env_kwargs`).
+    :param motor_time_constant: first-order lag of each motor's thrust behind its (clipped)
+        command [s], beyond the paper (0: the paper's instant motors). The physics gets each
+        control period's mean thrust of the lag, exact for a command held over the period, and
+        the motors start at the vehicle's hover thrust. Real motors lag by tens of ms (PyBullet's
+        realistic preset: 30 ms); training against it is a training option only
+        (:func:`evaluation_env_kwargs`): the protocol's training env keeps the paper's motors.
     :param physics: physics backend name (``"ode"``).
     :param physics_kwargs: keyword arguments of that backend.
     :param dt: control period [s] (200 Hz).
@@ -116,6 +122,7 @@ class QuadrotorEnvConfig:
     nominal: QuadrotorParams = field(default_factory=QuadrotorParams)
     init: InitialStateDistribution = field(default_factory=InitialStateDistribution)
     heading_step_rate: float = 0.0
+    motor_time_constant: float = 0.0
     physics: str = "ode"
     physics_kwargs: dict = field(default_factory=dict)
     dt: float = 0.005
@@ -148,7 +155,7 @@ class QuadrotorEnvConfig:
 
 
 TIME_LIMIT = "max_episode_steps"  # gym.make's own keyword, not a QuadrotorEnvConfig field
-TRAINING_ONLY = (TIME_LIMIT, "heading_step_rate")
+TRAINING_ONLY = (TIME_LIMIT, "heading_step_rate", "motor_time_constant")
 
 
 def evaluation_env_kwargs(env_kwargs: dict | None) -> dict:
@@ -156,7 +163,8 @@ def evaluation_env_kwargs(env_kwargs: dict | None) -> dict:
     protocol, the zoo's eval env, the benchmarks): the same rewards and scales, on the nominal
     vehicle (no domain randomization), less the options that shape training episodes only,
     ``TRAINING_ONLY``: ``max_episode_steps`` (gym.make's time limit, whose ``TimeLimit`` sits inside
-    the zoo's Monitor, which then counts those episodes) and ``heading_step_rate``. Such an env
+    the zoo's Monitor, which then counts those episodes), ``heading_step_rate`` and
+    ``motor_time_constant``. Such an env
     keeps its own episode length and a fixed goal.
     """
     kept = {k: v for k, v in (env_kwargs or {}).items() if k not in TRAINING_ONLY}

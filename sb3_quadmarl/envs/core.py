@@ -67,7 +67,8 @@ class QuadrotorCore:
         self.err = ErrorState(n)  # from the sensed state: observations, rewards, crashes
         self.true_err = ErrorState(n) if self.backend.has_sensor_model else self.err  # for metrics
         self._e_x_prev, self._e_b1_prev = np.zeros((n, 3)), np.zeros(n)
-        self.thrusts = np.zeros((n, 4))
+        self.thrusts = np.zeros((n, 4))  # the motors' clipped commands
+        self.motor_thrusts = np.full((n, 4), cfg.nominal.hover_thrust)  # their lagged output (motor_time_constant)
         self.features = FeatureMatrix(self.task.field_names, n)
         self._obs_columns = self.features.columns_of(self.task.layouts)
         self._rewards = RewardMatrix(self.task.reward_weights, self.features.columns, self.features.values.shape[1])
@@ -103,6 +104,7 @@ class QuadrotorCore:
         self.params[k] = params
         self.T_min[k], self.T_max[k] = params.T_min, params.T_max
         self.backend.reset(k, state, params)
+        self.motor_thrusts[k] = params.hover_thrust  # spun up to hover, as the PyBullet backend's motors
         self._set_goal_arrays(k, goal)
         self.err.I_x[k], self.err.I_b1[k] = I_x, I_b1
 
@@ -142,7 +144,7 @@ class QuadrotorCore:
         err, cfg = self.err, self.cfg
         commanded = self.task.commanded_thrusts(actions, err, self.backend.sensed_state.W)
         np.minimum(np.maximum(commanded, self.T_min), self.T_max, out=self.thrusts)  # the motors' true limits
-        self.backend.step(self.thrusts)
+        self.backend.step(self._lagged_thrusts() if cfg.motor_time_constant > 0 else self.thrusts)
         self.invalid = invalid_states(self.backend.state)
         self._compute_errors()
         advance_integrals(err, self._e_x_prev, self._e_b1_prev, cfg.alpha, cfg.dt, cfg.alpha_b1)
@@ -156,6 +158,16 @@ class QuadrotorCore:
             reward[crashed] = -cfg.crash_penalty
             agent_rewards[crashed] = -cfg.crash_penalty
         return obs, reward, agent_rewards, crashed
+
+    def _lagged_thrusts(self) -> np.ndarray:
+        """The mean thrust over this period of motors that follow the held command with a first-order
+        lag T dT/dt = u - T (exact); the motors end the period at the lag's end value."""
+        tau, dt, u = self.cfg.motor_time_constant, self.cfg.dt, self.thrusts
+        decay = np.exp(-dt / tau)
+        gap = self.motor_thrusts - u
+        mean = u + gap * (tau / dt) * (1.0 - decay)
+        self.motor_thrusts[:] = u + gap * decay
+        return mean
 
     def _compute_errors(self) -> None:
         pairs = [(self.backend.sensed_state, self.err)]
