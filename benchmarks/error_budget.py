@@ -14,6 +14,7 @@ both flown with the env options (so the reward) of the first run named in the ca
 
     python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --which final --json out.json
     python benchmarks/error_budget.py geometric R/arm/ctde_seed0 --env-kwargs k_W3:0.1   # rescored under another reward
+    python benchmarks/error_budget.py R/arm/ctde_seed0 --yaw0 150 --env-kwargs motor_time_constant:0.03   # on motors that lag 30 ms
     python benchmarks/error_budget.py R/arm/ctde_seed0 --mask-integral-after 2   # the actors fed e_Ix = e_Ib1 = 0 from 2 s on
 
 With ``--mask-integral-after S`` each run is flown twice, as trained and with the integral
@@ -54,14 +55,16 @@ class IntegralMasked:
         return self.policy.predict(observation, state, episode_start, deterministic)
 
 
-def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[float, ...] = WINDOWS_S, gamma: float = 0.99) -> dict:
+def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[float, ...] = WINDOWS_S, gamma: float = 0.99,
+           overrides: dict | None = None) -> dict:
     """Whole-flight means and each window's share of them for ``policy`` on the MARL protocol
     (``run_protocol``, whose per-step errors it reads through ``on_step``).
 
     :param policy: anything with SB3's ``predict``. :param env_kwargs: the run's env options
         (domain randomization is forced off, as in the protocol). :param yaw0_deg: the initial
         heading error. :param windows: window edges [s], from 0 to the protocol's duration.
-        :param gamma: the discount of the returns (the model's own).
+        :param gamma: the discount of the returns (the model's own). :param overrides: env options
+        laid over the protocol's env, training-only ones included (``motor_time_constant``).
     """
     config = ProtocolConfig(yaw0_deg=(yaw0_deg,))
     if windows[0] != 0.0 or not np.isclose(windows[-1], config.duration_s):
@@ -71,7 +74,7 @@ def budget(policy, env_kwargs: dict, yaw0_deg: float = 30.0, windows: tuple[floa
     def record(yaw0, t, action, ex_t, eb1_t, rewards_t):
         ex.append(ex_t.copy()), eb1.append(eb1_t.copy()), m3.append(np.abs(action[:, 4])), rewards.append(rewards_t)
 
-    (row,) = run_protocol(policy, "marl", config, env_kwargs, on_step=record)
+    (row,) = run_protocol(policy, "marl", config, env_kwargs, on_step=record, overrides=overrides)
     if row.crashes:
         raise RuntimeError(f"{row.crashes} of {config.n_starts} starts crashed: the shares would mix crashed flights in")
     ex, eb1, m3, rewards = np.array(ex), np.array(eb1), np.array(m3), np.array(rewards).mean(axis=1)  # rewards: (steps, agents)
@@ -96,7 +99,8 @@ def main() -> None:
     p.add_argument("--yaw0", type=float, default=30.0, help="initial heading error [deg]")
     p.add_argument("--gamma", type=float, default=None, help="discount of the returns (default: each model's own; 0.99 for geometric or released alone)")
     p.add_argument("--env-kwargs", nargs="+", action=CheckedStoreDict, default={}, metavar="KEY:VALUE",
-                   help="env options laid over every flight's, as train.py's: k_W3:0.1 scores the same flights under another reward")
+                   help="env options laid over every flight's, as train.py's: k_W3:0.1 scores the same flights under another reward, "
+                        "motor_time_constant:0.03 flies them on lagging motors")
     p.add_argument("--mask-integral-after", type=float, default=None, metavar="S",
                    help="also fly each run with e_Ix and e_Ib1 fed as 0 from S seconds on (the integrals' memory of the transient)")
     p.add_argument("--gym-rotor", type=Path, default=DEFAULT_MIRROR, help="the gym-rotor repository 'released' reads its actors from")
@@ -138,7 +142,7 @@ def main() -> None:
             policy = IntegralMasked(policy, [*env.observation_columns["e_Ix"], *env.observation_columns["e_Ib1"]], int(round(mask / env.config.dt)))
             env.close()
         row = {"run": name, "which": which, "env_overrides": overrides, "integrals_zero_after_s": mask,
-               **budget(policy, env_kwargs, args.yaw0, gamma=gamma if args.gamma is None else args.gamma)}
+               **budget(policy, env_kwargs, args.yaw0, gamma=gamma if args.gamma is None else args.gamma, overrides=overrides)}
         print(f"{name} ({which or 'controller'}{'' if mask is None else f', e_Ix = e_Ib1 = 0 after {mask:g} s'}): e_x {row['ex_cm']:.2f} cm, e_b1 {row['eb1_deg']:.2f} deg, "
               f"discounted return per agent {np.round(row['discounted_return'], 2).tolist()} (gamma {row['gamma']})")
         for w in row["windows"]:

@@ -107,6 +107,7 @@ def run_protocol(
     env_kwargs: dict | None = None,
     record_start: int | None = None,
     on_step: Callable[[float, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
+    overrides: dict | None = None,
 ) -> list[ProtocolRow]:
     """Fly ``policy`` through the protocol in the ``task`` env (``"sarl"`` or ``"marl"``).
 
@@ -118,8 +119,10 @@ def run_protocol(
         rewards)`` with the step index, the actions (n_starts, action_dim), ||e_x|| [m] and |e_b1|
         [rad] of every start (what the row's means are taken over, step by step) and each agent's
         reward (n_starts, n_agents), the crash penalty where a start crashed.
+    :param overrides: env options laid over the evaluation env's after the training-only ones are
+        dropped: an analysis flying the same starts in a changed env (lagging motors, say).
     """
-    kwargs = evaluation_env_kwargs(env_kwargs)  # its own window, a fixed goal, the nominal vehicle
+    kwargs = {**evaluation_env_kwargs(env_kwargs), **(overrides or {})}  # its own window, a fixed goal, the nominal vehicle
     if kwargs.get("physics") == "pybullet":  # seeded noise: the same numbers on every run
         kwargs["physics_kwargs"] = {"seed": config.seed, **kwargs.get("physics_kwargs", {})}
     dt = kwargs.get("dt", 0.005)
