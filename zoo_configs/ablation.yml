@@ -498,8 +498,8 @@ arms:
       3-6: 17.6 / 17.8 / 14.5 / 16.8 against 18.7 / 18.9 / 16.0 / 18.2), and that heading target is the one
       the recipe misses (16.61 deg on its 3 published seeds against 16.0): a near-bang-bang turn planned for
       instant motors brakes late on lagging ones. Trained on lagging motors, the policy learns to brake in time.
-      Measured (docs/results.md, twentieth sitting): it does not; trained on the lag, seeds 0-3 still lose 0.64 deg
-      of the turn on lagging motors, as untrained ones do, and their 30 deg heading is slower (2.30 against 1.65).
+      Measured (docs/results.md, twentieth sitting): it does not; trained on the lag, seeds 0 and 1 still lose 0.64 deg
+      of the turn on lagging motors, as untrained ones do, and seeds 0-3 turn from 30 deg slower (2.30 against 1.65).
     hyperparams:
       <<: *raw
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0, motor_time_constant: 0.03}
