@@ -136,9 +136,8 @@ def main() -> None:
         else:
             run = runs[name]
             policy, env_kwargs, which, gamma = run.model, run.env_kwargs, args.which, run.model.gamma
-        env_kwargs = {**env_kwargs, **overrides}
         if mask is not None:
-            env = QuadrotorVecEnv("marl", 1, **env_kwargs)
+            env = QuadrotorVecEnv("marl", 1, **{**env_kwargs, **overrides})
             policy = IntegralMasked(policy, [*env.observation_columns["e_Ix"], *env.observation_columns["e_Ib1"]], int(round(mask / env.config.dt)))
             env.close()
         row = {"run": name, "which": which, "env_overrides": overrides, "integrals_zero_after_s": mask,

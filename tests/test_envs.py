@@ -464,8 +464,9 @@ def test_motor_lag_climbs_as_the_first_order_lag_integrates(tau):
         t = n * dt
         lagged = t - tau * (1.0 - np.exp(-t / tau)) if tau > 0 else t
         np.testing.assert_allclose(u._core.backend.state.v[0], [0.0, 0.0, -4.0 * dT[0] / m * lagged], atol=1e-9)
-    if tau > 0:  # after 0.2 s the lag has lost about tau of the climb's speed
-        assert lagged < 0.2 - 0.9 * tau
+        if tau > 0:  # the motors end each period on the lag's curve, from hover toward the command
+            rise = 1.0 - np.exp(-t / tau)
+            np.testing.assert_allclose(u._core._motor_output[0], u.config.nominal.hover_thrust + dT * rise, atol=1e-9)
 
 
 def test_motor_lag_is_a_training_option_and_is_range_checked():
@@ -475,3 +476,5 @@ def test_motor_lag_is_a_training_option_and_is_range_checked():
     assert kept == {"k_x_abs": 3.0, "domain_randomization": False}  # the protocol flies the paper's motors
     with pytest.raises(ValueError, match="motor_time_constant"):
         gym.make("QuadrotorMARL-v0", motor_time_constant=-0.01)
+    with pytest.raises(ValueError, match="motor_time_constant lags the ODE env's motors; the 'pybullet' backend"):
+        gym.make("QuadrotorMARL-v0", physics="pybullet", motor_time_constant=0.03)

@@ -139,6 +139,9 @@ class QuadrotorEnvConfig:
         if not isinstance(self.nominal, QuadrotorParams):
             raise ValueError(f"env option nominal must be a QuadrotorParams or a dict of its fields, got {self.nominal!r}")
         validation.check_below("init", self.init, self)  # training starts inside the flight bounds
+        if self.motor_time_constant > 0 and self.physics != "ode":  # it would stack on the backend's own lag
+            raise ValueError(f"env option motor_time_constant lags the ODE env's motors; the {self.physics!r} backend models "
+                             f"its own motors (physics_kwargs), got motor_time_constant={self.motor_time_constant!r} with it")
 
     @property
     def yaw_moment_scale(self) -> float:

@@ -68,7 +68,7 @@ class QuadrotorCore:
         self.true_err = ErrorState(n) if self.backend.has_sensor_model else self.err  # for metrics
         self._e_x_prev, self._e_b1_prev = np.zeros((n, 3)), np.zeros(n)
         self.thrusts = np.zeros((n, 4))  # the motors' clipped commands
-        self.motor_thrusts = np.full((n, 4), cfg.nominal.hover_thrust)  # their lagged output (motor_time_constant)
+        self._motor_output = np.full((n, 4), cfg.nominal.hover_thrust)  # what lagging motors make of them (motor_time_constant)
         self.features = FeatureMatrix(self.task.field_names, n)
         self._obs_columns = self.features.columns_of(self.task.layouts)
         self._rewards = RewardMatrix(self.task.reward_weights, self.features.columns, self.features.values.shape[1])
@@ -104,7 +104,7 @@ class QuadrotorCore:
         self.params[k] = params
         self.T_min[k], self.T_max[k] = params.T_min, params.T_max
         self.backend.reset(k, state, params)
-        self.motor_thrusts[k] = params.hover_thrust  # spun up to hover, as the PyBullet backend's motors
+        self._motor_output[k] = params.hover_thrust  # spun up to hover, as the PyBullet backend's motors
         self._set_goal_arrays(k, goal)
         self.err.I_x[k], self.err.I_b1[k] = I_x, I_b1
 
@@ -164,9 +164,9 @@ class QuadrotorCore:
         lag T dT/dt = u - T (exact); the motors end the period at the lag's end value."""
         tau, dt, u = self.cfg.motor_time_constant, self.cfg.dt, self.thrusts
         decay = np.exp(-dt / tau)
-        gap = self.motor_thrusts - u
+        gap = self._motor_output - u
         mean = u + gap * (tau / dt) * (1.0 - decay)
-        self.motor_thrusts[:] = u + gap * decay
+        self._motor_output[:] = u + gap * decay
         return mean
 
     def _compute_errors(self) -> None:
