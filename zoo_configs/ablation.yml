@@ -503,3 +503,19 @@ arms:
     hyperparams:
       <<: *raw
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0, motor_time_constant: 0.03}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) whose final
+      actor is the exponential average of its actors from 75 % of the run on (half-life 20k steps;
+      ActorAveragingCallback), for the precision budget's 300k steps. At 300k the raw recipe's slow seeds 3 and 4
+      reached the goal (4.74 / 4.61 cm against 11.33 / 6.66 at 150k) and turned from 150 deg in PyBullet in
+      16.30 / 16.39 deg (18.7 / 18.9 at 150k), but their final models were 1.46x / 1.28x their best-protocol
+      models: with the learning rate still 1e-4 at the end (below about 5e-5 the heading error grows), the
+      short protocol swings 3.4-6.5 cm over the last 100k steps and the last update is one draw from that swing.
+      The average flies its centre without lowering the rate; at 150k it lagged a policy still improving
+      (avg arm), here it starts at 225k. The raw last actor is kept as final_raw_model.zip and flown beside it.
+    hyperparams:
+      <<: *raw
+      callback:
+        - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+        - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 20000, start_fraction: 0.75}
