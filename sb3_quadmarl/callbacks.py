@@ -118,15 +118,25 @@ class ActorAveragingCallback(BaseCallback):
     :param start_fraction: the average starts from the actor at this fraction of the run's total
         env steps (fixed at the first ``learn``, so a resumed run keeps it).
     :param raw_model_save_path: folder for the raw final model; None keeps none.
+    :param agents: MATD3 only: the agents whose actors are averaged (indices in the env's agent
+        order, e.g. ``[0]`` for the translation agent); the others fly their last actor. None
+        averages the whole actor. Over 300k steps the average flew closer to the goal than the
+        last translation actor on 3 of 3 seeds and turned slower than the last yaw actor on 3 of 3
+        (docs/results.md, twenty-first sitting): an average blurs the yaw actor's sharp switch.
     """
 
-    def __init__(self, halflife_steps: int = 15_000, start_fraction: float = 0.5, raw_model_save_path: str | None = None, verbose: int = 0) -> None:
+    def __init__(self, halflife_steps: int = 15_000, start_fraction: float = 0.5, raw_model_save_path: str | None = None,
+                 agents: list[int] | None = None, verbose: int = 0) -> None:
         super().__init__(verbose)
         if not halflife_steps > 0:
             raise ValueError(f"halflife_steps must be > 0, got {halflife_steps}")
         if not 0.0 <= start_fraction < 1.0:
             raise ValueError(f"start_fraction must lie in [0, 1), got {start_fraction}")
+        if agents is not None and (not agents or len(set(agents)) != len(agents)
+                                   or not all(isinstance(i, int) and not isinstance(i, bool) and i >= 0 for i in agents)):
+            raise ValueError(f"agents must be None or a non-empty list of distinct agent indices, got {agents!r}")
         self.halflife_steps, self.start_fraction = halflife_steps, start_fraction
+        self.agents = None if agents is None else list(agents)
         self.raw_model_save_path = raw_model_save_path
         self.start_step: int | None = None
         self.average: list[th.Tensor] | None = None
@@ -134,11 +144,23 @@ class ActorAveragingCallback(BaseCallback):
     def _on_training_start(self) -> None:
         if self.start_step is None:
             self.start_step = int(self.start_fraction * self.model._total_timesteps)
+        self._averaged_parameters()  # a bad agent index fails here, not at the end of the run
+
+    def _averaged_parameters(self) -> list[th.Tensor]:
+        actor = self.model.actor
+        if self.agents is None:
+            return list(actor.parameters())
+        n_agents = len(getattr(actor, "agents", ()))
+        if not n_agents:
+            raise ValueError(f"ActorAveragingCallback(agents={self.agents}) needs a multi-agent actor (MATD3), got {type(actor).__name__}")
+        if max(self.agents) >= n_agents:
+            raise ValueError(f"ActorAveragingCallback(agents={self.agents}): the actor has {n_agents} agents (indices 0-{n_agents - 1})")
+        return [p for i in self.agents for p in actor.agent_network(i).parameters()]
 
     def _on_step(self) -> bool:
         if self.model.num_timesteps < self.start_step:
             return True
-        params = list(self.model.actor.parameters())
+        params = self._averaged_parameters()
         if self.average is None:
             self.average = [p.detach().clone() for p in params]
         else:
@@ -152,7 +174,7 @@ class ActorAveragingCallback(BaseCallback):
             Path(self.raw_model_save_path).mkdir(parents=True, exist_ok=True)
             self.model.save(Path(self.raw_model_save_path) / RAW_FINAL_MODEL)
         with th.no_grad():
-            for p, a in zip(self.model.actor.parameters(), self.average, strict=True):
+            for p, a in zip(self._averaged_parameters(), self.average, strict=True):
                 p.copy_(a)
         if self.verbose:
             print(f"ActorAveragingCallback: the actor is the average since step {self.start_step}")

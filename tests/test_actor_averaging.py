@@ -74,3 +74,60 @@ def test_a_run_that_ends_before_the_start_keeps_its_actor():
 def test_bad_settings_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         ActorAveragingCallback(**kwargs)
+
+
+def _agent_flat(model, i: int) -> np.ndarray:
+    return _flat(model.actor.agent_network(i))
+
+
+class RecordAgents(BaseCallback):
+    """Each agent's flattened actor weights at every step and at the end (before the swap: first in the list)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.steps: list[int] = []
+        self.weights: list[list[np.ndarray]] = []
+
+    def _on_step(self) -> bool:
+        self.steps.append(self.model.num_timesteps)
+        self.weights.append([_agent_flat(self.model, i) for i in range(2)])
+        return True
+
+    def _on_training_end(self) -> None:
+        self.at_end = [_agent_flat(self.model, i) for i in range(2)]
+
+
+def test_only_the_named_agents_are_averaged():
+    import gymnasium as gym
+
+    from sb3_quadmarl import MATD3
+
+    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), mode="ctde", learning_starts=50, seed=0, learning_rate=3e-3)
+    record, averaging = RecordAgents(), ActorAveragingCallback(halflife_steps=40, start_fraction=0.5, agents=[0])
+    model.learn(160, callback=CallbackList([record, averaging]))
+    tau, expected = 1.0 - 0.5 ** (1 / 40), None
+    for step, (w0, _) in zip(record.steps, record.weights):
+        if step >= 80:
+            expected = w0.copy() if expected is None else (1 - tau) * expected + tau * w0
+    np.testing.assert_allclose(_agent_flat(model, 0), expected, rtol=1e-5, atol=1e-6)
+    assert np.abs(record.at_end[0] - expected).max() > 100 * np.abs(_agent_flat(model, 0) - expected).max()
+    np.testing.assert_array_equal(_agent_flat(model, 1), record.at_end[1])  # the yaw agent flies its last actor
+    assert np.abs(record.weights[0][1] - record.at_end[1]).max() > 0  # and it did train
+
+
+@pytest.mark.parametrize("agents", [[], [0, 0], [-1], [True]])
+def test_bad_agent_lists_are_refused(agents):
+    with pytest.raises(ValueError, match="agents"):
+        ActorAveragingCallback(agents=agents)
+
+
+def test_agents_need_a_multi_agent_actor_with_that_index():
+    import gymnasium as gym
+
+    from sb3_quadmarl import MATD3
+
+    with pytest.raises(ValueError, match="multi-agent actor"):
+        _pendulum().learn(10, callback=ActorAveragingCallback(agents=[0]))
+    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), mode="ctde", learning_starts=5, seed=0)
+    with pytest.raises(ValueError, match="2 agents"):
+        model.learn(10, callback=ActorAveragingCallback(agents=[2]))

@@ -519,3 +519,18 @@ arms:
       callback:
         - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
         - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 20000, start_fraction: 0.75}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75tr_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75_kxabs3 averaging the translation agent's actor
+      only (ActorAveragingCallback agents [0]); the yaw agent flies its last actor. In the avg75 runs (seeds 0-2) the
+      average flew closer to the goal than the last translation actor on every seed (4.27 / 4.06 / 3.17 cm against
+      4.70 / 4.59 / 3.52) and turned from 150 deg in PyBullet slower than the last yaw actor on every seed (17.44 /
+      16.71 / 16.84 deg against 16.34 / 16.36 / 16.08), and each agent alone decides its metric (benchmarks/mix_actors.py:
+      either agent swapped moves its own figure and leaves the other's within 0.03). The callback only reads the actor,
+      so this arm trains the avg75 runs exactly and its final models are those runs' translation average with their last
+      yaw actor: mix_avgtrans_rawyaw_ctde_seed*.json in docs/results/precision_avg300k (not trained as such).
+    hyperparams:
+      <<: *raw
+      callback:
+        - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+        - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 20000, start_fraction: 0.75, agents: [0]}
