@@ -235,3 +235,33 @@ def test_the_released_actors_missing_weights_are_named(tmp_path: Path) -> None:
     (tmp_path / "out.json").write_text("{}")
     with pytest.raises(SystemExit, match="out.json exists"):
         released.main(["--models", str(tmp_path), "--json", str(tmp_path / "out.json")])
+
+
+def test_mix_actors_takes_each_agent_from_its_own_model_file(tmp_path) -> None:
+    """benchmarks/mix_actors.py: agent i of the mix flies model file i's agent i, bit for bit; a
+    missing file and a wrong number of names are named."""
+    import gymnasium as gym
+    import torch as th
+
+    from sb3_quadmarl import MATD3
+
+    mix_actors = _benchmark("mix_actors")
+    models = [MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), seed=seed) for seed in (0, 1)]
+    models[0].save(tmp_path / "QuadrotorMARL-v0.zip")
+    models[1].save(tmp_path / "final_raw_model.zip")
+
+    def flat(net):
+        return th.cat([p.detach().flatten() for p in net.parameters()])
+
+    mix = mix_actors.mixed_model(tmp_path, ["final", "final_raw"], "QuadrotorMARL-v0")
+    assert th.equal(flat(mix.actor.agent_network(0)), flat(models[0].actor.agent_network(0)))
+    assert th.equal(flat(mix.actor.agent_network(1)), flat(models[1].actor.agent_network(1)))
+    assert not th.equal(flat(models[0].actor.agent_network(1)), flat(models[1].actor.agent_network(1)))
+    obs = th.as_tensor(gym.make("QuadrotorMARL-v0").reset(seed=0)[0][None], dtype=th.float32)
+    with th.no_grad():  # the joint action is each agent's own command
+        joint, a0, a1 = mix.actor(obs), models[0].actor(obs), models[1].actor(obs)
+    assert th.equal(joint[:, :4], a0[:, :4]) and th.equal(joint[:, 4:], a1[:, 4:])
+    with pytest.raises(FileNotFoundError, match="best_protocol"):
+        mix_actors.mixed_model(tmp_path, ["final", "best_protocol"], "QuadrotorMARL-v0")
+    with pytest.raises(ValueError, match="2 agents"):
+        mix_actors.mixed_model(tmp_path, ["final"], "QuadrotorMARL-v0")
