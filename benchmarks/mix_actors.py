@@ -16,28 +16,24 @@ import json
 from pathlib import Path
 
 import torch as th
+from steady_state import MODELS, load_run
+from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_quadmarl.experiments.plan import Evaluation
-from sb3_quadmarl.experiments.runs import BEST_PROTOCOL_MODEL, RAW_FINAL_MODEL, RESULT, evaluate_policy_protocol
-from sb3_quadmarl.matd3 import MATD3
-
-FILES = {"final": None, "best": "best_model.zip", "best_protocol": BEST_PROTOCOL_MODEL, "final_raw": RAW_FINAL_MODEL}
+from sb3_quadmarl.experiments.runs import RESULT, evaluate_policy_protocol
 
 
-def model_path(run_dir: Path, which: str, env_id: str) -> Path:
-    path = run_dir / (FILES[which] or f"{env_id}.zip")
-    if not path.exists():
-        raise FileNotFoundError(f"{run_dir} has no {which} model ({path.name})")
-    return path
-
-
-def mixed_model(run_dir: Path, agents: list[str], env_id: str) -> MATD3:
-    """The run's model of ``agents[0]`` with agent i's actor replaced by that of ``agents[i]``'s model."""
-    model = MATD3.load(model_path(run_dir, agents[0], env_id), device="cpu")
-    if len(agents) != len(model.actor.agents):
-        raise ValueError(f"{run_dir.name} has {len(model.actor.agents)} agents, got {len(agents)} model names: {agents}")
+def mixed_model(run_dir: Path, agents: list[str]) -> BaseAlgorithm:
+    """The run's model of ``agents[0]`` with agent i's actor replaced by that of ``agents[i]``'s model
+    (each read by steady_state.py's ``load_run``)."""
+    model = load_run(run_dir, agents[0]).model
+    n_agents = len(getattr(model.actor, "agents", ()))
+    if not n_agents:
+        raise ValueError(f"{run_dir.name} is not a multi-agent (MATD3) run: its actor is a {type(model.actor).__name__}")
+    if len(agents) != n_agents:
+        raise ValueError(f"{run_dir.name} has {n_agents} agents, got {len(agents)} model names: {agents}")
     for i, which in enumerate(agents[1:], start=1):
-        donor = MATD3.load(model_path(run_dir, which, env_id), device="cpu")
+        donor = load_run(run_dir, which).model
         with th.no_grad():
             model.actor.agent_network(i).load_state_dict(donor.actor.agent_network(i).state_dict())
     return model
@@ -46,12 +42,12 @@ def mixed_model(run_dir: Path, agents: list[str], env_id: str) -> MATD3:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--agents", nargs="+", choices=sorted(FILES), required=True, help="model of each agent, in the env's agent order")
+    parser.add_argument("--agents", nargs="+", choices=MODELS, required=True, help="model of each agent, in the env's agent order")
     parser.add_argument("--json", type=Path, help="write the protocol's rows here")
     args = parser.parse_args()
     result = json.loads((args.run_dir / RESULT).read_text())
     ev = Evaluation(**{k: tuple(v) if isinstance(v, list) else v for k, v in result["evaluation"].items()})
-    model = mixed_model(args.run_dir, args.agents, result["env"])
+    model = mixed_model(args.run_dir, args.agents)
     rows, _ = evaluate_policy_protocol(model, "marl", ev, result["hyperparams"].get("env_kwargs") or {})
     for physics, per_yaw in rows.items():
         for r in per_yaw:

@@ -246,6 +246,10 @@ def test_mix_actors_takes_each_agent_from_its_own_model_file(tmp_path) -> None:
     from sb3_quadmarl import MATD3
 
     mix_actors = _benchmark("mix_actors")
+    saved = tmp_path / "QuadrotorMARL-v0"
+    saved.mkdir()
+    (saved / "args.yml").write_text(yaml.safe_dump({"algo": "matd3", "env": "QuadrotorMARL-v0"}))
+    (saved / "config.yml").write_text(yaml.safe_dump({"env_kwargs": {}}))
     models = [MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), seed=seed) for seed in (0, 1)]
     models[0].save(tmp_path / "QuadrotorMARL-v0.zip")
     models[1].save(tmp_path / "final_raw_model.zip")
@@ -253,7 +257,7 @@ def test_mix_actors_takes_each_agent_from_its_own_model_file(tmp_path) -> None:
     def flat(net):
         return th.cat([p.detach().flatten() for p in net.parameters()])
 
-    mix = mix_actors.mixed_model(tmp_path, ["final", "final_raw"], "QuadrotorMARL-v0")
+    mix = mix_actors.mixed_model(tmp_path, ["final", "final_raw"])
     assert th.equal(flat(mix.actor.agent_network(0)), flat(models[0].actor.agent_network(0)))
     assert th.equal(flat(mix.actor.agent_network(1)), flat(models[1].actor.agent_network(1)))
     assert not th.equal(flat(models[0].actor.agent_network(1)), flat(models[1].actor.agent_network(1)))
@@ -261,7 +265,7 @@ def test_mix_actors_takes_each_agent_from_its_own_model_file(tmp_path) -> None:
     with th.no_grad():  # the joint action is each agent's own command
         joint, a0, a1 = mix.actor(obs), models[0].actor(obs), models[1].actor(obs)
     assert th.equal(joint[:, :4], a0[:, :4]) and th.equal(joint[:, 4:], a1[:, 4:])
-    with pytest.raises(FileNotFoundError, match="best_protocol"):
-        mix_actors.mixed_model(tmp_path, ["final", "best_protocol"], "QuadrotorMARL-v0")
+    with pytest.raises(SystemExit, match="no best_protocol model in .*does not exist"):
+        mix_actors.mixed_model(tmp_path, ["final", "best_protocol"])
     with pytest.raises(ValueError, match="2 agents"):
-        mix_actors.mixed_model(tmp_path, ["final"], "QuadrotorMARL-v0")
+        mix_actors.mixed_model(tmp_path, ["final"])
