@@ -269,3 +269,18 @@ def test_mix_actors_takes_each_agent_from_its_own_model_file(tmp_path) -> None:
         mix_actors.mixed_model(tmp_path, ["final", "best_protocol"])
     with pytest.raises(ValueError, match="2 agents"):
         mix_actors.mixed_model(tmp_path, ["final"])
+
+
+def test_mix_actors_names_a_single_agent_run(tmp_path) -> None:
+    import gymnasium as gym
+
+    from sb3_quadmarl import CAPSTD3
+
+    mix_actors = _benchmark("mix_actors")
+    saved = tmp_path / "QuadrotorSARL-v0"
+    saved.mkdir()
+    (saved / "args.yml").write_text(yaml.safe_dump({"algo": "caps_td3", "env": "QuadrotorSARL-v0"}))
+    (saved / "config.yml").write_text(yaml.safe_dump({"env_kwargs": {}}))
+    CAPSTD3("MlpPolicy", gym.make("QuadrotorSARL-v0"), seed=0).save(tmp_path / "QuadrotorSARL-v0.zip")
+    with pytest.raises(ValueError, match="not a multi-agent"):
+        mix_actors.mixed_model(tmp_path, ["final", "final"])
