@@ -274,6 +274,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "lambda_sym": Range(low=0.0, items="per_agent", note="a regularizer weight"),
         "mirror_batch": Range(low=0.0, high=1.0, note="a fraction of the batch"),
         "critic_zoom": Range("dict", none_ok=True),
+        "replay_focus": Range("dict", none_ok=True),
         "caps_sigma": Range(low=0.0, note="a standard deviation"),
         "mode": Range("choice", choices=("ctde", "dtde"), note="MATD3 mode"),
         "mixed_precision": Range("bool"),

@@ -534,3 +534,16 @@ arms:
       callback:
         - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
         - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 20000, start_fraction: 0.75, agents: [0]}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_rf25_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with a
+      quarter of every batch drawn from the transitions whose heading error exceeds 10 deg (replay_focus e_b1
+      above 0.0556, fraction 0.25). The recipe misses only PyBullet's 150 deg heading, lost mid-turn, where the
+      yaw critic's dQ/dM3 has the wrong sign (says brake at psi 60 and 37 deg from 150) with twin heads 0.6-1.2
+      apart against a true |dQ/dM3| of 0.02: late in training a turn is about 9.5 % of the data (the raw
+      recipe's 300k actor flown with its exploration noise), so the batch gives it about 32 % instead. Heading
+      steps (hs05) gave more turns but started them with wound integrals and lost the hold; this keeps the data
+      and changes only where the fit is weighted.
+    hyperparams:
+      <<: *raw
+      replay_focus: {field: e_b1, above: 0.0556, fraction: 0.25}

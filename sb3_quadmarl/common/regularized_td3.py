@@ -43,6 +43,16 @@ class RegularizedTD3(HookedTD3):
         observation (:mod:`sb3_quadmarl.common.zoom`; beyond the paper). The actors keep the
         paper's observation. It needs an env with ``observation_columns`` (the quadrotor envs);
         ``None``, the default, gives the critics the observation alone.
+    :param replay_focus: a share of every batch drawn from chosen transitions (beyond the paper;
+        ``None``, the default, samples uniformly as SB3 does): ``{"field": name, "above": t,
+        "fraction": p}`` draws the fraction p of each batch uniformly from the stored transitions
+        whose observation field (e.g. ``"e_b1"``) exceeds t in magnitude at s_t, in the env's
+        observation units (the quadrotor envs' e_b1 is the heading error over pi: 10 deg is
+        0.0556), and the rest uniformly from all. The critics and actors then fit those states
+        with more samples; the TD target is the same at every transition, so only where the fit
+        is weighted changes. It needs an env with ``observation_columns`` and the buffer
+        :class:`~sb3_quadmarl.matd3.buffers.MultiAgentReplayBuffer` (taken when
+        ``replay_buffer_class`` is left out).
     :param caps_sigma: standard deviation of the observation perturbation of L_S, in the units
         the buffer returns (normalized observations for the quadrotor envs).
     :param noise_correlation: the exploration noise's AR(1) coefficient rho per env step, one for
@@ -81,6 +91,7 @@ class RegularizedTD3(HookedTD3):
         lambda_sym: PerAgent = 0.0,
         mirror_batch: float = 0.0,
         critic_zoom: dict[str, float] | None = None,
+        replay_focus: dict[str, Any] | None = None,
         caps_sigma: float = 0.05,
         nominal_action: np.ndarray | list[float] | None = None,
         noise_correlation: PerAgent = 0.0,
@@ -93,6 +104,7 @@ class RegularizedTD3(HookedTD3):
         self.caps_sigma = caps_sigma
         self.mirror_batch = mirror_batch
         self.critic_zoom = dict(critic_zoom) if critic_zoom else None
+        self.replay_focus = dict(replay_focus) if replay_focus else None
         self.symmetries: tuple | None = None  # the env's, read at set-up and saved with the model
         self.symmetry_agents: tuple[str, ...] = ()  # the env's agents the mirrors refer to
         self.nominal_action = None if nominal_action is None else np.asarray(nominal_action, dtype=np.float64)
@@ -171,19 +183,40 @@ class RegularizedTD3(HookedTD3):
             out[name] = value
         return replay_data._replace(**out)
 
-    def _n_step_buffer(self) -> bool:
-        """With ``n_steps`` > 1, make the replay buffer ours with n-step returns (a
+    def _own_buffer(self) -> bool:
+        """With ``n_steps`` > 1 or a ``replay_focus``, make the replay buffer ours (a
         ``MultiAgentReplayBuffer``, one agent for CAPS-TD3); True when it is."""
         from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer  # here: sb3_quadmarl.matd3 imports this module
 
-        if self.n_steps <= 1:
+        if self.n_steps <= 1 and not self.replay_focus:
             return False
         if self.replay_buffer_class is None:
             self.replay_buffer_class = MultiAgentReplayBuffer
         if not issubclass(self.replay_buffer_class, MultiAgentReplayBuffer):
+            if self.replay_focus:
+                raise ValueError(f"replay_focus needs a MultiAgentReplayBuffer, got {self.replay_buffer_class.__name__}")
             return False
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_steps": self.n_steps, "gamma": self.gamma}
+        if self.replay_focus and self.env is not None:  # load() without an env keeps the saved columns
+            self.replay_buffer_kwargs.update(self._focus_buffer_kwargs())
         return True
+
+    def _focus_buffer_kwargs(self) -> dict[str, Any]:
+        """``replay_focus`` as the buffer's ``focus_*`` arguments, its field resolved to columns."""
+        spec = self.replay_focus
+        missing, unknown = {"field", "above", "fraction"} - set(spec), set(spec) - {"field", "above", "fraction"}
+        if missing or unknown:
+            raise ValueError(f"replay_focus must be a dict with exactly the keys field, above, fraction; "
+                             f"missing {sorted(missing)}, unknown {sorted(unknown)}")
+        columns = self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
+        if columns is None:
+            raise ValueError("replay_focus needs an env that names its observation fields (observation_columns), "
+                             "as the quadrotor envs do; this env does not: set replay_focus=None")
+        if sum(len(c) for c in columns.values()) != self.observation_space.shape[0]:
+            raise ValueError("replay_focus: the env's fields do not name the model's observation (frame stacking?): set replay_focus=None")
+        if not isinstance(spec["field"], str) or spec["field"] not in columns:
+            raise ValueError(f"replay_focus: unknown observation field {spec['field']!r}; this env has {sorted(columns)}")
+        return {"focus_columns": list(columns[spec["field"]]), "focus_above": spec["above"], "focus_fraction": spec["fraction"]}
 
     @staticmethod
     def _temporal_next(replay_data: ReplayBufferSamples) -> th.Tensor:
@@ -202,7 +235,7 @@ class RegularizedTD3(HookedTD3):
         if self.symmetries is None:  # load() restores them without an env
             self._read_symmetries()
         self.policy_kwargs = {**self.policy_kwargs, **self._symmetry_policy_kwargs()}
-        ours = self._n_step_buffer()
+        ours = self._own_buffer()
         with warnings.catch_warnings():
             if ours:  # SB3 warns that n_steps is ignored by a custom buffer class; ours takes it
                 warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored because a custom `replay_buffer_class`")

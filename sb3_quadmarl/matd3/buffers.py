@@ -1,4 +1,5 @@
-"""Replay buffer that keeps each agent's reward next to the joint transition, with n-step returns."""
+"""Replay buffer that keeps each agent's reward next to the joint transition, with n-step returns
+and an optional share of every batch drawn from chosen transitions (``focus``)."""
 
 from __future__ import annotations
 
@@ -37,13 +38,23 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         ``step_next_observations`` s_{t+1}; 1 (the default) samples one-step transitions
         exactly as ``ReplayBuffer`` does.
     :param gamma: the discount of the n-step returns (the algorithm's).
+    :param focus_columns: observation columns that mark a transition as a focus transition
+        when any of them exceeds ``focus_above`` in magnitude at s_t (the observation as the env
+        gives it, before any ``VecNormalize``); ``None`` (the default) samples uniformly, as
+        ``ReplayBuffer`` does.
+    :param focus_above: that threshold, in the observation's units.
+    :param focus_fraction: the share of every batch drawn uniformly from the focus transitions
+        stored so far; the rest is drawn uniformly from all (so a focus transition is also in
+        that part at its natural rate). While none is stored the whole batch is uniform.
     All other arguments are ``ReplayBuffer``'s.
     """
 
     n_steps: int = 1  # class defaults: a buffer pickled before these existed loads as one-step
     gamma: float = 0.99
+    focus_columns: tuple[int, ...] | None = None
 
-    def __init__(self, *args: Any, n_agents: int = 1, n_steps: int = 1, gamma: float = 0.99, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, n_agents: int = 1, n_steps: int = 1, gamma: float = 0.99,
+                 focus_columns: list[int] | None = None, focus_above: float = 0.0, focus_fraction: float = 0.0, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         if int(n_steps) != n_steps or n_steps < 1:
             raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
@@ -51,6 +62,22 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             raise ValueError("n-step returns need every transition's own next observation: set optimize_memory_usage=False")
         self.n_agents, self.n_steps, self.gamma = n_agents, int(n_steps), float(gamma)
         self.agent_rewards = np.zeros((self.buffer_size, self.n_envs, n_agents), dtype=np.float32)
+        if focus_columns is not None:
+            self._set_focus(focus_columns, focus_above, focus_fraction)
+
+    def _set_focus(self, columns: list[int], above: float, fraction: float) -> None:
+        n_obs = int(np.prod(self.obs_shape))
+        columns = tuple(int(c) for c in columns)
+        if not columns or any(not 0 <= c < n_obs for c in columns) or len(self.obs_shape) != 1:
+            raise ValueError(f"focus_columns must name columns of the flat {n_obs}-column observation, got {list(columns)!r}")
+        if not (np.isfinite(above) and above >= 0):
+            raise ValueError(f"focus_above must be a finite number >= 0, got {above!r}")
+        if not (np.isfinite(fraction) and 0.0 < fraction <= 1.0):
+            raise ValueError(f"focus_fraction must be a fraction in (0, 1], got {fraction!r}")
+        if self.optimize_memory_usage:
+            raise ValueError("a focus needs every transition's own next observation: set optimize_memory_usage=False")
+        self.focus_columns, self.focus_above, self.focus_fraction = columns, float(above), float(fraction)
+        self.focus = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
 
     def add(self, obs, next_obs, action, reward, done, infos: list[dict[str, Any]]) -> None:
         pos = self.pos
@@ -64,11 +91,29 @@ class MultiAgentReplayBuffer(ReplayBuffer):
                 self.agent_rewards[pos, k] = reward[k]
             else:
                 raise ValueError(f"a {self.n_agents}-agent buffer needs info['agent_rewards'] from the env")
+        if self.focus_columns is not None:
+            marks = np.abs(np.asarray(obs, dtype=np.float64).reshape(self.n_envs, -1)[:, list(self.focus_columns)])
+            self.focus[pos] = (marks > self.focus_above).any(axis=1)
         super().add(obs, next_obs, action, reward, done, infos)
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> MultiAgentReplayBufferSamples:
+        """``ReplayBuffer.sample``; with a focus, ``focus_fraction`` of the batch comes from the
+        focus transitions (rows and env columns drawn together)."""
+        if self.focus_columns is None:
+            return super().sample(batch_size, env)
+        upper = self.buffer_size if self.full else self.pos
+        rows = np.random.randint(0, upper, size=batch_size)
+        columns = np.random.randint(0, self.n_envs, size=batch_size)
+        marked = np.flatnonzero(self.focus[:upper])  # row-major: row * n_envs + column
+        n_focus = int(round(self.focus_fraction * batch_size)) if len(marked) else 0
+        if n_focus:
+            picked = marked[np.random.randint(0, len(marked), size=n_focus)]
+            rows[:n_focus], columns[:n_focus] = np.divmod(picked, self.n_envs)
+        return self._window_samples(rows, columns, env)
 
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> MultiAgentReplayBufferSamples:
         if self.n_steps > 1:
-            return self._n_step_samples(batch_inds, env)
+            return self._window_samples(batch_inds, np.random.randint(0, self.n_envs, size=batch_inds.shape), env)  # as NStepReplayBuffer draws them
         # SB3 draws the env column of each sample inside _get_samples: replay that draw so the
         # agent rewards come from the same transitions (and the RNG stream stays TD3's)
         before = np.random.get_state()
@@ -80,8 +125,9 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         agent_rewards = self._normalize_reward(self.agent_rewards[batch_inds, env_indices], env)
         return MultiAgentReplayBufferSamples(*samples, agent_rewards=self.to_torch(agent_rewards))
 
-    def _n_step_samples(self, batch_inds: np.ndarray, env: VecNormalize | None) -> MultiAgentReplayBufferSamples:
-        env_indices = np.random.randint(0, self.n_envs, size=batch_inds.shape)  # as NStepReplayBuffer draws them
+    def _window_samples(self, batch_inds: np.ndarray, env_indices: np.ndarray, env: VecNormalize | None) -> MultiAgentReplayBufferSamples:
+        """The transitions (``batch_inds``, ``env_indices``) with their n-step returns (one-step
+        ones for ``n_steps`` 1, with ``discounts`` gamma)."""
         window = n_step_window(self, batch_inds, env_indices, self.n_steps, self.gamma)
         column = env_indices[:, None]
         rewards = n_step_return(self._normalize_reward(self.rewards[window.indices, column], env), window)
