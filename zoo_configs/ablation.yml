@@ -547,3 +547,15 @@ arms:
     hyperparams:
       <<: *raw
       replay_focus: {field: e_b1, above: 0.0556, fraction: 0.25}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_ya16_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with the
+      yaw actor [16, 16] wide, the translation actor's width, instead of the paper's [8, 8]. Flown from 150 deg
+      the recipe's yaw actor brakes by psi ~ 90 deg where bang-bang brakes at ~72, and it does so even where
+      its critic's dQ/dM3 says turn harder along the whole turn (tmw0yaw, fifteenth sitting); more of the batch
+      on turns (rf25) did not move it and cost the hold. One net of 8 tanh units a layer must hold the heading
+      to a fraction of a degree and place a sharp switch on (psi, r) mid-turn; this asks whether its width
+      is what makes it compromise.
+    hyperparams:
+      <<: *raw
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [16, 16]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
