@@ -80,8 +80,10 @@ def test_bad_focus_settings_are_refused():
     with pytest.raises(ValueError, match="optimize_memory_usage=False"):
         MultiAgentReplayBuffer(10, OBS, ACT, focus_columns=[0], focus_fraction=0.5, optimize_memory_usage=True, handle_timeout_termination=False)
     env = gym.make("QuadrotorMARL-v0")
-    with pytest.raises(ValueError, match="unknown observation field 'e_yaw'"):
+    with pytest.raises(ValueError, match=r"replay_focus: unknown observation field\(s\) \['e_yaw'\]; this env has \["):
         MATD3("MlpPolicy", env, replay_focus={"field": "e_yaw", "above": 0.05, "fraction": 0.25})
+    with pytest.raises(ValueError, match="replay_focus field must be one observation field's name, got \\['e_b1'\\]"):
+        MATD3("MlpPolicy", env, replay_focus={"field": ["e_b1"], "above": 0.05, "fraction": 0.25})
     with pytest.raises(ValueError, match="missing \\['fraction'\\]"):
         MATD3("MlpPolicy", env, replay_focus={"field": "e_b1", "above": 0.05})
     with pytest.raises(ValueError, match="replay_focus needs a MultiAgentReplayBuffer, got ReplayBuffer"):

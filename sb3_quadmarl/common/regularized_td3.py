@@ -14,7 +14,7 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from sb3_quadmarl.common.hooked_td3 import HookedTD3, base_noises
 from sb3_quadmarl.common.noise import shape_noise
 from sb3_quadmarl.common.regularizers import CAPSGroup, MirrorMap, caps_penalty
-from sb3_quadmarl.common.zoom import zoom_columns
+from sb3_quadmarl.common.zoom import field_columns, zoom_columns
 
 PerAgent = float | list[float]
 
@@ -208,15 +208,14 @@ class RegularizedTD3(HookedTD3):
         if missing or unknown:
             raise ValueError(f"replay_focus must be a dict with exactly the keys field, above, fraction; "
                              f"missing {sorted(missing)}, unknown {sorted(unknown)}")
-        columns = self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
-        if columns is None:
-            raise ValueError("replay_focus needs an env that names its observation fields (observation_columns), "
-                             "as the quadrotor envs do; this env does not: set replay_focus=None")
-        if sum(len(c) for c in columns.values()) != self.observation_space.shape[0]:
-            raise ValueError("replay_focus: the env's fields do not name the model's observation (frame stacking?): set replay_focus=None")
-        if not isinstance(spec["field"], str) or spec["field"] not in columns:
-            raise ValueError(f"replay_focus: unknown observation field {spec['field']!r}; this env has {sorted(columns)}")
-        return {"focus_columns": list(columns[spec["field"]]), "focus_above": spec["above"], "focus_fraction": spec["fraction"]}
+        if not isinstance(spec["field"], str):
+            raise ValueError(f"replay_focus field must be one observation field's name, got {spec['field']!r}")
+        columns = field_columns([spec["field"]], self._observation_columns(), self.observation_space.shape[0], "replay_focus")
+        return {"focus_columns": columns[spec["field"]], "focus_above": spec["above"], "focus_fraction": spec["fraction"]}
+
+    def _observation_columns(self) -> dict[str, list[int]] | None:
+        """The env's named observation fields (``observation_columns``), None where it names none."""
+        return self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
 
     @staticmethod
     def _temporal_next(replay_data: ReplayBufferSamples) -> th.Tensor:
@@ -230,8 +229,7 @@ class RegularizedTD3(HookedTD3):
 
     def _setup_model(self) -> None:
         if self.critic_zoom and self.env is not None:  # load() without an env keeps the saved columns
-            columns = self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
-            self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, columns, self.observation_space.shape[0])}
+            self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, self._observation_columns(), self.observation_space.shape[0])}
         if self.symmetries is None:  # load() restores them without an env
             self._read_symmetries()
         self.policy_kwargs = {**self.policy_kwargs, **self._symmetry_policy_kwargs()}
