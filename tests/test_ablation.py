@@ -147,6 +147,7 @@ RECIPES = [  # (reproduce.yml budget and recipe, its zoo config, the ablation bu
     ("precise_150k_raw", "matd3_precise_150k_raw.yml", "precision_150k", "w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3", 150_000),
     ("precise_150k_pretanh", "matd3_precise_150k_pretanh.yml", "precision_150k", "w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyawpre_a1_lm0yaw_kxabs3",
      150_000),
+    ("precise_300k", "matd3_precise_300k.yml", "precision", "w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75tr_kxabs3", 300_000),
 ]
 
 
@@ -164,6 +165,11 @@ def test_each_recipe_is_the_arm_that_was_measured(recipe, conf, ablation_budget,
     assert ours_spec.n_timesteps == arm.n_timesteps == steps
 
 
+def _without_agents(entry: dict) -> dict:
+    """A zoo callback entry {class path: kwargs} without ActorAveragingCallback's MATD3-only ``agents``."""
+    return {name: {k: v for k, v in kwargs.items() if k != "agents"} for name, kwargs in entry.items()}
+
+
 @pytest.mark.parametrize("recipe", [r[0] for r in RECIPES])
 def test_the_schemes_of_a_recipe_differ_only_where_the_paper_compares_them(recipe):
     """DTDE's recipe is CTDE's with decentralized critics; SARL's shares every line that has a
@@ -175,6 +181,9 @@ def test_the_schemes_of_a_recipe_differ_only_where_the_paper_compares_them(recip
     assert {k for k in set(ctde) | set(dtde) if ctde.get(k) != dtde.get(k)} == {"mode"}
     equivariant = {"equivariant_actor", "equivariant_average"}
     multi_agent_only = {"mode", "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "policy_kwargs"} | equivariant
+    if ctde.get("callback") != sarl.get("callback"):  # MATD3 may average some agents' actors; SARL averages its one actor
+        assert [_without_agents(entry) for entry in ctde["callback"]] == sarl["callback"]
+        multi_agent_only = multi_agent_only | {"callback"}
     assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} <= multi_agent_only
     assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} >= multi_agent_only - equivariant
     assert "qf=[128, 128]" in sarl["policy_kwargs"] and "critic_net_arch=[128, 128]" in ctde["policy_kwargs"]

@@ -9,6 +9,7 @@ recipes:                           # beyond the paper: a zoo config per method; 
   precise: {ctde: matd3_precise.yml, dtde: matd3_dtde_precise.yml, sarl: caps_td3_precise.yml}
   precise_150k: {ctde: matd3_precise_150k.yml, dtde: matd3_dtde_precise_150k.yml, sarl: caps_td3_precise_150k.yml}
   precise_150k_raw: {ctde: matd3_precise_150k_raw.yml, dtde: matd3_dtde_precise_150k_raw.yml, sarl: caps_td3_precise_150k_raw.yml}
+  precise_300k: {ctde: matd3_precise_300k.yml, dtde: matd3_dtde_precise_300k.yml, sarl: caps_td3_precise_300k.yml}
   precise_150k_pretanh: {ctde: matd3_precise_150k_pretanh.yml, dtde: matd3_dtde_precise_150k_pretanh.yml, sarl: caps_td3_precise_150k_raw.yml}   # SARL has no equivariant actor
 budgets:
   paper:                           # the paper: 1.5M steps, 5 seeds (a bigger machine or a GPU)
@@ -49,6 +50,10 @@ budgets:
     n_timesteps: 150000
     seeds: [0, 1, 2]
     recipe: precise_150k_pretanh
+  precise_300k:                    # precise_150k_raw for the issue's 300k steps, the translation actor averaged (docs/results.md, "twenty-first sitting")
+    n_timesteps: 300000
+    seeds: [0, 1, 2]
+    recipe: precise_300k
 evaluation:
   eval_freq: 10000                 # eval return without noise, as the paper's learning curves
   n_eval_episodes: 5
