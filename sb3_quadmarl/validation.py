@@ -222,6 +222,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "physics": Range("choice", choices=_backend_names, note="physics backend"),
         "physics_kwargs": Range("dict", note="keywords of the physics backend, which it checks"),
         "dt": Range(**_POSITIVE, note="control period [s]"),
+        "training_dt": Range(**_POSITIVE, none_ok=True, note="control period of training episodes [s]"),
         # gym.make's keyword, not a config field: the training episodes' length (evaluation keeps its own)
         "max_episode_steps": Range("int", low=1, note="training episode length [steps]"),
     },

@@ -469,6 +469,35 @@ def test_motor_lag_climbs_as_the_first_order_lag_integrates(tau):
             np.testing.assert_allclose(u._core._motor_output[0], u.config.nominal.hover_thrust + dT * rise, atol=1e-9)
 
 
+def test_a_training_control_period_steps_the_env_at_it_and_leaves_evaluation_at_dt():
+    """training_dt = 10 ms: one step is 10 ms of flight (a held climb's vertical speed is
+    -(4 dT / m) t at t = n 10 ms, as at 200 Hz at t = n 5 ms), the time limit counts its steps,
+    evaluation envs fly at dt, and a bad period is named."""
+    from sb3_quadmarl.envs.config import evaluation_env_kwargs
+
+    env = gym.make("QuadrotorSARL-v0", domain_randomization=False, training_dt=0.01, max_episode_steps=1000)
+    u = env.unwrapped
+    assert u.config.dt == 0.01 and u.metadata["render_fps"] == 100
+    env.reset(seed=0, options={"state": {"x": [0.0, 0.0, 0.0]}})
+    action = (u.nominal_action + 0.1).astype(np.float32)
+    for n in range(1, 21):
+        _, _, terminated, _, info = env.step(action)
+        dT = info["motor_thrusts"][0] - u.config.nominal.hover_thrust
+        np.testing.assert_allclose(u._core.backend.state.v[0], [0.0, 0.0, -4.0 * dT / u.config.nominal.m * n * 0.01], atol=1e-9)
+    env.reset(seed=0, options={"state": {"x": [0.0, 0.0, 0.0]}})
+    steps, truncated = 0, False
+    while not truncated:
+        _, _, terminated, truncated, _ = env.step(u.nominal_action.astype(np.float32))
+        assert not terminated
+        steps += 1
+    assert steps == 1000  # 10 s at 100 Hz
+    kept = evaluation_env_kwargs({"training_dt": 0.01, "k_x_abs": 3.0})
+    assert kept == {"k_x_abs": 3.0, "domain_randomization": False}
+    assert gym.make("QuadrotorSARL-v0", **kept).unwrapped.config.dt == 0.005
+    with pytest.raises(ValueError, match="training_dt must be a finite number > 0"):
+        gym.make("QuadrotorMARL-v0", training_dt=0.0)
+
+
 def test_motor_lag_is_a_training_option_and_is_range_checked():
     from sb3_quadmarl.envs.config import evaluation_env_kwargs
 

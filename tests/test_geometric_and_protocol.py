@@ -51,11 +51,14 @@ def test_training_only_options_do_not_reach_the_protocol():
     config = ProtocolConfig(n_starts=3, yaw0_deg=[30.0])
     (plain,) = run_protocol(GeometricController(env), "marl", config)
     (short,) = run_protocol(GeometricController(env), "marl", config,
-                            env_kwargs={"max_episode_steps": 50, "heading_step_rate": 50.0, "motor_time_constant": 0.03})
+                            env_kwargs={"max_episode_steps": 50, "heading_step_rate": 50.0, "motor_time_constant": 0.03,
+                                        "training_dt": 0.01})
     assert short.to_dict() == plain.to_dict()
     # an analysis lays them over the protocol's env on purpose: lagging motors turn the vehicle later
     (lagged,) = run_protocol(GeometricController(env), "marl", config, overrides={"motor_time_constant": 0.03})
     assert lagged.crashes == 0 and lagged.eb1_deg > plain.eb1_deg
+    (slow,) = run_protocol(GeometricController(env), "marl", config, overrides={"training_dt": 0.01})
+    assert slow.to_dict() != plain.to_dict()  # the override does reach the env: it flies at 100 Hz
 
 
 def test_protocol_starts_are_seeded_and_shared_by_every_yaw():

@@ -559,3 +559,19 @@ arms:
     hyperparams:
       <<: *raw
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [16, 16]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0)"
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_hz100_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) trained at
+      100 Hz (training_dt 0.01, a training option: the protocol flies at 200 Hz) with 10 s episodes (1000 steps) and
+      the temporal smoothness weights a quarter of the recipe's (lambda_t [0.15, 0.01]: L_T is a squared difference of
+      consecutive actions, twice as far apart in time, so this is the same smoothness per second). gamma stays 0.99 a
+      step: a 1 s horizon, the same value scale (q_offset 90). The recipe misses only PyBullet's 150 deg heading, lost
+      where the yaw actor brakes early; at 200 Hz one step's M3 moves the yaw return by 0.02-0.05 where the critic's
+      dQ/dM3 is off by 0.05-0.1 and a critic trained against its frozen self on on-policy turns alone turns no
+      faster (twenty-third sitting). An action held twice as long with the horizon in steps fixed moves the
+      return about four times as much (its rate change doubles, and so does the time it acts over), and the first
+      second of each episode, the turn, is twice the share of the data.
+    hyperparams:
+      <<: *raw
+      lambda_t: [0.15, 0.01]
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0, training_dt: 0.01, max_episode_steps: 1000}

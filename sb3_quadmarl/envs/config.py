@@ -94,6 +94,15 @@ class QuadrotorEnvConfig:
     :param physics: physics backend name (``"ode"``).
     :param physics_kwargs: keyword arguments of that backend.
     :param dt: control period [s] (200 Hz).
+    :param training_dt: the control period of training episodes [s], beyond the paper (``None``:
+        ``dt``); an env given it steps at it, and a training option only
+        (:func:`evaluation_env_kwargs`): the protocol and every evaluation env fly at ``dt``. A
+        policy maps the state to an action at any rate, and the observation's integrals and the
+        rewards are in seconds, so a policy trained at 100 Hz flies at 200 Hz as it is. At 200 Hz one
+        step's action moves the yaw return by about 0.02 (docs/results.md, "twenty-third sitting"),
+        under what the yaw critic resolves; a longer period lengthens each action's effect and the
+        horizon of gamma in seconds. ``max_episode_steps`` counts steps: give it as well to keep
+        10 s episodes (1000 at 100 Hz).
     """
 
     # the observation's scales and integrals: the standalone builder's defaults, one source for both
@@ -126,6 +135,7 @@ class QuadrotorEnvConfig:
     physics: str = "ode"
     physics_kwargs: dict = field(default_factory=dict)
     dt: float = 0.005
+    training_dt: float | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.init, dict):
@@ -134,6 +144,8 @@ class QuadrotorEnvConfig:
             object.__setattr__(self, "nominal", QuadrotorParams(**self.nominal))
         # the ranges: sb3_quadmarl/validation.py, section "env"; init and nominal check their own
         validation.check_fields("env", self)
+        if self.training_dt is not None:  # after the check, so an error names the option given
+            object.__setattr__(self, "dt", self.training_dt)
         if not isinstance(self.init, InitialStateDistribution):
             raise ValueError(f"env option init must be a dict of init options or an InitialStateDistribution, got {self.init!r}")
         if not isinstance(self.nominal, QuadrotorParams):
@@ -158,7 +170,7 @@ class QuadrotorEnvConfig:
 
 
 TIME_LIMIT = "max_episode_steps"  # gym.make's own keyword, not a QuadrotorEnvConfig field
-TRAINING_ONLY = (TIME_LIMIT, "heading_step_rate", "motor_time_constant")
+TRAINING_ONLY = (TIME_LIMIT, "heading_step_rate", "motor_time_constant", "training_dt")
 
 
 def evaluation_env_kwargs(env_kwargs: dict | None) -> dict:
@@ -166,8 +178,8 @@ def evaluation_env_kwargs(env_kwargs: dict | None) -> dict:
     protocol, the zoo's eval env, the benchmarks): the same rewards and scales, on the nominal
     vehicle (no domain randomization), less the options that shape training episodes only,
     ``TRAINING_ONLY``: ``max_episode_steps`` (gym.make's time limit, whose ``TimeLimit`` sits inside
-    the zoo's Monitor, which then counts those episodes), ``heading_step_rate`` and
-    ``motor_time_constant``. Such an env
+    the zoo's Monitor, which then counts those episodes), ``heading_step_rate``,
+    ``motor_time_constant`` and ``training_dt``. Such an env
     keeps its own episode length and a fixed goal.
     """
     kept = {k: v for k, v in (env_kwargs or {}).items() if k not in TRAINING_ONLY}
