@@ -59,6 +59,10 @@ def test_training_only_options_do_not_reach_the_protocol():
     assert lagged.crashes == 0 and lagged.eb1_deg > plain.eb1_deg
     (slow,) = run_protocol(GeometricController(env), "marl", config, overrides={"training_dt": 0.01})
     assert slow.to_dict() != plain.to_dict()  # the override does reach the env: it flies at 100 Hz
+    seen = []
+    run_protocol(GeometricController(env), "marl", config, overrides={"training_dt": 0.01},
+                 on_step=lambda yaw0, t, *rest: seen.append(t))
+    assert len(seen) == 700  # the protocol's 7 s, at 10 ms a step
 
 
 def test_protocol_starts_are_seeded_and_shared_by_every_yaw():

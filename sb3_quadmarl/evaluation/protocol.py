@@ -125,11 +125,11 @@ def run_protocol(
     kwargs = {**evaluation_env_kwargs(env_kwargs), **(overrides or {})}  # its own window, a fixed goal, the nominal vehicle
     if kwargs.get("physics") == "pybullet":  # seeded noise: the same numbers on every run
         kwargs["physics_kwargs"] = {"seed": config.seed, **kwargs.get("physics_kwargs", {})}
-    dt = kwargs.get("dt", 0.005)
-    steps = protocol_steps(config, dt)
     n = config.n_starts
-    # one step of slack so that no episode is truncated (and auto-reset) inside the window
-    env = QuadrotorVecEnv(task, n, max_episode_steps=steps + 1, **kwargs)
+    env = QuadrotorVecEnv(task, n, **kwargs)
+    dt = env.config.dt  # the env's own period: an override may change it (training_dt)
+    steps = protocol_steps(config, dt)
+    env.max_episode_steps = steps + 1  # one step of slack: no episode is truncated (and auto-reset) inside the window
     core = env.core
     lo, hi = env.config.nominal.T_min, env.config.nominal.T_max
     rows = []
