@@ -567,10 +567,12 @@ arms:
       consecutive actions, twice as far apart in time, so this is the same smoothness per second). gamma stays 0.99 a
       step: a 1 s horizon, the same value scale (q_offset 90). The recipe misses only PyBullet's 150 deg heading, lost
       where the yaw actor brakes early; at 200 Hz one step's M3 moves the yaw return by 0.02-0.05 where the critic's
-      dQ/dM3 is off by 0.05-0.1 and a critic trained against its frozen self on on-policy turns alone turns no
-      faster (twenty-third sitting). An action held twice as long with the horizon in steps fixed moves the
-      return about four times as much (its rate change doubles, and so does the time it acts over), and the first
-      second of each episode, the turn, is twice the share of the data.
+      dQ/dM3 is off by 0.05-0.1, and an actor trained against its frozen critic on its own turns alone turns no
+      faster (twenty-third sitting). An action held twice as long with the horizon in steps fixed should move the
+      return more (an argument, not measured), and the first second of each episode, the turn, is twice the share of
+      the data. Measured (docs/results.md, twenty-third sitting): it turns slower on every seed (PyBullet 150 deg
+      19.97 deg against 16.61 on seeds 0-2), flown at 100 Hz as at 200 Hz, and loses the 30 deg targets (5.64 cm /
+      2.09 deg against 3.80 / 1.59).
     hyperparams:
       <<: *raw
       lambda_t: [0.15, 0.01]
