@@ -10,7 +10,7 @@ that makes it end at rest on the heading. It prints the turn's mean |e_b1| over 
 next to bang-bang's, where it starts braking, and the heading at 0.6 / 0.9 / 1.2 s. If the reward's
 optimum is bang-bang, a learned turn that brakes early is short of the reward, not of the metric.
 
-    python benchmarks/reward_optimal_turn.py --json docs/results/precision150k_hz100/reward_optimal_turn.json
+    python benchmarks/reward_optimal_turn.py --json docs/results/yaw_turn/reward_optimal_turn.json
 """
 
 from __future__ import annotations
@@ -18,11 +18,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import torch as th
 
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
+from sb3_quadmarl.envs.rewards import yaw_reward
 
 
 def turn(u: th.Tensor, psi0: float, accel: float, dt: float) -> tuple[th.Tensor, th.Tensor]:
@@ -43,10 +45,12 @@ def optimal_turn(cfg: QuadrotorEnvConfig, yaw0_deg: float, gamma: float, k_W3: f
     u = bang.clone().requires_grad_(True)
     opt = th.optim.Adam([u], lr=0.01)
     discount = gamma ** th.arange(n, dtype=th.float64)
-    worst = cfg.k_b1 + cfg.k_Ib1 + k_W3
+    weights = yaw_reward(replace(cfg, k_W3=k_W3))  # the env's r2, its normalization included
+    k_b1, k_W3, worst = weights.linear["e_b1"], weights.quadratic["e_W3"], weights.worst
     for _ in range(iters):
         psi, w = turn(u.clamp(-1, 1), psi0, accel, dt)
-        cost = (cfg.k_b1 * th.sqrt(psi**2 + 1e-10) / math.pi + k_W3 * (w / cfg.W_lim) ** 2) / worst
+        # e_b1 / pi and e_W3 / W_lim: the observation's normalized errors the reward is taken on
+        cost = (k_b1 * th.sqrt(psi**2 + 1e-10) / math.pi + k_W3 * (w / cfg.W_lim) ** 2) / worst
         loss = (discount * cost).sum() + gamma**n / (1 - gamma) * 100 * (psi[-1] ** 2 + w[-1] ** 2)
         opt.zero_grad()
         loss.backward()

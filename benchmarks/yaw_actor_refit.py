@@ -7,8 +7,8 @@ takes a finished run's model and, for ``--rounds`` rounds, flies its determinist
 the protocol's starts at 150, -150, 90 and 30 deg (16 each, 3 s, the run's evaluation env), then
 takes ``--updates`` Adam steps on the yaw actor alone toward the yaw critic's first head (``--mean``:
 its heads' mean) at those states, the translation action held fixed; the critic does not change.
-After each round it flies 20 protocol starts from 150 and from 30 deg for 7 s and prints the
-mean |e_b1| and ||e_x||. If the turn gets faster, the actor's data (not its critic) held it back.
+After each round it flies the protocol (``run_protocol``, 20 starts) from 150 and from 30 deg and
+prints the mean |e_b1| and ||e_x||. If the turn gets faster, the actor's data (not its critic) held it back.
 
     python benchmarks/yaw_actor_refit.py R/arm/ctde_seed1 --which final_raw --json out.json
 """
@@ -23,32 +23,31 @@ import numpy as np
 import torch as th
 
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
-from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts
+from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts, run_protocol
 from steady_state import MODELS, Run, load_run
 
 YAW_AGENT = 1
 
 
-def fly(run: Run, yaw0_deg: float, n: int, seconds: float) -> tuple[float, float, int, np.ndarray]:
-    """Mean |e_b1| [deg] and ||e_x|| [cm] over the flight, crashes, and every observation flown."""
+def flown_states(run: Run, yaw0_deg: float, n: int, seconds: float) -> np.ndarray:
+    """Every observation of the deterministic policy's flights from ``n`` protocol starts."""
     env = QuadrotorVecEnv(run.task, n, max_episode_steps=10**9, **run.env_kwargs)
     env.set_options(protocol_starts(ProtocolConfig(n_starts=n, yaw0_deg=(yaw0_deg,)), yaw0_deg)[:n])
-    obs, seen, eb1, ex = env.reset(), [], [], []
-    crashed = np.zeros(n, dtype=bool)
+    obs, seen = env.reset(), []
     for _ in range(int(seconds / env.config.dt)):
         seen.append(obs.copy())
         with th.no_grad():
             action = run.model.actor(th.as_tensor(obs, dtype=th.float32)).numpy()
-        obs, _, dones, _ = env.step(action)
-        crashed |= dones
-        eb1.append(np.abs(env.core.true_err.e_b1))
-        ex.append(np.linalg.norm(env.core.true_err.e_x, axis=1))
-    return float(np.rad2deg(np.mean(eb1))), float(100 * np.mean(ex)), int(crashed.sum()), np.concatenate(seen)
+        obs, _, _, _ = env.step(action)
+    return np.concatenate(seen)
 
 
 def score(run: Run) -> dict:
-    (h150, x150, c150, _), (h30, x30, c30, _) = fly(run, 150.0, 20, 7.0), fly(run, 30.0, 20, 7.0)
-    return {"eb1_deg_150": h150, "ex_cm_150": x150, "eb1_deg_30": h30, "ex_cm_30": x30, "crashes": c150 + c30}
+    """The protocol (20 starts, 7 s) from 150 and 30 deg: mean |e_b1| and ||e_x||, and crashes."""
+    rows = run_protocol(run.model, run.task, ProtocolConfig(n_starts=20, yaw0_deg=(150.0, 30.0)), run.env_kwargs)
+    out = {f"{key}_{r.yaw0_deg:.0f}": getattr(r, key) for r in rows for key in ("eb1_deg", "ex_cm")}
+    return {"eb1_deg_150": out["eb1_deg_150"], "ex_cm_150": out["ex_cm_150"], "eb1_deg_30": out["eb1_deg_30"],
+            "ex_cm_30": out["ex_cm_30"], "crashes": sum(r.crashes for r in rows)}
 
 
 def refit(run: Run, rounds: int, updates: int, lr: float, mean: bool, batch: int = 256) -> list[dict]:
@@ -57,7 +56,7 @@ def refit(run: Run, rounds: int, updates: int, lr: float, mean: bool, batch: int
     rows = [{"round": 0, **score(run)}]
     print(rows[-1], flush=True)
     for r in range(1, rounds + 1):
-        states = th.as_tensor(np.concatenate([fly(run, y, 16, 3.0)[3] for y in (150.0, -150.0, 90.0, 30.0)]), dtype=th.float32)
+        states = th.as_tensor(np.concatenate([flown_states(run, y, 16, 3.0) for y in (150.0, -150.0, 90.0, 30.0)]), dtype=th.float32)
         for _ in range(updates):
             s = states[th.randint(len(states), (batch,))]
             a = actor(s)

@@ -101,8 +101,9 @@ class QuadrotorEnvConfig:
         rewards are in seconds, so a policy trained at 100 Hz flies at 200 Hz as it is. At 200 Hz one
         step's action moves the yaw return by about 0.02 (docs/results.md, "twenty-third sitting"),
         under what the yaw critic resolves; a longer period lengthens each action's effect and the
-        horizon of gamma in seconds. ``max_episode_steps`` counts steps: give it as well to keep
-        10 s episodes (1000 at 100 Hz).
+        horizon of gamma in seconds (measured: the recipe trained at 100 Hz turned slower, same
+        section). ``max_episode_steps`` counts steps: give it as well to keep 10 s episodes (1000
+        at 100 Hz).
     """
 
     # the observation's scales and integrals: the standalone builder's defaults, one source for both
