@@ -577,3 +577,16 @@ arms:
       <<: *raw
       lambda_t: [0.15, 0.01]
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0, training_dt: 0.01, max_episode_steps: 1000}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_adv_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with the yaw
+      agent's twin critics advantage-decomposed (policy_kwargs critic_advantage [false, true]): Q_2,k(s, a) =
+      V_2,k(s, a_1) + h_2,k(s, a) - h_2,k(s, a_1, M3 = 0), V a head of its own that does not read M3 (Baird's
+      advantage updating; Tallec et al. 2019: at a short control period the action's share of Q shrinks with it).
+      Flown from 150 deg the recipe's yaw critic says brake mid-turn (dQ/dM3 of the wrong sign at psi 60 and 37 deg,
+      its twins 0.6-1.2 apart) where one step's M3 moves the return by 0.02-0.05; in one MLP every step that fits
+      the value's error also moves dQ/dM3. Decomposed, V takes the value's error and h only the action's effect.
+      The yaw critic costs twice the heads (the train step 1.8x here).
+    hyperparams:
+      <<: *raw
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0, critic_advantage=[False, True])"

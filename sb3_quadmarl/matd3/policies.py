@@ -105,6 +105,13 @@ class MultiAgentCritic(BaseModel):
         (:mod:`sb3_quadmarl.common.zoom`); a DTDE head reads those of its agent's columns.
     :param q_offset: a constant added to every head's output, outside the weights
         (:func:`~sb3_quadmarl.common.precision.with_fp32_output`).
+    :param advantage: one flag per agent (beyond the paper; all False, the default, is the
+        paper's critic): that agent's heads are advantage-decomposed,
+        Q_{i,k}(s, a) = V_{i,k}(s, a_-i) + h_{i,k}(s, a) - h_{i,k}(s, a_-i, 0) (advantage
+        updating, Baird 1993; Tallec et al. 2019): V is a head of its own that does not read the
+        agent's action, and h's difference is zero at the reference action a_i = 0 (the middle
+        of its normalized range), so V carries all of the value the action does not change and
+        the fit of V's error never moves dQ/da_i. Batched critics only.
     """
 
     def __init__(
@@ -120,6 +127,7 @@ class MultiAgentCritic(BaseModel):
         batched: bool = True,
         zoom: Zoom | None = None,
         q_offset: float = 0.0,
+        advantage: Sequence[bool] | None = None,
     ) -> None:
         super().__init__(observation_space, action_space, features_extractor=ZoomExtractor(observation_space, zoom))
         self.q_offset = float(q_offset)
@@ -139,13 +147,37 @@ class MultiAgentCritic(BaseModel):
         # SB3 ContinuousCritic's construction order (agent by agent, head by head), so the
         # initial weights match stock TD3 for the same seed
         heads = [nn.Sequential(*create_mlp(len(inputs[i]), 1, net_arch, activation_fn)) for i in range(self.n_agents) for _ in range(n_critics)]
+        self.advantage = [bool(f) for f in advantage] if advantage is not None else [False] * self.n_agents
+        if len(self.advantage) != self.n_agents:
+            raise ValueError(f"advantage needs one flag per agent ({self.n_agents}), got {list(advantage)!r}")
         if not batched:
+            if any(self.advantage):
+                raise ValueError("advantage-decomposed critics need batched_critics=True")
             self.heads = nn.ModuleList(with_fp32_output(head, self.q_offset) for head in heads)
             self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
             return
-        width = max(len(cols) for cols in inputs)
+        # the value heads V_{i,k} come after every Q-head (the Q-heads' initial weights stay those
+        # of the plain critic for the same seed) and read the agent's inputs less its own action
+        own_actions = [{obs_dim + j for j in range(a[0], a[1])} for a in action_slices]
+        value_agents = [i for i, flag in enumerate(self.advantage) if flag]
+        head_inputs = [inputs[h // n_critics] for h in range(len(heads))]
+        for i in value_agents:
+            cols = [c for c in inputs[i] if c not in own_actions[i]]
+            heads += [nn.Sequential(*create_mlp(len(cols), 1, net_arch, activation_fn)) for _ in range(n_critics)]
+            head_inputs += [cols] * n_critics
+        n_q = self.n_agents * n_critics
+        value_of = th.full((n_q,), -1, dtype=th.long)  # each Q-head's value head, -1 for a plain head
+        reference_mask = th.ones(n_q, 1, len(joint))  # zeroes the agent's own action: h(s, a_-i, 0)
+        for j, i in enumerate(value_agents):
+            for k in range(n_critics):
+                value_of[i * n_critics + k] = n_q + j * n_critics + k
+                reference_mask[i * n_critics + k, 0, sorted(own_actions[i])] = 0.0
+        self.register_buffer("value_of", value_of, persistent=False)
+        self.register_buffer("reference_mask", reference_mask, persistent=False)
+        self._value_rows = {i: slice(n_q + j * n_critics, n_q + (j + 1) * n_critics) for j, i in enumerate(value_agents)}
+        width = max(len(cols) for cols in head_inputs)
         pad = len(joint)  # index of a constant-zero column appended to the input
-        index = [inputs[h // n_critics] + [pad] * (width - len(inputs[h // n_critics])) for h in range(len(heads))]
+        index = [cols + [pad] * (width - len(cols)) for cols in head_inputs]
         self.register_buffer("input_index", th.tensor(index), persistent=False)
         self.weights, self.biases = nn.ParameterList(), nn.ParameterList()
         linears = [[m for m in head if isinstance(m, nn.Linear)] for head in heads]
@@ -161,22 +193,23 @@ class MultiAgentCritic(BaseModel):
         k = self.n_critics
         if not self.batched:
             return [[p.grad for head in self.heads[i * k : (i + 1) * k] for p in head.parameters() if p.grad is not None] for i in range(self.n_agents)]
-        params = [*self.weights, *self.biases]
-        return [[p.grad[i * k : (i + 1) * k] for p in params if p.grad is not None] for i in range(self.n_agents)]
+        params = [p for p in (*self.weights, *self.biases) if p.grad is not None]
+        rows = [[slice(i * k, (i + 1) * k)] + ([self._value_rows[i]] if i in self._value_rows else []) for i in range(self.n_agents)]
+        return [[p.grad[r] for p in params for r in agent_rows] for agent_rows in rows]
 
     def _joint_input(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         features = self.extract_features(obs, self.features_extractor)
         return th.cat([features, actions], dim=-1)
 
     def _batched(self, x: th.Tensor, heads: th.Tensor | None = None) -> th.Tensor:
-        """x: (H', B, D) joint inputs of the heads ``heads`` (all when None); returns (H', B, 1)."""
+        """x: (H', B, D) joint inputs of the stored heads ``heads`` (the first H' when None);
+        returns each head's raw output (H', B, 1)."""
         x = th.cat([x, x.new_zeros(x.shape[:-1] + (1,))], dim=-1)
-        index = self.input_index if heads is None else self.input_index[heads]
-        h = th.gather(x, 2, index[:, None, :].expand(-1, x.shape[1], -1))
+        heads = slice(0, x.shape[0]) if heads is None else heads  # a leading slice is a view of the weights
+        h = th.gather(x, 2, self.input_index[heads][:, None, :].expand(-1, x.shape[1], -1))
         last = len(self.weights) - 1
         for layer, (w, b) in enumerate(zip(self.weights, self.biases)):
-            if heads is not None:  # indexing copies the weights: only for a subset of heads
-                w, b = w[heads], b[heads]
+            w, b = w[heads], b[heads]  # indexing by a tensor copies the weights: only for a subset of heads
             if layer < last:
                 h = self.activation(th.baddbmm(b, h, w))
             else:
@@ -184,11 +217,27 @@ class MultiAgentCritic(BaseModel):
                     h = th.baddbmm(b, h.float(), w)
         return h + self.q_offset if self.q_offset else h
 
+    def _q_heads(self, x: th.Tensor, heads: th.Tensor | None = None) -> th.Tensor:
+        """Q of the Q-heads ``heads`` (all when None) on their joint inputs x (H', B, D): a plain
+        head's output, or V + h(s, a) - h(s, a_-i, 0) for an advantage agent's (the q_offset of
+        h's two outputs cancels, V's stays)."""
+        q = self._batched(x, heads)
+        if not self._value_rows:
+            return q
+        heads = th.arange(x.shape[0], device=x.device) if heads is None else heads
+        value = self.value_of[heads]
+        picked = th.nonzero(value >= 0).squeeze(1)
+        if picked.numel() == 0:
+            return q
+        xs, own = x[picked], heads[picked]
+        reference = self._batched(xs * self.reference_mask[own], own)
+        return q.index_copy(0, picked, self._batched(xs, value[picked]) + q[picked] - reference)
+
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Every head on the same joint (obs, actions): (n_agents, n_critics, B, 1)."""
         x = self._joint_input(obs, actions)
         if self.batched:
-            q = self._batched(x.expand(self.n_agents * self.n_critics, -1, -1))
+            q = self._q_heads(x.expand(self.n_agents * self.n_critics, -1, -1))
         else:
             q = th.stack([head(x[:, cols]) for head, cols in zip(self.heads, self._inputs)])
         return q.view(self.n_agents, self.n_critics, *q.shape[1:])
@@ -208,7 +257,7 @@ class MultiAgentCritic(BaseModel):
         x = x.repeat_interleave(k, dim=0)  # the agent's own joint action for each of its heads
         with frozen(self):
             if self.batched:
-                q = self._batched(x, None if k == self.n_critics else heads)
+                q = self._q_heads(x, None if k == self.n_critics else heads)
             else:
                 q = th.stack([self.heads[h](x[j][:, self._inputs[h]]) for j, h in enumerate(heads.tolist())])
         q = q.view(self.n_agents, k, *q.shape[1:])
@@ -232,6 +281,10 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         not weight-decayed), so the heads fit Q - q_offset (0: none, as in the paper; about the
         near-goal value, e.g. 90 at gamma 0.99 with rewards up to 1, keeps that small;
         :func:`~sb3_quadmarl.common.precision.with_fp32_output`).
+    :param critic_advantage: one flag for every agent or one per agent (beyond the paper; False,
+        the default, is the paper's critic): the agent's Q-heads are advantage-decomposed,
+        Q = V(s, a_-i) + h(s, a) - h(s, a_-i, 0) (:class:`MultiAgentCritic`'s ``advantage``),
+        so the heads' fit of the state's value cannot move the agent's action gradient.
     :param actor_mirrors: per agent, the mirrors its actor is averaged over (the algorithm's
         ``equivariant_actor`` fills it from the env's; ``None``: the paper's actors).
     :param actor_average: where those actors take the mean, ``"output"`` (the default, and every
@@ -258,6 +311,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         n_critics: int = 2,
         critic_zoom: Zoom | None = None,
         q_offset: float = 0.0,
+        critic_advantage: bool | list[bool] = False,
         actor_mirrors: list[list[Mirror]] | None = None,
         actor_average: str = "output",
     ) -> None:
@@ -276,6 +330,12 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             raise ValueError(f"actor_net_archs needs one entry per agent ({len(self.obs_slices)}), got {self.actor_net_archs}")
         self.critic_net_arch = critic_net_arch or [512, 512]
         self.mode, self.batched_critics = mode, batched_critics
+        flags = critic_advantage if isinstance(critic_advantage, (list, tuple)) else [critic_advantage] * len(self.obs_slices)
+        if len(flags) != len(self.obs_slices) or not all(isinstance(f, bool) for f in flags):
+            raise ValueError(f"critic_advantage must be one bool or one per agent ({len(self.obs_slices)}), got {critic_advantage!r}")
+        if any(flags) and not batched_critics:
+            raise ValueError("critic_advantage needs batched_critics=True")
+        self.critic_advantage = list(flags)
         super().__init__(
             observation_space,
             action_space,
@@ -300,6 +360,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             batched_critics=self.batched_critics,
             critic_zoom=self.critic_zoom,
             q_offset=self.q_offset,
+            critic_advantage=self.critic_advantage,
             actor_mirrors=self.actor_mirrors,
             actor_average=self.actor_average,
         )
@@ -313,7 +374,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         return MultiAgentCritic(
             self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.critic_net_arch,
             mode=self.mode, n_critics=self.critic_kwargs["n_critics"], activation_fn=self.activation_fn, batched=self.batched_critics,
-            zoom=self.critic_zoom, q_offset=self.q_offset,
+            zoom=self.critic_zoom, q_offset=self.q_offset, advantage=self.critic_advantage,
         ).to(self.device)
 
 
