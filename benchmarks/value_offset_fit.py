@@ -1,14 +1,19 @@
 """How closely a critic-sized net fits a value function at the near-goal scale, with and without q_offset.
 
 A regression stand-in for the critic near the goal: Q(x) = 92 + 0.5 sum_j tanh(x W)_j - 0.03 a (1 + x_0)
-over x in [-1, 1]^D, a the last column (an action whose effect on Q is a few hundredths, as the
-quadrotor's near the goal). The same ReLU net (the runs' 128 x 128 critic) and optimizer (AdamW,
+over x in [-1, 1]^D, a the last column. The structure reads a too, so dQ/da is that structure's
+share (a few tenths) plus the slope; with ``--slope-only`` the structure reads x without a, and
+the action's whole effect on Q is the slope, a few hundredths, as the quadrotor's near the goal. The same ReLU net (the runs' 128 x 128 critic) and optimizer (AdamW,
 torch defaults, lr 3e-4) fit it from fresh batches, once carrying the value in its weights, once with
 AdamW's weight decay off, once with the value as a constant offset outside the weights
 (``q_offset``, sb3_quadmarl/common/precision.py). Reported on 4096 fresh points: the mean error
 (bias), its rms, the rms error of dQ/da and the share of points where dQ/da has the true sign.
+The last case is the project's critic head with ``critic_advantage``
+(:class:`~sb3_quadmarl.matd3.policies.MultiAgentCritic`: V(x without a) + h(x) - h(x with a = 0)),
+beside the plain head above it; ``--noise`` adds Gaussian noise to every target, as a TD target's.
 
     python benchmarks/value_offset_fit.py --steps 20000 --json docs/results/precision150k/value_offset_fit.json
+    python benchmarks/value_offset_fit.py --steps 20000 --slope-only --noise N --seeds 0 1 2 --cases "AdamW, q_offset 92" "AdamW, q_offset 92, critic_advantage" --json docs/results/critic_advantage/value_offset_fit_slope_noiseN.json
 """
 
 from __future__ import annotations
@@ -17,31 +22,58 @@ import argparse
 import json
 import time
 
+import gymnasium as gym
+import numpy as np
 import torch as th
 from torch import nn
 
 from sb3_quadmarl.common.precision import with_fp32_output
+from sb3_quadmarl.matd3.policies import MultiAgentCritic
 
-CASES = {  # name: (AdamW weight decay, q_offset)
-    "AdamW (weight decay 0.01)": (0.01, 0.0),
-    "Adam (weight decay 0)": (0.0, 0.0),
-    "AdamW, q_offset 92": (0.01, 92.0),
+CASES = {  # name: (AdamW weight decay, q_offset, critic_advantage)
+    "AdamW (weight decay 0.01)": (0.01, 0.0, False),
+    "Adam (weight decay 0)": (0.0, 0.0, False),
+    "AdamW, q_offset 92": (0.01, 92.0, False),
+    "AdamW, q_offset 92, critic_advantage": (0.01, 92.0, True),
 }
 
 
-def fit(weight_decay: float, q_offset: float, steps: int, dim: int = 25, width: int = 128, batch: int = 256, seed: int = 0) -> dict:
+def advantage_head(dim: int, width: int, q_offset: float) -> nn.Module:
+    """One agent's decomposed Q-head, observation x[:, :-1] and action x[:, -1:], as a net of x."""
+    obs, act = gym.spaces.Box(-1, 1, (dim - 1,), np.float32), gym.spaces.Box(-1, 1, (1,), np.float32)
+    critic = MultiAgentCritic(obs, act, [(0, dim - 1)], [(0, 1)], [width, width], n_critics=1, q_offset=q_offset, advantage=[True])
+
+    class Head(nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.critic = critic
+
+        def forward(self, x: th.Tensor) -> th.Tensor:
+            return self.critic(x[:, :-1], x[:, -1:])[0, 0]
+
+    return Head()
+
+
+def fit(weight_decay: float, q_offset: float, steps: int, dim: int = 25, width: int = 128, batch: int = 256, seed: int = 0,
+        advantage: bool = False, noise: float = 0.0, slope_only: bool = False) -> dict:
     features = th.randn(dim, 8, generator=th.Generator().manual_seed(0))
+    if slope_only:
+        features[-1] = 0.0
 
     def value(x: th.Tensor) -> th.Tensor:
         return 92.0 + 0.5 * th.tanh(x @ features).sum(1, keepdim=True) - 0.03 * x[:, -1:] * (1 + x[:, :1])
 
     th.manual_seed(seed)
-    net = with_fp32_output(nn.Sequential(nn.Linear(dim, width), nn.ReLU(), nn.Linear(width, width), nn.ReLU(), nn.Linear(width, 1)), q_offset)
+    if advantage:
+        net = advantage_head(dim, width, q_offset)
+    else:
+        net = with_fp32_output(nn.Sequential(nn.Linear(dim, width), nn.ReLU(), nn.Linear(width, width), nn.ReLU(), nn.Linear(width, 1)), q_offset)
     optimizer = th.optim.AdamW(net.parameters(), lr=3e-4, weight_decay=weight_decay)
     start = time.perf_counter()
     for _ in range(steps):
         x = th.rand(batch, dim) * 2 - 1
-        loss = (net(x) - value(x)).pow(2).mean()
+        target = value(x) + noise * th.randn(batch, 1) if noise else value(x)
+        loss = (net(x) - target).pow(2).mean()
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -64,12 +96,18 @@ def fit(weight_decay: float, q_offset: float, steps: int, dim: int = 25, width: 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000, help="AdamW steps per fit")
+    parser.add_argument("--noise", type=float, default=0.0, help="s.d. of Gaussian noise on every target (a TD target's)")
+    parser.add_argument("--slope-only", action="store_true", help="the structure does not read the action: dQ/da is the 0.03 slope alone")
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args()
     th.set_num_threads(1)
     rows = []
-    for name, (weight_decay, q_offset) in CASES.items():
-        row = {"case": name, "steps": args.steps, **fit(weight_decay, q_offset, args.steps)}
+    for name, seed in ((name, seed) for seed in args.seeds for name in args.cases):
+        weight_decay, q_offset, advantage = CASES[name]
+        row = {"case": name, "steps": args.steps, "noise": args.noise, "slope_only": args.slope_only, "seed": seed,
+               **fit(weight_decay, q_offset, args.steps, seed=seed, advantage=advantage, noise=args.noise, slope_only=args.slope_only)}
         print(json.dumps(row), flush=True)
         rows.append(row)
     if args.json:
