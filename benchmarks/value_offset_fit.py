@@ -3,17 +3,17 @@
 A regression stand-in for the critic near the goal: Q(x) = 92 + 0.5 sum_j tanh(x W)_j - 0.03 a (1 + x_0)
 over x in [-1, 1]^D, a the last column. The structure reads a too, so dQ/da is that structure's
 share (a few tenths) plus the slope; with ``--slope-only`` the structure reads x without a, and
-the action's whole effect on Q is the slope, a few hundredths, as the quadrotor's near the goal. The same ReLU net (the runs' 128 x 128 critic) and optimizer (AdamW,
-torch defaults, lr 3e-4) fit it from fresh batches, once carrying the value in its weights, once with
-AdamW's weight decay off, once with the value as a constant offset outside the weights
+the action's whole effect on Q is the slope, a few hundredths, as the quadrotor's near the goal.
+The same ReLU net (the runs' 128 x 128 critic) and optimizer (AdamW, torch defaults, lr 3e-4)
+fit it from fresh batches, once carrying the value in its weights, once with AdamW's weight decay off, once with the value as a constant offset outside the weights
 (``q_offset``, sb3_quadmarl/common/precision.py). Reported on 4096 fresh points: the mean error
 (bias), its rms, the rms error of dQ/da and the share of points where dQ/da has the true sign.
-The last case is the project's critic head with ``critic_advantage``
-(:class:`~sb3_quadmarl.matd3.policies.MultiAgentCritic`: V(x without a) + h(x) - h(x with a = 0)),
+A fourth case (``--cases``; not in the default three) is the project's critic head with
+``critic_advantage`` (:class:`~sb3_quadmarl.matd3.policies.MultiAgentCritic`: V(x without a) + h(x) - h(x with a = 0)),
 beside the plain head above it; ``--noise`` adds Gaussian noise to every target, as a TD target's.
 
     python benchmarks/value_offset_fit.py --steps 20000 --json docs/results/precision150k/value_offset_fit.json
-    python benchmarks/value_offset_fit.py --steps 20000 --slope-only --noise N --seeds 0 1 2 --cases "AdamW, q_offset 92" "AdamW, q_offset 92, critic_advantage" --json docs/results/critic_advantage/value_offset_fit_slope_noiseN.json
+    python benchmarks/value_offset_fit.py --steps 20000 --slope-only --noise N --seeds 0 1 --cases "AdamW, q_offset 92" "AdamW, q_offset 92, critic_advantage" --json docs/results/critic_advantage/value_offset_fit_slope_noiseN.json   # N = 0, 0.3
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20000, help="AdamW steps per fit")
     parser.add_argument("--noise", type=float, default=0.0, help="s.d. of Gaussian noise on every target (a TD target's)")
     parser.add_argument("--slope-only", action="store_true", help="the structure does not read the action: dQ/da is the 0.03 slope alone")
-    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES)[:3])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args()
