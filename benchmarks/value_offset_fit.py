@@ -4,13 +4,14 @@ A regression stand-in for the critic near the goal: Q(x) = 92 + 0.5 sum_j tanh(x
 over x in [-1, 1]^D, a the last column. The structure reads a too, so dQ/da is that structure's
 share (a few tenths) plus the slope; with ``--slope-only`` the structure reads x without a, and
 the action's whole effect on Q is the slope, a few hundredths, as the quadrotor's near the goal.
-The same ReLU net (the runs' 128 x 128 critic) and optimizer (AdamW, torch defaults, lr 3e-4)
-fit it from fresh batches, once carrying the value in its weights, once with AdamW's weight decay off, once with the value as a constant offset outside the weights
-(``q_offset``, sb3_quadmarl/common/precision.py). Reported on 4096 fresh points: the mean error
-(bias), its rms, the rms error of dQ/da and the share of points where dQ/da has the true sign.
-A fourth case (``--cases``; not in the default three) is the project's critic head with
-``critic_advantage`` (:class:`~sb3_quadmarl.matd3.policies.MultiAgentCritic`: V(x without a) + h(x) - h(x with a = 0)),
-beside the plain head above it; ``--noise`` adds Gaussian noise to every target, as a TD target's.
+The same ReLU net (the runs' 128 x 128 critic) and optimizer (AdamW, torch defaults, lr 3e-4) fit
+it from fresh batches, once carrying the value in its weights, once with AdamW's weight decay off,
+once with the value as a constant offset outside the weights (``q_offset``,
+sb3_quadmarl/common/precision.py). Reported on 4096 fresh points: the mean error (bias), its rms,
+the rms error of dQ/da and the share of points where dQ/da has the true sign. A fourth case
+(``--cases``; not in the default three) is the project's critic head with ``critic_advantage``
+(:class:`~sb3_quadmarl.matd3.policies.MultiAgentCritic`: V(x without a) + h(x) - h(x with a = 0)),
+beside the plain head; ``--noise`` adds Gaussian noise to every target, as a TD target's.
 
     python benchmarks/value_offset_fit.py --steps 20000 --json docs/results/precision150k/value_offset_fit.json
     python benchmarks/value_offset_fit.py --steps 20000 --slope-only --noise N --seeds 0 1 --cases "AdamW, q_offset 92" "AdamW, q_offset 92, critic_advantage" --json docs/results/critic_advantage/value_offset_fit_slope_noiseN.json   # N = 0, 0.3
