@@ -586,7 +586,10 @@ arms:
       Flown from 150 deg the recipe's yaw critic says brake mid-turn (dQ/dM3 of the wrong sign at psi 60 and 37 deg,
       its twins 0.6-1.2 apart) where one step's M3 moves the return by 0.02-0.05; in one MLP every step that fits
       the value's error also moves dQ/dM3. Decomposed, V takes the value's error and h only the action's effect.
-      The yaw critic costs twice the heads (the train step 1.8x here).
+      The yaw critic costs twice the heads (the train step 1.8x here). Measured (docs/results.md, twenty-fourth
+      sitting): worse on every seed (5.28 cm / 49.3 deg at 30 deg against 3.80 / 1.59, two collapses, seed 2 in a yaw
+      trap); its dQ/dM3 mid-turn is 10-100x the true one with a random sign, as on the regression stand-in
+      (benchmarks/value_offset_fit.py --slope-only: the value as close, dQ/da 3x worse). Not adopted.
     hyperparams:
       <<: *raw
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0, critic_advantage=[False, True])"
