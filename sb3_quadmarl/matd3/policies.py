@@ -111,7 +111,8 @@ class MultiAgentCritic(BaseModel):
         updating, Baird 1993; Tallec et al. 2019): V is a head of its own that does not read the
         agent's action, and h's difference is zero at the reference action a_i = 0 (the middle
         of its normalized range), so V carries all of the value the action does not change and
-        the fit of V's error never moves dQ/da_i. Batched critics only.
+        the fit of V's error never moves dQ/da_i. Batched critics only. Measured (docs/results.md,
+        twenty-fourth sitting): h's difference learns a noisier dQ/da_i than one plain head.
     """
 
     def __init__(
@@ -284,7 +285,8 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
     :param critic_advantage: one flag for every agent or one per agent (beyond the paper; False,
         the default, is the paper's critic): the agent's Q-heads are advantage-decomposed,
         Q = V(s, a_-i) + h(s, a) - h(s, a_-i, 0) (:class:`MultiAgentCritic`'s ``advantage``),
-        so the heads' fit of the state's value cannot move the agent's action gradient.
+        so the heads' fit of the state's value cannot move the agent's action gradient (measured:
+        a noisier action gradient than the plain head's; not in any recipe).
     :param actor_mirrors: per agent, the mirrors its actor is averaged over (the algorithm's
         ``equivariant_actor`` fills it from the env's; ``None``: the paper's actors).
     :param actor_average: where those actors take the mean, ``"output"`` (the default, and every
