@@ -101,6 +101,8 @@ def main() -> None:
     parser.add_argument("--slope-only", action="store_true", help="the structure does not read the action: dQ/da is the 0.03 slope alone")
     parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES)[:3])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--width", type=int, default=128, help="hidden width (the runs' critics: 128)")
+    parser.add_argument("--batch", type=int, default=256, help="batch size (the runs': 256)")
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args()
     th.set_num_threads(1)
@@ -108,7 +110,9 @@ def main() -> None:
     for name, seed in ((name, seed) for seed in args.seeds for name in args.cases):
         weight_decay, q_offset, advantage = CASES[name]
         row = {"case": name, "steps": args.steps, "noise": args.noise, "slope_only": args.slope_only, "seed": seed,
-               **fit(weight_decay, q_offset, args.steps, seed=seed, advantage=advantage, noise=args.noise, slope_only=args.slope_only)}
+               "width": args.width, "batch": args.batch,
+               **fit(weight_decay, q_offset, args.steps, seed=seed, advantage=advantage, noise=args.noise, slope_only=args.slope_only,
+                     width=args.width, batch=args.batch)}
         print(json.dumps(row), flush=True)
         rows.append(row)
     if args.json:
