@@ -63,12 +63,12 @@ def test_each_agents_gradients_include_its_value_heads_and_nothing_of_the_other_
 def test_bad_flags_are_named():
     with pytest.raises(ValueError, match=r"advantage needs one flag per agent \(2\), got \[True\]"):
         critic([True])
-    with pytest.raises(ValueError, match="advantage-decomposed critics need batched_critics=True"):
+    with pytest.raises(ValueError, match=r"advantage-decomposed critics \(critic_advantage\) need batched_critics=True"):
         critic([False, True], batched=False)
     env = gym.make("QuadrotorMARL-v0")
-    with pytest.raises(ValueError, match=r"critic_advantage must be one bool or one per agent \(2\), got \[True, False, True\]"):
+    with pytest.raises(ValueError, match=r"critic_advantage must be true, false or one of them per agent \(2\), got \[True, False, True\]"):
         MATD3("MlpPolicy", env, policy_kwargs=dict(critic_advantage=[True, False, True]), **SMALL)
-    with pytest.raises(ValueError, match="critic_advantage needs batched_critics=True"):
+    with pytest.raises(ValueError, match=r"advantage-decomposed critics \(critic_advantage\) need batched_critics=True"):
         MATD3("MlpPolicy", env, policy_kwargs=dict(critic_advantage=True, batched_critics=False), **SMALL)
 
 

@@ -50,6 +50,15 @@ def base_noises(noise: ActionNoise | None) -> list[ActionNoise]:
     return list(noise.noises) if isinstance(noise, VectorizedActionNoise) else [noise]
 
 
+
+def per_agent_flags(value: Any, name: str, n_agents: int) -> list[bool]:
+    """``value`` of option ``name`` as one flag per agent: one flag for all, or a list of one per
+    agent; ``ValueError`` naming the option otherwise."""
+    flags = list(value) if isinstance(value, (list, tuple)) else [value] * n_agents
+    if len(flags) != n_agents or not all(isinstance(f, (bool, np.bool_)) for f in flags):
+        raise ValueError(f"{name} must be true, false or one of them per agent ({n_agents}), got {value!r}")
+    return [bool(f) for f in flags]
+
 class HookedTD3(TD3):
     """TD3 (Fujimoto et al. 2018) with loss hooks and the paper's training-recipe options.
 
@@ -233,11 +242,7 @@ class HookedTD3(TD3):
     def _per_agent_flags(self, name: str, n_agents: int) -> list[bool]:
         """Option ``name`` per agent: one flag for all, or a list of one per agent (False where
         a model saved before the option has none)."""
-        value = getattr(self, name, False)
-        flags = list(value) if isinstance(value, (list, tuple)) else [value] * n_agents
-        if len(flags) != n_agents or not all(isinstance(f, (bool, np.bool_)) for f in flags):
-            raise ValueError(f"{name} must be true, false or one of them per agent ({n_agents}), got {value!r}")
-        return [bool(f) for f in flags]
+        return per_agent_flags(getattr(self, name, False), name, n_agents)
 
     def _target_min_weights(self, n_agents: int) -> list[float]:
         """``target_min_weight`` per agent: one number in [0, 1] for all, or one per agent (1,

@@ -16,6 +16,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
 from sb3_quadmarl.common.equivariance import GroupAveragedNet, Mirror
+from sb3_quadmarl.common.hooked_td3 import per_agent_flags
 from sb3_quadmarl.common.optim import CachedTrainingMode, frozen, optimizer_defaults
 from sb3_quadmarl.common.precision import check_q_offset, fp32_output, with_fp32_output
 from sb3_quadmarl.common.zoom import Zoom, ZoomExtractor
@@ -153,7 +154,7 @@ class MultiAgentCritic(BaseModel):
             raise ValueError(f"advantage needs one flag per agent ({self.n_agents}), got {list(advantage)!r}")
         if not batched:
             if any(self.advantage):
-                raise ValueError("advantage-decomposed critics need batched_critics=True")
+                raise ValueError("advantage-decomposed critics (critic_advantage) need batched_critics=True")
             self.heads = nn.ModuleList(with_fp32_output(head, self.q_offset) for head in heads)
             self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
             return
@@ -332,12 +333,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             raise ValueError(f"actor_net_archs needs one entry per agent ({len(self.obs_slices)}), got {self.actor_net_archs}")
         self.critic_net_arch = critic_net_arch or [512, 512]
         self.mode, self.batched_critics = mode, batched_critics
-        flags = critic_advantage if isinstance(critic_advantage, (list, tuple)) else [critic_advantage] * len(self.obs_slices)
-        if len(flags) != len(self.obs_slices) or not all(isinstance(f, bool) for f in flags):
-            raise ValueError(f"critic_advantage must be one bool or one per agent ({len(self.obs_slices)}), got {critic_advantage!r}")
-        if any(flags) and not batched_critics:
-            raise ValueError("critic_advantage needs batched_critics=True")
-        self.critic_advantage = list(flags)
+        self.critic_advantage = per_agent_flags(critic_advantage, "critic_advantage", len(self.obs_slices))  # the critic refuses unbatched heads
         super().__init__(
             observation_space,
             action_space,
