@@ -16,7 +16,9 @@ for longer than the protocol, then, at each start's final state o*:
   ``--along``, the same comparison at earlier times of the flight, where the vehicle is still
   on its way.
 - with ``--yaw`` (MARL), the same for the yaw agent's M3 at its settled heading (4 starts), and
-  with ``--along`` also at those times of the turn.
+  with ``--along`` also at those times of the turn; beside the critic's dQ1/dM3 that of its twins'
+  mean, of the target critic and of the target's twins' mean, and with ``--target-noise`` the
+  true one of the policy flown on with TD3's target-smoothing noise (the Q its critic bootstraps).
 
 A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
 rest. The protocol flies 7 s; training episodes last 10 s. The env takes the run's own
@@ -119,26 +121,34 @@ def actor(model, obs: np.ndarray) -> np.ndarray:
         return model.actor(th.as_tensor(obs, dtype=th.float32)).numpy()
 
 
-def agent_q(model, obs: np.ndarray, act: np.ndarray, agent: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def agent_q(model, obs: np.ndarray, act: np.ndarray, agent: int = 0, critic: str = "critic",
+            twin_mean: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(Q1, Q2) of MATD3 agent ``agent`` (0: translation, 1: yaw) or of SARL's single agent,
-    (2, n), and dQ1/da, (n, action_dim)."""
+    (2, n), and dQ1/da, (n, action_dim); ``critic="critic_target"`` reads the target critic (the
+    Polyak average of the critic), ``twin_mean`` differentiates the twins' mean instead of Q1."""
     a = th.as_tensor(act, dtype=th.float32).requires_grad_(True)
-    q = model.critic(th.as_tensor(obs, dtype=th.float32), a)
+    q = getattr(model, critic)(th.as_tensor(obs, dtype=th.float32), a)
     q = th.stack(q) if isinstance(q, tuple) else q[agent]
-    (grad,) = th.autograd.grad(q[0].sum(), a)
+    (grad,) = th.autograd.grad((q[:2].mean(0) if twin_mean else q[0]).sum(), a)
     return q[:2, :, 0].detach().numpy(), grad.numpy()
 
 
 def rollout_action_gradient(run: Run, start: int, seconds: float, eps: float = 0.05, horizon: int = 1000,
-                            agent: int = 0, dims: tuple[int, ...] = (0, 1, 2, 3)) -> tuple[np.ndarray, np.ndarray, float, float]:
+                            agent: int = 0, dims: tuple[int, ...] = (0, 1, 2, 3), noise_std: float = 0.0,
+                            noise_clip: float = 0.5, draws: int = 8, seed: int = 0) -> tuple[np.ndarray, np.ndarray, float, float]:
     """The true dQ1/da of the policy at its settled state o* after ``seconds`` from protocol start
     ``start``, by central differences over rollouts: action component j of ``dims`` is changed
     by +-eps for one step, then the policy flies on; Q is the discounted return of agent
     ``agent``'s reward over ``horizon`` steps. The defaults are the translation (or SARL) agent's
-    four components; ``agent=1, dims=(4,)`` the yaw agent's M3. Returns (true gradient, the
-    critic's), each (len(dims),), ||e_x(o*)|| [cm] and |e_b1(o*)| [deg]."""
+    four components; ``agent=1, dims=(4,)`` the yaw agent's M3. With ``noise_std``, the policy
+    flies on with TD3's target-smoothing noise on every action, clip(N(0, noise_std), +-noise_clip),
+    the Q its critic's bootstrap targets: the mean over ``draws`` noise sequences, each shared by
+    the +-eps pair. Returns (true gradient, the critic's), each (len(dims),), ||e_x(o*)|| [cm] and
+    |e_b1(o*)| [deg]."""
     n_dirs, model = len(dims), run.model
-    env, obs, _, crash_s = fly(run, 2 * n_dirs + 1, seconds, copies_of=start)
+    draws = draws if noise_std else 1
+    width = 2 * n_dirs + 1  # copies per draw: unperturbed, then +eps / -eps for each component
+    env, obs, _, crash_s = fly(run, width * draws, seconds, copies_of=start)
     if not np.isnan(crash_s).all():
         raise RuntimeError(f"start {start} crashed before {seconds} s")
     dist_cm = 100 * float(np.linalg.norm(env.core.true_err.e_x[0]))
@@ -146,8 +156,9 @@ def rollout_action_gradient(run: Run, start: int, seconds: float, eps: float = 0
     action = actor(model, obs)
     _, critic_grad = agent_q(model, obs[:1], action[:1], agent)
     for j, d in enumerate(dims):
-        action[1 + 2 * j, d] += eps
-        action[2 + 2 * j, d] -= eps
+        action[1 + 2 * j :: width, d] += eps
+        action[2 + 2 * j :: width, d] -= eps
+    rng = np.random.default_rng(seed)
     ret = np.zeros(len(obs))
     for t in range(horizon):
         obs, _, agent_rewards, crashed = env.core.step(np.clip(action, -1.0, 1.0))
@@ -155,13 +166,16 @@ def rollout_action_gradient(run: Run, start: int, seconds: float, eps: float = 0
             raise RuntimeError(f"a perturbed rollout from start {start} crashed")
         ret += model.gamma**t * agent_rewards[:, agent]
         action = actor(model, obs.astype(np.float32))
-    true_grad = np.array([(ret[1 + 2 * j] - ret[2 + 2 * j]) / (2 * eps) for j in range(n_dirs)])
+        if noise_std:
+            action += np.repeat(np.clip(noise_std * rng.standard_normal((draws, action.shape[1])), -noise_clip, noise_clip), width, axis=0)
+    ret = ret.reshape(draws, width)
+    true_grad = np.array([np.mean(ret[:, 1 + 2 * j] - ret[:, 2 + 2 * j]) / (2 * eps) for j in range(n_dirs)])
     return true_grad, critic_grad[0, list(dims)], dist_cm, heading_deg
 
 
 def gradients_at(run: Run, seconds: float, starts, limit: int | None = None, **agent) -> list[dict]:
     """:func:`rollout_action_gradient` (``agent`` and ``dims`` passed on) from each of ``starts``
-    whose flights stay up, at most ``limit`` of them: {"ex_cm", "eb1_deg", "true", "critic",
+    whose flights stay up, at most ``limit`` of them: {"start", "ex_cm", "eb1_deg", "true", "critic",
     "cosine"} each (for one component the cosine is the agreement in sign, +-1)."""
     out = []
     for k in starts:
@@ -170,21 +184,30 @@ def gradients_at(run: Run, seconds: float, starts, limit: int | None = None, **a
         except RuntimeError:
             continue
         cosine = float(true_g @ critic_g / (np.linalg.norm(true_g) * np.linalg.norm(critic_g)))
-        out.append({"ex_cm": dist_cm, "eb1_deg": heading_deg, "true": true_g, "critic": critic_g, "cosine": cosine})
+        out.append({"start": int(k), "ex_cm": dist_cm, "eb1_deg": heading_deg, "true": true_g, "critic": critic_g, "cosine": cosine})
         if limit is not None and len(out) == limit:
             break
     return out
 
 
-def yaw_gradients(run: Run, seconds: float, n_starts: int = 4) -> dict:
+def yaw_gradients(run: Run, seconds: float, n_starts: int = 4, target_noise: float = 0.0) -> dict:
     """The yaw agent's dQ/dM3 at its settled heading, the critic's against the true one, from
-    the first ``n_starts`` protocol starts, with its M3 there and its twins' gap."""
+    the first ``n_starts`` protocol starts, with its M3 there and its twins' gap; also the
+    dQ/dM3 of the twins' mean, of the target critic and of its twins' mean, and with
+    ``target_noise`` the true one of the policy flown on with TD3's target-smoothing noise."""
     g = gradients_at(run, seconds, range(n_starts), agent=1, dims=(4,))
     _, obs, _, _ = fly(run, n_starts, seconds)
     action = actor(run.model, obs)
     q, _ = agent_q(run.model, obs, action, agent=1)
+    kept = [k for k in range(n_starts) if k in {r["start"] for r in g}]  # the starts whose flights stayed up
+    other = {f"{name}_dq_dM3": agent_q(run.model, obs[kept], action[kept], 1, critic, mean)[1][:, 4].round(4).tolist()
+             for name, critic, mean in (("twin_mean", "critic", True), ("target", "critic_target", False), ("target_twin_mean", "critic_target", True))}
+    noisy = {}
+    if target_noise:  # the true dQ/dM3 of the policy flown on with TD3's target-smoothing noise
+        noisy["true_noisy_dq_dM3"] = [round(float(rollout_action_gradient(run, k, seconds, agent=1, dims=(4,), noise_std=target_noise)[0][0]), 4) for k in kept]
     return {"eb1_deg": [round(r["eb1_deg"], 3) for r in g], "true_dq_dM3": [round(float(r["true"][0]), 4) for r in g],
             "critic_dq_dM3": [round(float(r["critic"][0]), 4) for r in g], "sign_agrees": [r["cosine"] > 0 for r in g],
+            **other, **noisy,
             "M3": action[:, 4].round(4).tolist(), "q_twin_gap": float(np.abs(q[0] - q[1]).mean()),
             # L_M's per-sample pull on M3 toward 0, 2 lambda_M,yaw M3 (one action component): the
             # dQ/dM3 the critic must show for the actor to hold this M3
@@ -294,6 +317,8 @@ def main() -> None:
     p.add_argument("--along", type=float, nargs="*", default=[], help="also compare the gradients at these flight times [s]")
     p.add_argument("--yaw", action="store_true", help="also the yaw agent's dQ/dM3 at its settled heading (MARL)")
     p.add_argument("--yaw0", type=float, default=30.0, help="the protocol's initial heading error [deg] to fly from (30 or 150)")
+    p.add_argument("--target-noise", type=float, default=0.0,
+                   help="with --yaw, also the true dQ/dM3 when the policy flies on with this target-smoothing noise (TD3: 0.2)")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = p.parse_args()
     th.set_num_threads(1)
@@ -304,9 +329,9 @@ def main() -> None:
         if args.along:
             row["along_flight"] = gradients_along_flight(run, args.along)
         if args.yaw and run.task == "marl":
-            row["yaw"] = yaw_gradients(run, args.seconds)
+            row["yaw"] = yaw_gradients(run, args.seconds, target_noise=args.target_noise)
             if args.along:
-                row["yaw_along_flight"] = [{"seconds": t, **yaw_gradients(run, t)} for t in args.along]
+                row["yaw_along_flight"] = [{"seconds": t, **yaw_gradients(run, t, target_noise=args.target_noise)} for t in args.along]
         print(json.dumps(row), flush=True)
         rows.append(row)
     write_rows(args.json, rows)

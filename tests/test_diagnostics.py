@@ -226,6 +226,42 @@ def test_steady_state_flies_from_the_protocols_heading_it_is_given(yaw0: float) 
     assert np.isnan(crash_s).all()
 
 
+def test_steady_state_reads_the_target_critic_and_the_twins_mean_and_flies_on_with_target_noise() -> None:
+    """The yaw diagnostics' other critics and the noisy true gradient: a fresh target critic is
+    the critic (SB3 copies it), the twins' mean's gradient is the mean of the twins', and the
+    true dQ/dM3 over draws of shared target noise tends to the noise-free one as the noise does
+    (each draw's +-eps pair is the pair it perturbed)."""
+    import gymnasium as gym
+    import numpy as np
+    import torch as th
+
+    from sb3_quadmarl.matd3 import MATD3
+
+    steady_state = _steady_state()
+    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), learning_starts=0, buffer_size=100, seed=0,
+                  policy_kwargs=dict(critic_net_arch=[16, 16]))
+    with th.no_grad():  # a target that differs from the critic, as after training
+        for p in model.critic_target.parameters():
+            p.add_(0.01)
+    run = steady_state.Run(model, "marl", {"domain_randomization": False}, yaw0_deg=150.0)
+    _, obs, _, _ = steady_state.fly(run, 3, 0.05)
+    act = steady_state.actor(model, obs)
+    _, g1 = steady_state.agent_q(model, obs, act, 1)
+    _, mean = steady_state.agent_q(model, obs, act, 1, twin_mean=True)
+    _, target = steady_state.agent_q(model, obs, act, 1, critic="critic_target")
+    assert not np.allclose(target, g1)
+    a = th.as_tensor(act).requires_grad_(True)
+    q = model.critic(th.as_tensor(obs), a)[1]
+    twins = [th.autograd.grad(q[k].sum(), a, retain_graph=True)[0].numpy() for k in range(2)]
+    np.testing.assert_allclose(g1, twins[0], rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(mean, (twins[0] + twins[1]) / 2, rtol=1e-5, atol=1e-7)
+    clean = steady_state.rollout_action_gradient(run, 0, 0.05, horizon=40, agent=1, dims=(4,))[0]
+    faint = steady_state.rollout_action_gradient(run, 0, 0.05, horizon=40, agent=1, dims=(4,), noise_std=1e-7, draws=3)[0]
+    loud = steady_state.rollout_action_gradient(run, 0, 0.05, horizon=40, agent=1, dims=(4,), noise_std=0.3, draws=3)[0]
+    np.testing.assert_allclose(faint, clean, rtol=1e-3, atol=1e-6)
+    assert not np.allclose(loud, clean, rtol=1e-3, atol=1e-6)
+
+
 def test_the_released_actors_missing_weights_are_named(tmp_path: Path) -> None:
     released = _benchmark("released_actor")
     with pytest.raises(SystemExit, match=r"CTDE_2180\.0k_steps_agent_0_solved_789\.pth does not exist"):

@@ -593,3 +593,14 @@ arms:
     hyperparams:
       <<: *raw
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0, critic_advantage=[False, True])"
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_utd2_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with two
+      gradient steps per env step (gradient_steps 2; policy_delay counts updates, so the actors update twice as often
+      too). Flown from 150 deg, the recipe's yaw critic's dQ/dM3 mid-turn is 0.1-0.6 against a true 0.01-0.06, of the
+      true sign at 35-44 % of 32 points over 2 seeds at 300k, and its target critic (a Polyak average of it) or the mean
+      of its twins no better (twenty-fifth sitting): the error is the fit's, not a fluctuation in time. Half the
+      updates (tf2, eighth sitting) cost the position and not the turn; this asks whether twice as many buy the turn.
+    hyperparams:
+      <<: *raw
+      gradient_steps: 2
