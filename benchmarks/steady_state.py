@@ -200,7 +200,7 @@ def yaw_gradients(run: Run, seconds: float, n_starts: int = 4, target_noise: flo
     action = actor(run.model, obs)
     q, _ = agent_q(run.model, obs, action, agent=1)
     kept = [k for k in range(n_starts) if k in {r["start"] for r in g}]  # the starts whose flights stayed up
-    other = {f"{name}_dq_dM3": agent_q(run.model, obs[kept], action[kept], 1, critic, mean)[1][:, 4].round(4).tolist()
+    other = {f"{name}_dq_dM3": agent_q(run.model, obs[kept], action[kept], 1, critic, mean)[1][:, 4].astype(float).round(4).tolist()
              for name, critic, mean in (("twin_mean", "critic", True), ("target", "critic_target", False), ("target_twin_mean", "critic_target", True))}
     noisy = {}
     if target_noise:  # the true dQ/dM3 of the policy flown on with TD3's target-smoothing noise
