@@ -601,6 +601,10 @@ arms:
       true sign at 35-44 % of 32 points over 2 seeds at 300k, and its target critic (a Polyak average of it) or the mean
       of its twins no better (twenty-fifth sitting): the error is the fit's, not a fluctuation in time. Half the
       updates (tf2, eighth sitting) cost the position and not the turn; this asks whether twice as many buy the turn.
+      Measured (docs/results.md, twenty-fifth sitting; seeds 0 and 1): worse than the raw recipe's same seed in
+      every condition (6.09 cm / 1.89 deg at 30 deg against 3.28 / 1.48, PyBullet 150 deg 19.31 deg against 16.28),
+      both collapsed (1.30x, 1.58x), 1.07 CPU h a seed. Seed 2 stopped at 80k (checkpointed): no third seed can bring
+      the mean to 16.0 deg. Not adopted.
     hyperparams:
       <<: *raw
       gradient_steps: 2
