@@ -11,7 +11,8 @@ sb3_quadmarl/common/precision.py). Reported on 4096 fresh points: the mean error
 the rms error of dQ/da and the share of points where dQ/da has the true sign. A fourth case
 (``--cases``; not in the default three) is the project's critic head with ``critic_advantage``
 (:class:`~sb3_quadmarl.matd3.policies.MultiAgentCritic`: V(x without a) + h(x) - h(x with a = 0)),
-beside the plain head; ``--noise`` adds Gaussian noise to every target, as a TD target's.
+beside the plain head; ``--noise`` adds Gaussian noise to every target, as a TD target's, and
+``--action-noise`` jitters the action the net reads in the fit (Q smoothed along a).
 
     python benchmarks/value_offset_fit.py --steps 20000 --json docs/results/precision150k/value_offset_fit.json
     python benchmarks/value_offset_fit.py --steps 20000 --slope-only --noise N --seeds 0 1 --cases "AdamW, q_offset 92" "AdamW, q_offset 92, critic_advantage" --json docs/results/critic_advantage/value_offset_fit_slope_noiseN.json   # N = 0, 0.3
@@ -56,7 +57,7 @@ def advantage_head(dim: int, width: int, q_offset: float) -> nn.Module:
 
 
 def fit(weight_decay: float, q_offset: float, steps: int, dim: int = 25, width: int = 128, batch: int = 256, seed: int = 0,
-        advantage: bool = False, noise: float = 0.0, slope_only: bool = False) -> dict:
+        advantage: bool = False, noise: float = 0.0, slope_only: bool = False, action_noise: float = 0.0) -> dict:
     features = th.randn(dim, 8, generator=th.Generator().manual_seed(0))
     if slope_only:
         features[-1] = 0.0
@@ -74,6 +75,9 @@ def fit(weight_decay: float, q_offset: float, steps: int, dim: int = 25, width: 
     for _ in range(steps):
         x = th.rand(batch, dim) * 2 - 1
         target = value(x) + noise * th.randn(batch, 1) if noise else value(x)
+        if action_noise:  # the net fits the target at a jittered action: Q smoothed along a
+            x = x.clone()
+            x[:, -1:] = (x[:, -1:] + action_noise * th.randn(batch, 1)).clamp(-1, 1)
         loss = (net(x) - target).pow(2).mean()
         optimizer.zero_grad()
         loss.backward()
@@ -103,6 +107,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--width", type=int, default=128, help="hidden width (the runs' critics: 128)")
     parser.add_argument("--batch", type=int, default=256, help="batch size (the runs': 256)")
+    parser.add_argument("--action-noise", type=float, default=0.0, help="s.d. of the jitter on the action column the net reads in the fit")
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args()
     th.set_num_threads(1)
@@ -110,9 +115,9 @@ def main() -> None:
     for name, seed in ((name, seed) for seed in args.seeds for name in args.cases):
         weight_decay, q_offset, advantage = CASES[name]
         row = {"case": name, "steps": args.steps, "noise": args.noise, "slope_only": args.slope_only, "seed": seed,
-               "width": args.width, "batch": args.batch,
+               "width": args.width, "batch": args.batch, "action_noise": args.action_noise,
                **fit(weight_decay, q_offset, args.steps, seed=seed, advantage=advantage, noise=args.noise, slope_only=args.slope_only,
-                     width=args.width, batch=args.batch)}
+                     width=args.width, batch=args.batch, action_noise=args.action_noise)}
         print(json.dumps(row), flush=True)
         rows.append(row)
     if args.json:
