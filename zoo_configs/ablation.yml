@@ -608,3 +608,14 @@ arms:
     hyperparams:
       <<: *raw
       gradient_steps: 2
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_b512_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with batches of
+      512 instead of 256: the same number of updates, each on twice the samples (mirror_batch mirrors half of each).
+      Two gradient steps per env step (utd2, twenty-fifth sitting) fitted the yaw critic's slope no better and widened
+      its twins' gap mid-turn; this asks whether a less noisy gradient per update does better than more updates. On
+      the regression stand-in, batches of 1024 fit dQ/da a little better (rms error 0.015 against 0.019 at target
+      noise 0.3, twenty-fourth sitting). Started at the end of the twenty-fifth sitting (seeds 0 and 1).
+    hyperparams:
+      <<: *raw
+      batch_size: 512
