@@ -603,7 +603,7 @@ arms:
       updates (tf2, eighth sitting) cost the position and not the turn; this asks whether twice as many buy the turn.
       Measured (docs/results.md, twenty-fifth sitting; seeds 0 and 1): worse than the raw recipe's same seed in
       every condition (6.09 cm / 1.89 deg at 30 deg against 3.28 / 1.48, PyBullet 150 deg 19.31 deg against 16.28),
-      both collapsed (1.30x, 1.58x), 1.07 CPU h a seed. Seed 2 stopped at 80k (checkpointed): no third seed can bring
+      both collapsed (1.29x, 1.57x), 1.07 CPU h a seed. Seed 2 stopped at 80k (checkpointed): no third seed can bring
       the mean to 16.0 deg. Not adopted.
     hyperparams:
       <<: *raw
