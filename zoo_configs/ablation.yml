@@ -615,7 +615,9 @@ arms:
       Two gradient steps per env step (utd2, twenty-fifth sitting) fitted the yaw critic's slope no better and widened
       its twins' gap mid-turn; this asks whether a less noisy gradient per update does better than more updates. On
       the regression stand-in, batches of 1024 fit dQ/da a little better (rms error 0.015 against 0.019 at target
-      noise 0.3, twenty-fourth sitting). Started at the end of the twenty-fifth sitting (seeds 0 and 1).
+      noise 0.3, twenty-fourth sitting). Measured (docs/results.md, twenty-fifth sitting; seeds 0 and 1): worse than
+      the raw recipe's same seeds (4.45 cm / 1.88 deg at 30 deg against 3.28 / 1.48, PyBullet 150 deg 18.13 deg against
+      16.28), no collapse, 0.80 CPU h a seed. Not adopted.
     hyperparams:
       <<: *raw
       batch_size: 512
