@@ -199,12 +199,13 @@ def yaw_gradients(run: Run, seconds: float, n_starts: int = 4, target_noise: flo
     _, obs, _, _ = fly(run, n_starts, seconds)
     action = actor(run.model, obs)
     q, _ = agent_q(run.model, obs, action, agent=1)
-    kept = [k for k in range(n_starts) if k in {r["start"] for r in g}]  # the starts whose flights stayed up
+    kept = [r["start"] for r in g]  # the starts whose flights stayed up
     other = {f"{name}_dq_dM3": agent_q(run.model, obs[kept], action[kept], 1, critic, mean)[1][:, 4].astype(float).round(4).tolist()
              for name, critic, mean in (("twin_mean", "critic", True), ("target", "critic_target", False), ("target_twin_mean", "critic_target", True))}
     noisy = {}
     if target_noise:  # the true dQ/dM3 of the policy flown on with TD3's target-smoothing noise
-        noisy["true_noisy_dq_dM3"] = [round(float(rollout_action_gradient(run, k, seconds, agent=1, dims=(4,), noise_std=target_noise)[0][0]), 4) for k in kept]
+        noise = dict(noise_std=target_noise, noise_clip=run.model.target_noise_clip)  # clipped as the model's targets
+        noisy["true_noisy_dq_dM3"] = [round(float(rollout_action_gradient(run, k, seconds, agent=1, dims=(4,), **noise)[0][0]), 4) for k in kept]
     return {"eb1_deg": [round(r["eb1_deg"], 3) for r in g], "true_dq_dM3": [round(float(r["true"][0]), 4) for r in g],
             "critic_dq_dM3": [round(float(r["critic"][0]), 4) for r in g], "sign_agrees": [r["cosine"] > 0 for r in g],
             **other, **noisy,

@@ -76,7 +76,6 @@ def fit(weight_decay: float, q_offset: float, steps: int, dim: int = 25, width: 
         x = th.rand(batch, dim) * 2 - 1
         target = value(x) + noise * th.randn(batch, 1) if noise else value(x)
         if action_noise:  # the net fits the target at a jittered action: Q smoothed along a
-            x = x.clone()
             x[:, -1:] = (x[:, -1:] + action_noise * th.randn(batch, 1)).clamp(-1, 1)
         loss = (net(x) - target).pow(2).mean()
         optimizer.zero_grad()

@@ -227,9 +227,9 @@ def test_steady_state_flies_from_the_protocols_heading_it_is_given(yaw0: float) 
 
 
 def test_steady_state_reads_the_target_critic_and_the_twins_mean_and_flies_on_with_target_noise() -> None:
-    """The yaw diagnostics' other critics and the noisy true gradient: a fresh target critic is
-    the critic (SB3 copies it), the twins' mean's gradient is the mean of the twins', and the
-    true dQ/dM3 over draws of shared target noise tends to the noise-free one as the noise does
+    """The yaw diagnostics' other critics and the noisy true gradient: ``critic="critic_target"``
+    reads the target critic (perturbed here, so its gradient differs), the twins' mean's gradient
+    is the mean of the twins', and the true dQ/dM3 over draws of shared target noise tends to the noise-free one as the noise does
     (each draw's +-eps pair is the pair it perturbed)."""
     import gymnasium as gym
     import numpy as np

@@ -50,7 +50,6 @@ def base_noises(noise: ActionNoise | None) -> list[ActionNoise]:
     return list(noise.noises) if isinstance(noise, VectorizedActionNoise) else [noise]
 
 
-
 def per_agent_flags(value: Any, name: str, n_agents: int) -> list[bool]:
     """``value`` of option ``name`` as one flag per agent: one flag for all, or a list of one per
     agent; ``ValueError`` naming the option otherwise."""
@@ -58,6 +57,7 @@ def per_agent_flags(value: Any, name: str, n_agents: int) -> list[bool]:
     if len(flags) != n_agents or not all(isinstance(f, (bool, np.bool_)) for f in flags):
         raise ValueError(f"{name} must be true, false or one of them per agent ({n_agents}), got {value!r}")
     return [bool(f) for f in flags]
+
 
 class HookedTD3(TD3):
     """TD3 (Fujimoto et al. 2018) with loss hooks and the paper's training-recipe options.
