@@ -322,6 +322,8 @@ def main() -> None:
                    help="with --yaw, also the true dQ/dM3 when the policy flies on with this target-smoothing noise (TD3: 0.2)")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = p.parse_args()
+    if args.target_noise < 0:
+        p.error(f"--target-noise must be >= 0 (a standard deviation), got {args.target_noise}")
     th.set_num_threads(1)
     rows = []
     for run_dir in args.run_dirs:

@@ -109,6 +109,9 @@ def main() -> None:
     parser.add_argument("--action-noise", type=float, default=0.0, help="s.d. of the jitter on the action column the net reads in the fit")
     parser.add_argument("--json", help="write the rows here")
     args = parser.parse_args()
+    for flag, value in (("--noise", args.noise), ("--action-noise", args.action_noise)):
+        if value < 0:
+            parser.error(f"{flag} must be >= 0 (a standard deviation), got {value}")
     th.set_num_threads(1)
     rows = []
     for name, seed in ((name, seed) for seed in args.seeds for name in args.cases):

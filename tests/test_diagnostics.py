@@ -262,6 +262,16 @@ def test_steady_state_reads_the_target_critic_and_the_twins_mean_and_flies_on_wi
     assert not np.allclose(loud, clean, rtol=1e-3, atol=1e-6)
 
 
+@pytest.mark.parametrize("script, flag", [("steady_state", "--target-noise"), ("value_offset_fit", "--noise"), ("value_offset_fit", "--action-noise")])
+def test_a_negative_noise_scale_is_refused_by_name(script: str, flag: str) -> None:
+    import subprocess
+
+    args = [sys.executable, str(ROOT / "benchmarks" / f"{script}.py"), *(["some_run"] if script == "steady_state" else []), flag, "-0.1"]
+    out = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    assert f"{flag} must be >= 0 (a standard deviation), got -0.1" in out.stderr
+
+
 def test_the_released_actors_missing_weights_are_named(tmp_path: Path) -> None:
     released = _benchmark("released_actor")
     with pytest.raises(SystemExit, match=r"CTDE_2180\.0k_steps_agent_0_solved_789\.pth does not exist"):
