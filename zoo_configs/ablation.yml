@@ -621,3 +621,16 @@ arms:
     hyperparams:
       <<: *raw
       batch_size: 512
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_lnyaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with the yaw
+      agent's twin critics layer-normalized (policy_kwargs critic_layer_norm [false, true]: Linear -> LayerNorm ->
+      ReLU at each hidden layer, as in DroQ's and CrossQ's critics). Flown from 150 deg the recipe's yaw critic's
+      dQ/dM3 mid-turn has the true sign at chance (41 % of 46 points), 3-4x the true magnitude, its twins drifting
+      0.5-2.3 apart; neither more updates per sample (utd2) nor more samples per update (b512) fitted it better
+      (twenty-fifth sitting). Normalized hidden layers keep the units' scale fixed as the value's error is fitted,
+      which in DroQ and CrossQ is what lets a critic take many updates without drifting. The translation agent's
+      critics stay the recipe's, which meet the 30 deg targets.
+    hyperparams:
+      <<: *raw
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0, critic_layer_norm=[False, True])"

@@ -114,6 +114,11 @@ class MultiAgentCritic(BaseModel):
         of its normalized range), so V carries all of the value the action does not change and
         the fit of V's error never moves dQ/da_i. Batched critics only. Measured (docs/results.md,
         twenty-fourth sitting): h's difference learns a noisier dQ/da_i than one plain head.
+    :param layer_norm: one flag per agent (beyond the paper; all False, the default, is the
+        paper's critic): that agent's heads normalize every hidden layer before its activation,
+        Linear -> LayerNorm (a gain and a bias per unit, per head) -> activation (Ba et al. 2016;
+        as in the critics of DroQ, Hiraoka et al. 2022, and CrossQ, Bhatt et al. 2024). Batched
+        critics only; the linear weights are those of the plain critic for the same seed.
     """
 
     def __init__(
@@ -130,6 +135,7 @@ class MultiAgentCritic(BaseModel):
         zoom: Zoom | None = None,
         q_offset: float = 0.0,
         advantage: Sequence[bool] | None = None,
+        layer_norm: Sequence[bool] | None = None,
     ) -> None:
         super().__init__(observation_space, action_space, features_extractor=ZoomExtractor(observation_space, zoom))
         self.q_offset = float(q_offset)
@@ -152,9 +158,14 @@ class MultiAgentCritic(BaseModel):
         self.advantage = [bool(f) for f in advantage] if advantage is not None else [False] * self.n_agents
         if len(self.advantage) != self.n_agents:
             raise ValueError(f"advantage needs one flag per agent ({self.n_agents}), got {list(advantage)!r}")
+        self.layer_norm = [bool(f) for f in layer_norm] if layer_norm is not None else [False] * self.n_agents
+        if len(self.layer_norm) != self.n_agents:
+            raise ValueError(f"layer_norm needs one flag per agent ({self.n_agents}), got {list(layer_norm)!r}")
         if not batched:
             if any(self.advantage):
                 raise ValueError("advantage-decomposed critics (critic_advantage) need batched_critics=True")
+            if any(self.layer_norm):
+                raise ValueError("layer-normalized critics (critic_layer_norm) need batched_critics=True")
             self.heads = nn.ModuleList(with_fp32_output(head, self.q_offset) for head in heads)
             self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
             return
@@ -189,13 +200,21 @@ class MultiAgentCritic(BaseModel):
                 w[h, : head[layer].in_features] = head[layer].weight.detach().T
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(th.stack([head[layer].bias.detach() for head in linears])[:, None, :]))
+        # created only when some agent asks, so a plain critic's state dict is unchanged
+        self.norm_gains, self.norm_biases = nn.ParameterList(), nn.ParameterList()
+        if any(self.layer_norm):
+            head_agent = [h // n_critics for h in range(n_q)] + [i for i in value_agents for _ in range(n_critics)]
+            self.register_buffer("norm_mask", th.tensor([self.layer_norm[i] for i in head_agent])[:, None, None], persistent=False)
+            for w in self.weights[:-1]:
+                self.norm_gains.append(nn.Parameter(th.ones(len(heads), 1, w.shape[2])))
+                self.norm_biases.append(nn.Parameter(th.zeros(len(heads), 1, w.shape[2])))
 
     def agent_grads(self) -> list[list[th.Tensor]]:
         """Each agent's share of the parameter gradients, as views (for per-agent clipping)."""
         k = self.n_critics
         if not self.batched:
             return [[p.grad for head in self.heads[i * k : (i + 1) * k] for p in head.parameters() if p.grad is not None] for i in range(self.n_agents)]
-        params = [p for p in (*self.weights, *self.biases) if p.grad is not None]
+        params = [p for p in (*self.weights, *self.biases, *self.norm_gains, *self.norm_biases) if p.grad is not None]
         rows = [[slice(i * k, (i + 1) * k)] + ([self._value_rows[i]] if i in self._value_rows else []) for i in range(self.n_agents)]
         return [[p.grad[r] for p in params for r in agent_rows] for agent_rows in rows]
 
@@ -213,11 +232,20 @@ class MultiAgentCritic(BaseModel):
         for layer, (w, b) in enumerate(zip(self.weights, self.biases)):
             w, b = w[heads], b[heads]  # indexing by a tensor copies the weights: only for a subset of heads
             if layer < last:
-                h = self.activation(th.baddbmm(b, h, w))
+                h = th.baddbmm(b, h, w)
+                if self.norm_gains:
+                    h = self._normalized(h, layer, heads)
+                h = self.activation(h)
             else:
                 with fp32_output(h):  # Q ~ 100 must resolve 0.01: never a bf16 output
                     h = th.baddbmm(b, h.float(), w)
         return h + self.q_offset if self.q_offset else h
+
+    def _normalized(self, h: th.Tensor, layer: int, heads: slice | th.Tensor) -> th.Tensor:
+        """Hidden pre-activations h (H', B, F) of ``heads``, layer-normalized over F with each
+        head's gain and bias where its agent asks for it, untouched elsewhere."""
+        normed = nn.functional.layer_norm(h, h.shape[-1:]) * self.norm_gains[layer][heads] + self.norm_biases[layer][heads]
+        return th.where(self.norm_mask[heads], normed, h)
 
     def _q_heads(self, x: th.Tensor, heads: th.Tensor | None = None) -> th.Tensor:
         """Q of the Q-heads ``heads`` (all when None) on their joint inputs x (H', B, D): a plain
@@ -288,6 +316,9 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         Q = V(s, a_-i) + h(s, a) - h(s, a_-i, 0) (:class:`MultiAgentCritic`'s ``advantage``),
         so the heads' fit of the state's value cannot move the agent's action gradient (measured:
         a noisier action gradient than the plain head's; not in any recipe).
+    :param critic_layer_norm: one flag for every agent or one per agent (beyond the paper; False,
+        the default, is the paper's critic): the agent's Q-heads layer-normalize every hidden
+        layer (:class:`MultiAgentCritic`'s ``layer_norm``; batched critics only).
     :param actor_mirrors: per agent, the mirrors its actor is averaged over (the algorithm's
         ``equivariant_actor`` fills it from the env's; ``None``: the paper's actors).
     :param actor_average: where those actors take the mean, ``"output"`` (the default, and every
@@ -315,6 +346,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         critic_zoom: Zoom | None = None,
         q_offset: float = 0.0,
         critic_advantage: bool | list[bool] = False,
+        critic_layer_norm: bool | list[bool] = False,
         actor_mirrors: list[list[Mirror]] | None = None,
         actor_average: str = "output",
     ) -> None:
@@ -334,6 +366,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         self.critic_net_arch = critic_net_arch or [512, 512]
         self.mode, self.batched_critics = mode, batched_critics
         self.critic_advantage = per_agent_flags(critic_advantage, "critic_advantage", len(self.obs_slices))  # the critic refuses unbatched heads
+        self.critic_layer_norm = per_agent_flags(critic_layer_norm, "critic_layer_norm", len(self.obs_slices))
         super().__init__(
             observation_space,
             action_space,
@@ -359,6 +392,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             critic_zoom=self.critic_zoom,
             q_offset=self.q_offset,
             critic_advantage=self.critic_advantage,
+            critic_layer_norm=self.critic_layer_norm,
             actor_mirrors=self.actor_mirrors,
             actor_average=self.actor_average,
         )
@@ -373,6 +407,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.critic_net_arch,
             mode=self.mode, n_critics=self.critic_kwargs["n_critics"], activation_fn=self.activation_fn, batched=self.batched_critics,
             zoom=self.critic_zoom, q_offset=self.q_offset, advantage=self.critic_advantage,
+            layer_norm=self.critic_layer_norm,
         ).to(self.device)
 
 
