@@ -330,3 +330,38 @@ def test_mix_actors_names_a_single_agent_run(tmp_path) -> None:
     CAPSTD3("MlpPolicy", gym.make("QuadrotorSARL-v0"), seed=0).save(tmp_path / "QuadrotorSARL-v0.zip")
     with pytest.raises(ValueError, match="not a multi-agent"):
         mix_actors.mixed_model(tmp_path, ["final", "final"])
+
+
+def test_critic_refit_fits_a_fresh_critic_with_the_option_to_the_buffer_and_leaves_the_actor_alone() -> None:
+    """benchmarks/critic_refit.py: the fresh critic has the case's option, the actor and its target
+    are the model's actor throughout (policy evaluation), and the TD loss on the buffer falls."""
+    import gymnasium as gym
+    import torch as th
+
+    from sb3_quadmarl.matd3 import MATD3
+
+    refit = _benchmark("critic_refit")
+    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), learning_starts=100, batch_size=64, seed=0,
+                  policy_kwargs=dict(critic_net_arch=[32, 32]))
+    model.learn(400)
+    actor = [p.detach().clone() for p in model.actor.parameters()]
+    old = [p.detach().clone() for p in model.critic.parameters()]
+    refit.fresh_critic(model, {"critic_layer_norm": [False, True]}, seed=1)
+    assert model.critic is model.policy.critic and len(model.critic.norm_gains) == 2  # one per hidden layer
+    assert len(list(model.critic.parameters())) != len(old)
+    th.manual_seed(5)
+    batch = model._prepare_batch(model.replay_buffer.sample(256))
+    before = model._critic_loss(batch)[0].item()
+    refit.fit(model, 300, 64, 1.0, seed=0)
+    assert all(th.equal(p, q) for p, q in zip(model.actor.parameters(), actor))
+    assert all(th.equal(p, q) for p, q in zip(model.actor_target.parameters(), model.actor.parameters()))
+    assert all(not th.equal(p, q) for p, q in zip(model.critic_target.parameters(), model.critic.parameters()))  # Polyak, not a copy
+    assert model._critic_loss(batch)[0].item() < 0.5 * before
+
+
+def test_critic_refit_names_a_run_without_a_replay_buffer(tmp_path: Path) -> None:
+    import subprocess
+
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "critic_refit.py"), str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    assert f"no replay buffer at {tmp_path / 'checkpoint' / 'replay_buffer.pkl'}: the run must be checkpointed with its buffer" in out.stderr
