@@ -244,8 +244,11 @@ class MultiAgentCritic(BaseModel):
     def _normalized(self, h: th.Tensor, layer: int, heads: slice | th.Tensor) -> th.Tensor:
         """Hidden pre-activations h (H', B, F) of ``heads``, layer-normalized over F with each
         head's gain and bias where its agent asks for it, untouched elsewhere."""
-        normed = nn.functional.layer_norm(h, h.shape[-1:]) * self.norm_gains[layer][heads] + self.norm_biases[layer][heads]
-        return th.where(self.norm_mask[heads], normed, h)
+        rows = th.nonzero(self.norm_mask[heads].view(-1)).squeeze(1)  # positions in h (normalizing only these is faster)
+        if rows.numel() == 0:
+            return h
+        normed = nn.functional.layer_norm(h[rows], h.shape[-1:]) * self.norm_gains[layer][heads][rows] + self.norm_biases[layer][heads][rows]
+        return h.index_copy(0, rows, normed)
 
     def _q_heads(self, x: th.Tensor, heads: th.Tensor | None = None) -> th.Tensor:
         """Q of the Q-heads ``heads`` (all when None) on their joint inputs x (H', B, D): a plain
