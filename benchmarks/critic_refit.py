@@ -14,9 +14,10 @@ checkpoint's actor, frozen: the critic evaluates that one policy (policy evaluat
 The truth is the policy's own return: flown from the protocol's ``--yaw0`` (150 deg) starts, at each of
 ``--along`` times the true dQ1/dM3 is a central difference over rollouts
 (``steady_state.rollout_action_gradient``, computed once and shared by every case); each fitted critic's
-dQ1/dM3 is read at the same states and actions. Reported per case and seed: the share of points with
-the true sign, the median |dQ/dM3| (true: the same points' median) and the rms error, beside the same
-numbers for the checkpoint's own (online-trained) critic.
+dQ1/dM3 is read at the same states and actions, with the drive (c(o) - c(g o)) / 2 that the
+recipe's equivariant yaw actor follows (``steady_state.mirror_drive``). Reported per case and seed, for
+both: the share of points with the true sign, the median |dQ/dM3| (true: the same points' median) and
+the rms error, beside the same numbers for the checkpoint's own (online-trained) critic.
 
     python benchmarks/critic_refit.py R/arm/ctde_seed2 --updates 30000 --seeds 0 1 \\
         --cases plain layer_norm_yaw --json docs/results/critic_refit/refit.json
@@ -36,7 +37,7 @@ from stable_baselines3.common.utils import polyak_update
 
 from sb3_quadmarl.experiments.runs import CHECKPOINT
 from sb3_quadmarl.resume import BUFFER
-from steady_state import Run, actor, agent_q, fly, gradients_at, load_run
+from steady_state import Run, actor, agent_q, fly, gradients_at, load_run, mirror_drive
 
 YAW_AGENT, M3 = 1, 4
 CASES = {  # name: (policy attributes of the fresh critic, batch-size factor, learning-rate factor)
@@ -63,16 +64,23 @@ def true_points(run: Run, times: list[float], n_starts: int) -> list[dict]:
     return points
 
 
-def critic_gradients(model, points: list[dict]) -> np.ndarray:
-    """The model's critic's dQ1/dM3 at every point's state and action."""
+def critic_gradients(model, points: list[dict]) -> tuple[np.ndarray, np.ndarray | None]:
+    """The model's critic's dQ1/dM3 at every point's state and action, and the drive an
+    equivariant yaw actor follows there (``steady_state.mirror_drive``; None without a mirror)."""
     obs, act = np.stack([p["obs"] for p in points]), np.stack([p["action"] for p in points])
-    return agent_q(model, obs, act, agent=YAW_AGENT)[1][:, M3]
+    drive = mirror_drive(model, obs, act).get("drive_dq_dM3")
+    return agent_q(model, obs, act, agent=YAW_AGENT)[1][:, M3], None if drive is None else np.array(drive)
 
 
-def scores(critic_g: np.ndarray, true_g: np.ndarray) -> dict:
-    """Share of points with the true sign, median |dQ/dM3| and the rms error against the truth."""
-    return {"sign_agrees": float(np.mean(np.sign(critic_g) == np.sign(true_g))), "median_abs": float(np.median(np.abs(critic_g))),
-            "rms_error": float(np.sqrt(np.mean((critic_g - true_g) ** 2)))}
+def scores(gradients: tuple[np.ndarray, np.ndarray | None], true_g: np.ndarray) -> dict:
+    """Share of points with the true sign, median |dQ/dM3| and the rms error against the truth,
+    of the critic's dQ1/dM3 and of the drive."""
+    out = {}
+    for prefix, g in zip(("", "drive_"), gradients):
+        if g is not None:
+            out.update({f"{prefix}sign_agrees": float(np.mean(np.sign(g) == np.sign(true_g))), f"{prefix}median_abs": float(np.median(np.abs(g))),
+                        f"{prefix}rms_error": float(np.sqrt(np.mean((g - true_g) ** 2)))})
+    return out
 
 
 def fresh_critic(model, attributes: dict, seed: int) -> None:

@@ -17,7 +17,8 @@ for longer than the protocol, then, at each start's final state o*:
   on its way.
 - with ``--yaw`` (MARL), the same for the yaw agent's M3 at its settled heading (4 starts), and
   with ``--along`` also at those times of the turn; beside the critic's dQ1/dM3 that of its twins'
-  mean, of the target critic and of the target's twins' mean, and with ``--target-noise`` the
+  mean, of the target critic and of the target's twins' mean, at the points' mirror images and the
+  drive (c(o) - c(g o)) / 2 an equivariant yaw actor follows, and with ``--target-noise`` the
   true one of the policy flown on with TD3's target-smoothing noise (the Q its critic bootstraps).
 
 A start that crashes within ``--seconds`` is counted (with its crash time) and left out of the
@@ -190,11 +191,30 @@ def gradients_at(run: Run, seconds: float, starts, limit: int | None = None, **a
     return out
 
 
+def mirror_drive(model, obs: np.ndarray, act: np.ndarray) -> dict:
+    """The critic's dQ1/dM3 at the mirror images (g o, g a) of the points (the mirror that holds
+    for every agent, through the b1d-e3 plane: e_b1 and M3 change sign) and the drive
+    (c(o) - c(g o)) / 2: what an equivariant yaw actor (M3(g o) = -M3(o)) trained on a batch
+    that holds both images (``mirror_batch``) follows. A critic invariant under g, as the true Q
+    is, has c(g o) = -c(o) and a drive of c(o); the part of c it shares with its mirror cancels
+    in the actor. Empty for a model without such a mirror."""
+    mirrors = getattr(model, "_joint_mirrors", None)
+    if not mirrors:
+        return {}
+    g = mirrors[0]
+    with th.no_grad():
+        g_obs = g.obs(th.as_tensor(obs, dtype=th.float32)).numpy()
+        g_act = g.action(th.as_tensor(act, dtype=th.float32)).numpy()
+    c, c_mirror = agent_q(model, obs, act, 1)[1][:, 4], agent_q(model, g_obs, g_act, 1)[1][:, 4]
+    return {"mirror_dq_dM3": c_mirror.astype(float).round(4).tolist(), "drive_dq_dM3": ((c - c_mirror) / 2).astype(float).round(4).tolist()}
+
+
 def yaw_gradients(run: Run, seconds: float, n_starts: int = 4, target_noise: float = 0.0) -> dict:
     """The yaw agent's dQ/dM3 at its settled heading, the critic's against the true one, from
     the first ``n_starts`` protocol starts, with its M3 there and its twins' gap; also the
-    dQ/dM3 of the twins' mean, of the target critic and of its twins' mean, and with
-    ``target_noise`` the true one of the policy flown on with TD3's target-smoothing noise."""
+    dQ/dM3 of the twins' mean, of the target critic and of its twins' mean, the critic's at the
+    points' mirror images and the drive an equivariant yaw actor follows (:func:`mirror_drive`),
+    and with ``target_noise`` the true one of the policy flown on with TD3's target-smoothing noise."""
     g = gradients_at(run, seconds, range(n_starts), agent=1, dims=(4,))
     _, obs, _, _ = fly(run, n_starts, seconds)
     action = actor(run.model, obs)
@@ -202,6 +222,7 @@ def yaw_gradients(run: Run, seconds: float, n_starts: int = 4, target_noise: flo
     kept = [r["start"] for r in g]  # the starts whose flights stayed up
     other = {f"{name}_dq_dM3": agent_q(run.model, obs[kept], action[kept], 1, critic, mean)[1][:, 4].astype(float).round(4).tolist()
              for name, critic, mean in (("twin_mean", "critic", True), ("target", "critic_target", False), ("target_twin_mean", "critic_target", True))}
+    other.update(mirror_drive(run.model, obs[kept], action[kept]))
     noisy = {}
     if target_noise:  # the true dQ/dM3 of the policy flown on with TD3's target-smoothing noise
         noise = dict(noise_std=target_noise, noise_clip=run.model.target_noise_clip)  # clipped as the model's targets

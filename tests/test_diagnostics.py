@@ -262,6 +262,46 @@ def test_steady_state_reads_the_target_critic_and_the_twins_mean_and_flies_on_wi
     assert not np.allclose(loud, clean, rtol=1e-3, atol=1e-6)
 
 
+def test_the_mirror_drive_of_an_invariant_critic_is_its_own_gradient_and_the_mirror_gradient_its_negative() -> None:
+    """steady_state.mirror_drive: for a critic made invariant under the heading-keeping mirror,
+    Q(g o, g a) = Q(o, a), the gradient at the mirror image is -c (M3 changes sign) and the drive
+    (c - c(g o)) / 2 is c; for the plain critic the drive is that formula of the two autograd gradients."""
+    import gymnasium as gym
+    import numpy as np
+    import torch as th
+
+    from sb3_quadmarl.matd3 import MATD3
+
+    steady_state = _steady_state()
+    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), learning_starts=0, buffer_size=100, seed=0,
+                  policy_kwargs=dict(critic_net_arch=[16, 16]))
+    run = steady_state.Run(model, "marl", {"domain_randomization": False}, yaw0_deg=150.0)
+    _, obs, _, _ = steady_state.fly(run, 3, 0.05)
+    act = steady_state.actor(model, obs)
+    g = model._joint_mirrors[0]
+    assert g.name == "y" and g.action_sign[4] == -1
+    plain = steady_state.mirror_drive(model, obs, act)
+    c = steady_state.agent_q(model, obs, act, 1)[1][:, 4]
+    c_mirror = steady_state.agent_q(model, g.obs(th.as_tensor(obs)).numpy(), g.action(th.as_tensor(act)).numpy(), 1)[1][:, 4]
+    np.testing.assert_allclose(plain["mirror_dq_dM3"], c_mirror, atol=1e-4)
+    np.testing.assert_allclose(plain["drive_dq_dM3"], (c - c_mirror) / 2, atol=1e-4)
+    assert not np.allclose(c_mirror, -c, atol=1e-3)  # an untrained critic is not invariant
+
+    class Invariant(th.nn.Module):
+        def __init__(self, critic):
+            super().__init__()
+            self.critic = critic
+
+        def forward(self, o, a):
+            return (self.critic(o, a) + self.critic(g.obs(o), g.action(a))) / 2
+
+    model.critic = Invariant(model.critic)
+    sym = steady_state.mirror_drive(model, obs, act)
+    c_sym = steady_state.agent_q(model, obs, act, 1)[1][:, 4]
+    np.testing.assert_allclose(sym["mirror_dq_dM3"], -c_sym, atol=1e-4)
+    np.testing.assert_allclose(sym["drive_dq_dM3"], c_sym, atol=1e-4)
+
+
 @pytest.mark.parametrize("script, flag", [("steady_state", "--target-noise"), ("value_offset_fit", "--noise"), ("value_offset_fit", "--action-noise")])
 def test_a_negative_noise_scale_is_refused_by_name(script: str, flag: str) -> None:
     import subprocess
