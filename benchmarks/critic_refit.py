@@ -40,13 +40,33 @@ from sb3_quadmarl.resume import BUFFER
 from steady_state import Run, actor, agent_q, fly, gradients_at, load_run, mirror_drive
 
 YAW_AGENT, M3 = 1, 4
-CASES = {  # name: (policy attributes of the fresh critic, batch-size factor, learning-rate factor)
-    "plain": ({}, 1, 1.0),
-    "layer_norm_yaw": ({"critic_layer_norm": [False, True]}, 1, 1.0),
-    "layer_norm_all": ({"critic_layer_norm": [True, True]}, 1, 1.0),
-    "batch_x2": ({}, 2, 1.0),
-    "lr_half": ({}, 1, 0.5),
+CASES = {  # name: (policy attributes of the fresh critic, batch-size factor, learning-rate factor, mirror-invariant)
+    "plain": ({}, 1, 1.0, False),
+    "layer_norm_yaw": ({"critic_layer_norm": [False, True]}, 1, 1.0, False),
+    "layer_norm_all": ({"critic_layer_norm": [True, True]}, 1, 1.0, False),
+    "batch_x2": ({}, 2, 1.0, False),
+    "lr_half": ({}, 1, 0.5, False),
+    "invariant": ({}, 1, 1.0, True),
 }
+
+
+class InvariantCritic(th.nn.Module):
+    """A critic made exactly invariant under the mirror g that holds for every agent, as the true Q
+    is: (Q(o, a) + Q(g o, g a)) / 2 for every head (this screen's case ``invariant``, not a
+    policy option). Its dQ/dM3 is then its own drive (``steady_state.mirror_drive``)."""
+
+    def __init__(self, critic: th.nn.Module, mirror) -> None:
+        super().__init__()
+        self.inner, self.mirror, self.n_critics = critic, mirror, critic.n_critics
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        return (self.inner(obs, actions) + self.inner(self.mirror.obs(obs), self.mirror.action(actions))) / 2
+
+    def agent_grads(self) -> list[list[th.Tensor]]:
+        return self.inner.agent_grads()
+
+    def set_training_mode(self, mode: bool) -> None:
+        self.train(mode)
 
 
 def true_points(run: Run, times: list[float], n_starts: int) -> list[dict]:
@@ -83,9 +103,10 @@ def scores(gradients: tuple[np.ndarray, np.ndarray | None], true_g: np.ndarray) 
     return out
 
 
-def fresh_critic(model, attributes: dict, seed: int) -> None:
+def fresh_critic(model, attributes: dict, seed: int, invariant: bool = False) -> None:
     """Replace the model's critic and target by a fresh pair built with ``attributes`` set on the
-    policy (its other critic options kept), with a new optimizer of the policy's class at the run's learning rate."""
+    policy (its other critic options kept), with a new optimizer of the policy's class at the run's learning rate;
+    with ``invariant``, both wrapped in :class:`InvariantCritic`."""
     policy = model.policy
     lr = policy.critic.optimizer.param_groups[0]["lr"]  # the run's rate where it stopped
     for name, value in attributes.items():
@@ -94,6 +115,8 @@ def fresh_critic(model, attributes: dict, seed: int) -> None:
     policy.critic = policy.make_critic()
     policy.critic_target = policy.make_critic()
     policy.critic_target.load_state_dict(policy.critic.state_dict())
+    if invariant:
+        policy.critic, policy.critic_target = (InvariantCritic(c, model._joint_mirrors[0]) for c in (policy.critic, policy.critic_target))
     policy.critic.optimizer = policy.optimizer_class(policy.critic.parameters(), lr=lr, **policy.optimizer_kwargs)
     policy.set_training_mode(True)
     policy.critic_target.set_training_mode(False)
@@ -145,11 +168,11 @@ def main() -> None:
     print(json.dumps(rows[-1]), flush=True)
     model_path = args.run_dir / CHECKPOINT / "model.zip"
     for case in args.cases:
-        attributes, batch_factor, lr_factor = CASES[case]
+        attributes, batch_factor, lr_factor, invariant = CASES[case]
         for seed in args.seeds:
             model = type(base.model).load(model_path, device="cpu")
             model.load_replay_buffer(buffer)
-            fresh_critic(model, copy.deepcopy(attributes), seed)
+            fresh_critic(model, copy.deepcopy(attributes), seed, invariant)
             start = time.process_time()
             loss = fit(model, args.updates, batch_factor * model.batch_size, lr_factor, seed)
             rows.append({"case": case, "seed": seed, "updates": args.updates, "final_loss": loss,
