@@ -397,6 +397,11 @@ def test_critic_refit_fits_a_fresh_critic_with_the_option_to_the_buffer_and_leav
     assert all(th.equal(p, q) for p, q in zip(model.actor_target.parameters(), model.actor.parameters()))
     assert all(not th.equal(p, q) for p, q in zip(model.critic_target.parameters(), model.critic.parameters()))  # Polyak, not a copy
     assert model._critic_loss(batch)[0].item() < 0.5 * before
+    refit.fresh_critic(model, {}, seed=1, invariant=True)  # the invariant case: Q(g o, g a) = Q(o, a), exactly
+    g = model._joint_mirrors[0]
+    obs, act = batch.observations, batch.actions
+    assert th.allclose(model.critic(g.obs(obs), g.action(act)), model.critic(obs, act), atol=1e-5)
+    assert not th.allclose(model.critic.inner(g.obs(obs), g.action(act)), model.critic.inner(obs, act), atol=1e-3)
 
 
 def test_critic_refit_names_a_run_without_a_replay_buffer(tmp_path: Path) -> None:
