@@ -630,7 +630,10 @@ arms:
       0.5-2.3 apart; neither more updates per sample (utd2) nor more samples per update (b512) fitted it better
       (twenty-fifth sitting). Normalized hidden layers keep the units' scale fixed as the value's error is fitted,
       which in DroQ and CrossQ is what lets a critic take many updates without drifting. The translation agent's
-      critics stay the recipe's, which meet the 30 deg targets.
+      critics stay the recipe's, which meet the 30 deg targets. Measured (docs/results.md, twenty-sixth sitting;
+      seeds 0-2): PyBullet 150 deg 16.98 deg against the raw recipe's 16.61, 6.47 cm / 1.66 deg at 30 deg against
+      3.80 / 1.59, all three collapsed, 0.75 CPU h a seed; its critics' dQ/dM3 has the true sign more often (63 %
+      of 48 points) but the mirror drive the equivariant yaw actor follows does not (50 %). Not adopted.
     hyperparams:
       <<: *raw
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0, critic_layer_norm=[False, True])"
