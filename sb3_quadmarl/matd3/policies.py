@@ -155,17 +155,17 @@ class MultiAgentCritic(BaseModel):
         # SB3 ContinuousCritic's construction order (agent by agent, head by head), so the
         # initial weights match stock TD3 for the same seed
         heads = [nn.Sequential(*create_mlp(len(inputs[i]), 1, net_arch, activation_fn)) for i in range(self.n_agents) for _ in range(n_critics)]
-        self.advantage = [bool(f) for f in advantage] if advantage is not None else [False] * self.n_agents
-        if len(self.advantage) != self.n_agents:
-            raise ValueError(f"advantage needs one flag per agent ({self.n_agents}), got {list(advantage)!r}")
-        self.layer_norm = [bool(f) for f in layer_norm] if layer_norm is not None else [False] * self.n_agents
-        if len(self.layer_norm) != self.n_agents:
-            raise ValueError(f"layer_norm needs one flag per agent ({self.n_agents}), got {list(layer_norm)!r}")
+        # name: (flags, what the option makes, for the error of an unbatched critic)
+        options = {"advantage": (advantage, "advantage-decomposed critics (critic_advantage)"),
+                   "layer_norm": (layer_norm, "layer-normalized critics (critic_layer_norm)")}
+        for name, (value, what) in options.items():
+            flags = [bool(f) for f in value] if value is not None else [False] * self.n_agents
+            if len(flags) != self.n_agents:
+                raise ValueError(f"{name} needs one flag per agent ({self.n_agents}), got {list(value)!r}")
+            if not batched and any(flags):
+                raise ValueError(f"{what} need batched_critics=True")
+            setattr(self, name, flags)
         if not batched:
-            if any(self.advantage):
-                raise ValueError("advantage-decomposed critics (critic_advantage) need batched_critics=True")
-            if any(self.layer_norm):
-                raise ValueError("layer-normalized critics (critic_layer_norm) need batched_critics=True")
             self.heads = nn.ModuleList(with_fp32_output(head, self.q_offset) for head in heads)
             self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
             return
