@@ -36,7 +36,7 @@ import torch as th
 from stable_baselines3.common.utils import polyak_update
 
 from sb3_quadmarl.experiments.runs import CHECKPOINT
-from sb3_quadmarl.resume import BUFFER
+from sb3_quadmarl.resume import BUFFER, MODEL
 from steady_state import Run, actor, agent_q, fly, gradients_at, load_run, mirror_drive
 
 YAW_AGENT, M3 = 1, 4
@@ -154,6 +154,10 @@ def main() -> None:
     args = p.parse_args()
     if args.updates < 1:
         p.error(f"--updates must be >= 1, got {args.updates}")
+    if args.starts < 1:
+        p.error(f"--starts must be >= 1, got {args.starts}")
+    if min(args.along) <= 0:
+        p.error(f"--along times must be > 0 s, got {args.along}")
     buffer = args.run_dir / CHECKPOINT / BUFFER
     if not buffer.exists():
         p.error(f"no replay buffer at {buffer}: the run must be checkpointed with its buffer")
@@ -161,12 +165,13 @@ def main() -> None:
     base = load_run(args.run_dir, "final")
     if base.task != "marl":
         p.error(f"{args.run_dir} is a {base.task} run: the screen reads a MATD3 yaw critic")
+    model_path = args.run_dir / CHECKPOINT / MODEL
+    base.model = type(base.model).load(model_path, device="cpu")  # the checkpoint's actor, which the fits evaluate, even beside a final model
     base.yaw0_deg = args.yaw0
     points = true_points(base, args.along, args.starts)
     true_g = np.array([q["true"] for q in points])
     rows = [{"case": "checkpoint", "seed": None, **scores(critic_gradients(base.model, points), true_g)}]
     print(json.dumps(rows[-1]), flush=True)
-    model_path = args.run_dir / CHECKPOINT / "model.zip"
     for case in args.cases:
         attributes, batch_factor, lr_factor, invariant = CASES[case]
         for seed in args.seeds:

@@ -404,9 +404,13 @@ def test_critic_refit_fits_a_fresh_critic_with_the_option_to_the_buffer_and_leav
     assert not th.allclose(model.critic.inner(g.obs(obs), g.action(act)), model.critic.inner(obs, act), atol=1e-3)
 
 
-def test_critic_refit_names_a_run_without_a_replay_buffer(tmp_path: Path) -> None:
+@pytest.mark.parametrize("flags, message", [([], "no replay buffer at {run}: the run must be checkpointed with its buffer"),
+                                            (["--starts", "0"], "--starts must be >= 1, got 0"),
+                                            (["--along", "0.3", "-1"], "--along times must be > 0 s, got [0.3, -1.0]"),
+                                            (["--updates", "0"], "--updates must be >= 1, got 0")])
+def test_critic_refit_names_a_bad_argument(tmp_path: Path, flags: list[str], message: str) -> None:
     import subprocess
 
-    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "critic_refit.py"), str(tmp_path)], capture_output=True, text=True, timeout=120)
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "critic_refit.py"), str(tmp_path), *flags], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
-    assert f"no replay buffer at {tmp_path / 'checkpoint' / 'replay_buffer.pkl'}: the run must be checkpointed with its buffer" in out.stderr
+    assert message.format(run=tmp_path / "checkpoint" / "replay_buffer.pkl") in out.stderr
