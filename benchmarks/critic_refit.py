@@ -6,7 +6,8 @@ The recipe's yaw critic points the actor the wrong way mid-turn about half the t
 twenty-fifth sitting); a training run per critic option costs 0.5 CPU h a seed, and the regression
 stand-in (``value_offset_fit.py``) has a fifth of the real critic's slope error. This takes a
 checkpointed MATD3 run (``<run>/checkpoint`` with its ``replay_buffer.pkl``), and for each ``--cases``
-option and ``--seeds`` seed builds a fresh critic with that option, then takes ``--updates`` critic
+option and ``--seeds`` seed builds a fresh critic with that option (or sets an option of the TD
+step, ``slope_penalty_<w>``: ``critic_action_penalty`` w on the yaw critic), then takes ``--updates`` critic
 updates of the run's own TD step (its batch hook, n-step targets, twin minimum, target smoothing;
 the Polyak target every ``policy_delay`` updates) on the buffer. The actor and its target are the
 checkpoint's actor, frozen: the critic evaluates that one policy (policy evaluation, no actor updates).
@@ -40,13 +41,14 @@ from sb3_quadmarl.resume import BUFFER, MODEL
 from steady_state import Run, actor, agent_q, fly, gradients_at, load_run, mirror_drive
 
 YAW_AGENT, M3 = 1, 4
-CASES = {  # name: (policy attributes of the fresh critic, batch-size factor, learning-rate factor, mirror-invariant)
-    "plain": ({}, 1, 1.0, False),
-    "layer_norm_yaw": ({"critic_layer_norm": [False, True]}, 1, 1.0, False),
-    "layer_norm_all": ({"critic_layer_norm": [True, True]}, 1, 1.0, False),
-    "batch_x2": ({}, 2, 1.0, False),
-    "lr_half": ({}, 1, 0.5, False),
-    "invariant": ({}, 1, 1.0, True),
+CASES = {  # name: (policy attributes of the fresh critic, model attributes, batch-size factor, learning-rate factor, mirror-invariant)
+    "plain": ({}, {}, 1, 1.0, False),
+    "layer_norm_yaw": ({"critic_layer_norm": [False, True]}, {}, 1, 1.0, False),
+    "layer_norm_all": ({"critic_layer_norm": [True, True]}, {}, 1, 1.0, False),
+    "batch_x2": ({}, {}, 2, 1.0, False),
+    "lr_half": ({}, {}, 1, 0.5, False),
+    "invariant": ({}, {}, 1, 1.0, True),
+    **{f"slope_penalty_{w:g}": ({}, {"critic_action_penalty": [0.0, w]}, 1, 1.0, False) for w in (0.01, 0.1, 1.0)},
 }
 
 
@@ -173,11 +175,13 @@ def main() -> None:
     rows = [{"case": "checkpoint", "seed": None, **scores(critic_gradients(base.model, points), true_g)}]
     print(json.dumps(rows[-1]), flush=True)
     for case in args.cases:
-        attributes, batch_factor, lr_factor, invariant = CASES[case]
+        attributes, model_attributes, batch_factor, lr_factor, invariant = CASES[case]
         for seed in args.seeds:
             model = type(base.model).load(model_path, device="cpu")
             model.load_replay_buffer(buffer)
             fresh_critic(model, copy.deepcopy(attributes), seed, invariant)
+            for name, value in model_attributes.items():  # options of the TD step itself
+                setattr(model, name, copy.deepcopy(value))
             start = time.process_time()
             loss = fit(model, args.updates, batch_factor * model.batch_size, lr_factor, seed)
             rows.append({"case": case, "seed": seed, "updates": args.updates, "final_loss": loss,

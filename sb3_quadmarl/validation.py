@@ -282,6 +282,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "flush_denormal": Range("bool"),
         "actor_q_mean": Range("bool", items="per_agent"),
         "target_min_weight": Range(low=0.0, high=1.0, items="per_agent", note="the weight of the heads' minimum"),
+        "critic_action_penalty": Range(low=0.0, items="per_agent", note="the weight of the critic's action-slope penalty"),
         "equivariant_actor": Range("bool", items="per_agent"),
         "equivariant_average": Range("choice", choices=_average_names, note="group average"),
         "optimize_memory_usage": Range("bool"),

@@ -1,13 +1,15 @@
 """The per-agent critic options beyond the paper: ``critic_advantage`` (an agent's Q-heads as
-V(s, a_-i) + h(s, a) - h(s, a_-i, 0)) and ``critic_layer_norm`` (Linear -> LayerNorm -> activation
-at every hidden layer of an agent's heads)."""
+V(s, a_-i) + h(s, a) - h(s, a_-i, 0)), ``critic_layer_norm`` (Linear -> LayerNorm -> activation
+at every hidden layer of an agent's heads) and the algorithm's ``critic_action_penalty`` (lambda_g
+mean_b ||dQ/da_i||^2 added to an agent's critic loss)."""
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
 
-from sb3_quadmarl import MATD3
+from sb3_quadmarl import CAPSTD3, MATD3, validation
+from sb3_quadmarl.common.hooked_td3 import action_gradient_penalty
 from sb3_quadmarl.matd3.policies import MultiAgentCritic
 
 SMALL = dict(learning_starts=50, batch_size=16, seed=0)
@@ -161,3 +163,69 @@ def test_a_model_with_the_option_on_its_yaw_critic_trains_saves_and_loads(tmp_pa
     obs, act = th.rand(8, env.observation_space.shape[0]) * 2 - 1, th.rand(8, 5) * 2 - 1
     assert th.equal(loaded.critic(obs, act), model.critic(obs, act))
     assert th.equal(loaded.critic_target(obs, act), model.critic_target(obs, act))
+
+
+# ---- critic_action_penalty ---------------------------------------------------------------------
+
+def test_the_action_slope_penalty_is_the_heads_mean_squared_slope_by_finite_differences():
+    c = critic()
+    s = th.rand(32, 5) * 2 - 1
+    a = (th.rand(32, 3) * 2 - 1).requires_grad_(True)
+    q = c(s, a)[1]  # the yaw agent's two heads
+    penalty = action_gradient_penalty([q[0], q[1]], a, slice(2, 3))
+    eps, expected = 1e-2, 0.0
+    with th.no_grad():
+        up, down = a.detach().clone(), a.detach().clone()
+        up[:, 2] += eps
+        down[:, 2] -= eps
+        for k in range(2):  # central differences of each head along the yaw action alone
+            expected += (((c(s, up)[1][k] - c(s, down)[1][k]) / (2 * eps)) ** 2).mean().item()
+    assert penalty.item() == pytest.approx(expected, rel=2e-2)
+    assert penalty.item() > 1e-4  # a fresh critic has a slope to penalize
+    penalty.backward()  # the penalty's own gradient reaches the yaw heads' weights
+    assert any(p.grad is not None and p.grad.abs().max() > 0 for p in c.parameters())
+
+
+def small_marl(penalty, **kwargs):
+    env = gym.make("QuadrotorMARL-v0")
+    return MATD3("MlpPolicy", env, policy_kwargs={"critic_net_arch": [32, 32]}, critic_action_penalty=penalty, **SMALL, **kwargs)
+
+
+def yaw_slope(model, obs, act):
+    a = act.clone().requires_grad_(True)
+    return th.autograd.grad(model.critic(obs, a)[1].sum(), a)[0][:, 4].abs().mean().item()
+
+
+def test_a_zero_penalty_trains_the_default_run_bit_for_bit_and_a_large_one_flattens_the_yaw_critic():
+    runs = []
+    for make in (lambda: MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), policy_kwargs={"critic_net_arch": [32, 32]}, **SMALL),
+                 lambda: small_marl(0.0), lambda: small_marl([0.0, 100.0])):
+        runs.append(make().learn(400))  # one at a time: each seeds the global generators at construction
+    default, zero, large = runs
+    assert all(th.equal(p, q) for p, q in zip(default.critic.parameters(), zero.critic.parameters()))
+    obs, act = (th.as_tensor(x) for x in (default.replay_buffer.observations[:300, 0], default.replay_buffer.actions[:300, 0]))
+    assert yaw_slope(large, obs, act) < 0.3 * yaw_slope(default, obs, act)
+    assert "train/yaw/critic_action_penalty" in large.logger.name_to_value and "train/translation/critic_action_penalty" not in large.logger.name_to_value
+
+
+def test_caps_td3_takes_the_penalty_on_its_one_critic():
+    env = gym.make("QuadrotorSARL-v0")
+    kwargs = dict(learning_starts=50, batch_size=16, seed=0, policy_kwargs={"net_arch": [32, 32]})
+    plain = CAPSTD3("MlpPolicy", env, **kwargs).learn(400)
+    flat = CAPSTD3("MlpPolicy", env, critic_action_penalty=100.0, **kwargs).learn(400)
+    obs, act = (th.as_tensor(x) for x in (plain.replay_buffer.observations[:300, 0], plain.replay_buffer.actions[:300, 0]))
+
+    def slope(m):
+        a = act.clone().requires_grad_(True)
+        return th.autograd.grad(m.critic(obs, a)[0].sum(), a)[0].abs().mean().item()
+
+    assert slope(flat) < 0.3 * slope(plain)
+    assert flat.logger.name_to_value["train/critic_action_penalty"] >= 0
+
+
+@pytest.mark.parametrize("bad", [-0.1, [0.0], [0.0, float("nan")], "x"])
+def test_bad_action_slope_penalties_are_refused_by_name(bad):
+    with pytest.raises(ValueError, match=r"critic_action_penalty must be a number >= 0 or one per agent \(2\)"):
+        small_marl(bad)
+    with pytest.raises(ValueError, match="hyperparameter critic_action_penalty"):
+        validation.check("hyperparameter", "critic_action_penalty", -0.1)

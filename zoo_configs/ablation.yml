@@ -621,6 +621,19 @@ arms:
     hyperparams:
       <<: *raw
       batch_size: 512
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_sp1yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with a penalty
+      on the yaw critics' action slope (critic_action_penalty [0, 1]: each yaw head's loss gains mean_b (dQ/dM3)^2).
+      Mid-turn from 150 deg the recipe's yaw critic's dQ/dM3 is 3-9x the true one with the true sign at chance, and
+      the mirror drive the equivariant yaw actor follows no better (twenty-fifth and twenty-sixth sittings). Refitted
+      offline on a run's own buffer (benchmarks/critic_refit.py, case slope_penalty_1), the penalized critic's drive
+      has the true sign at 81 % of 32 points with an rms error of 0.028 (fit seed 0; plain fits 47-69 %, rms
+      0.16-0.24): the slope the TD targets support survives, the spurious one shrinks (docs/results.md,
+      twenty-seventh sitting). The translation agent's critics stay the recipe's.
+    hyperparams:
+      <<: *raw
+      critic_action_penalty: [0.0, 1.0]
   w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_lnyaw_kxabs3:
     description: >-
       w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with the yaw

@@ -43,6 +43,14 @@ def twin_target(next_q: th.Tensor, min_weight: th.Tensor | float, dim: int) -> t
     return min_weight * low + (1 - min_weight) * next_q.mean(dim=dim, keepdim=True)
 
 
+def action_gradient_penalty(heads: list[th.Tensor], actions: th.Tensor, columns: slice) -> th.Tensor:
+    """sum_k mean_b ||dQ_k(s_b, a_b) / da_b[columns]||^2 over the Q-heads (each (B, 1), computed
+    from ``actions``, which requires grad), with its graph kept so that the critic's weights
+    receive its gradient (the ``critic_action_penalty`` term)."""
+    grads = [th.autograd.grad(q.sum(), actions, create_graph=True)[0][:, columns] for q in heads]
+    return sum((g.square().sum(dim=1)).mean() for g in grads)
+
+
 def base_noises(noise: ActionNoise | None) -> list[ActionNoise]:
     """The per-env noises of ``noise`` (itself where it is not vectorized; none for None)."""
     if noise is None:
@@ -87,6 +95,16 @@ class HookedTD3(TD3):
         gradient is a few hundredths, the first head's alone can point either way (beyond the
         paper; docs/results.md). The critic targets keep the minimum. MATD3 takes one flag per
         agent too, e.g. ``[False, True]`` for the yaw agent alone.
+    :param target_min_weight: beta in the bootstrap beta min_k Q'_k + (1 - beta) mean_k Q'_k
+        (:func:`twin_target`; 1, the default, is TD3's minimum); MATD3 takes one per agent too.
+    :param critic_action_penalty: lambda_g >= 0 (beyond the paper; 0, the default, adds nothing):
+        each critic head's loss gains lambda_g mean_b ||dQ_k(s_b, a_b) / da_b||^2 over the agent's
+        own action, a penalty on the critic's action slope where the batch's TD targets do not
+        support one. Near the goal and mid-turn the true dQ/da is a few hundredths and the fitted
+        one 3-9x that with a random sign (docs/results.md, twenty-fifth and twenty-sixth
+        sittings); the slope a consistent target asks for survives, spurious ones shrink. MATD3
+        takes one per agent, e.g. ``[0.0, 0.1]`` for the yaw critic alone. It costs one extra
+        backward pass (twice differentiated) per head penalized.
     :param flush_denormal: make ``learn()`` switch on flush-to-zero while it runs, on every torch
         thread (``torch.set_flush_denormal``, x86 CPUs), and put each thread's previous setting
         back when it returns or raises: the host process's arithmetic is its own again. Over long
@@ -130,10 +148,12 @@ class HookedTD3(TD3):
         flush_denormal: bool = True,
         actor_q_mean: bool | list[bool] = False,
         target_min_weight: float | list[float] = 1.0,
+        critic_action_penalty: float | list[float] = 0.0,
         _init_setup_model: bool = True,
     ) -> None:
         self.actor_q_mean = actor_q_mean
         self.target_min_weight = target_min_weight
+        self.critic_action_penalty = critic_action_penalty
         self.mixed_precision = mixed_precision
         self.flush_denormal = flush_denormal
         self.max_grad_norm = max_grad_norm
@@ -224,9 +244,14 @@ class HookedTD3(TD3):
             next_q_values = th.cat(self.critic_target(replay_data.next_observations, next_actions), dim=1)
             next_q_values = twin_target(next_q_values, self._target_min_weights(1)[0], dim=1)
             target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
-        current_q_values = self.critic(replay_data.observations, replay_data.actions)
+        (weight,) = self._critic_action_penalties(1)
+        actions = replay_data.actions.detach().clone().requires_grad_(True) if weight else replay_data.actions
+        current_q_values = self.critic(replay_data.observations, actions)
         loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-        return loss, {}
+        if not weight:
+            return loss, {}
+        penalty = action_gradient_penalty(list(current_q_values), actions, slice(None))
+        return loss + weight * penalty, {"train/critic_action_penalty": penalty.item()}
 
     def _smoothed_next_actions(self, replay_data: ReplayBufferSamples) -> th.Tensor:
         """Target policy smoothing: pi'(s') + clipped Gaussian noise, within [-1, 1]."""
@@ -248,6 +273,11 @@ class HookedTD3(TD3):
         """``target_min_weight`` per agent: one number in [0, 1] for all, or one per agent (1,
         TD3's minimum, where a model saved before the option has none)."""
         return self._per_agent_numbers("target_min_weight", 1.0, n_agents, lambda w: 0.0 <= w <= 1.0, "a number in [0, 1]")
+
+    def _critic_action_penalties(self, n_agents: int) -> list[float]:
+        """``critic_action_penalty`` per agent: one number >= 0 for all, or one per agent (0 where
+        a model saved before the option has none)."""
+        return self._per_agent_numbers("critic_action_penalty", 0.0, n_agents, lambda w: bool(np.isfinite(w)) and w >= 0.0, "a number >= 0")
 
     def _per_agent_numbers(self, name: str, default: float, n_agents: int, ok: Callable[[float], bool], what: str) -> list[float]:
         """Option ``name`` as one number per agent (``default`` where a saved model lacks it); raises naming ``what`` it must be."""

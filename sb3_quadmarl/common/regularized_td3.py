@@ -249,6 +249,7 @@ class RegularizedTD3(HookedTD3):
         groups = self._caps_groups()
         self._actor_q_mean_flags(len(groups))  # a bad value is refused here, not at the first update
         self._target_min_weights(len(groups))
+        self._critic_action_penalties(len(groups))
         self._shape_action_noise(groups)
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")

@@ -14,7 +14,7 @@ from stable_baselines3.common.type_aliases import GymEnv
 from torch.nn import functional as F
 
 from sb3_quadmarl.common.equivariance import AVERAGES
-from sb3_quadmarl.common.hooked_td3 import Logs, twin_target
+from sb3_quadmarl.common.hooked_td3 import Logs, action_gradient_penalty, twin_target
 from sb3_quadmarl.common.optim import clip_grad_norm
 from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
 from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
@@ -132,7 +132,8 @@ class MATD3(RegularizedTD3):
 
     def _critic_loss(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[th.Tensor, Logs]:
         """sum_i sum_k MSE(Q_{i,k}(s, a), y_i), y_i = r_i + gamma (1 - d) min_k Q'_{i,k}(s', a')
-        (with ``target_min_weight`` beta_i < 1: beta_i min_k + (1 - beta_i) mean_k)."""
+        (with ``target_min_weight`` beta_i < 1: beta_i min_k + (1 - beta_i) mean_k), plus
+        ``critic_action_penalty`` lambda_g,i sum_k mean_b ||dQ_{i,k}/da_i||^2 where lambda_g,i > 0."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
         weights = self._target_min_weights(len(self.agent_names))
         with th.no_grad():
@@ -141,9 +142,16 @@ class MATD3(RegularizedTD3):
             next_q = twin_target(self.critic_target(replay_data.next_observations, next_actions), beta, dim=1)[:, 0]  # (N, B, 1)
             rewards = replay_data.agent_rewards.T.unsqueeze(-1)
             target_q = rewards + (1 - replay_data.dones) * discounts * next_q
-        current_q = self.critic(replay_data.observations, replay_data.actions)
+        penalties = self._critic_action_penalties(len(self.agent_names))
+        actions = replay_data.actions.detach().clone().requires_grad_(True) if any(penalties) else replay_data.actions
+        current_q = self.critic(replay_data.observations, actions)
         per_agent = [sum(F.mse_loss(current_q[i, k], target_q[i]) for k in range(self.critic.n_critics)) for i in range(len(self.agent_names))]
         logs = {} if len(per_agent) == 1 else {f"train/{name}/critic_loss": loss.item() for name, loss in zip(self.agent_names, per_agent)}
+        for i, ((prefix, columns), weight) in enumerate(zip(self._agent_slices(), penalties)):
+            if weight:  # lambda_g,i sum_k mean_b ||dQ_{i,k}/da_i||^2 on agent i's own action
+                penalty = action_gradient_penalty([current_q[i, k] for k in range(self.critic.n_critics)], actions, columns)
+                per_agent[i] = per_agent[i] + weight * penalty
+                logs[f"train/{prefix}critic_action_penalty"] = penalty.item()
         return sum(per_agent), logs
 
     def _agent_actor_losses(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[list[th.Tensor], Logs]:
