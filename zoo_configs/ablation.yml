@@ -630,7 +630,12 @@ arms:
       offline on a run's own buffer (benchmarks/critic_refit.py, case slope_penalty_1), the penalized critic's drive
       has the true sign at 81 % of 32 points with an rms error of 0.028 (fit seed 0; plain fits 47-69 %, rms
       0.16-0.24): the slope the TD targets support survives, the spurious one shrinks (docs/results.md,
-      twenty-seventh sitting). The translation agent's critics stay the recipe's.
+      twenty-seventh sitting; fit seed 1: 9 %, rms 0.088 against plain's 56 %, 0.160). The translation agent's critics
+      stay the recipe's. Measured (docs/results.md, twenty-seventh sitting; seeds 0-2): PyBullet 150 deg 20.11 deg
+      against the raw recipe's 16.61, 4.43 cm / 2.92 deg at 30 deg against 3.80 / 1.59 (the heading target lost), one
+      collapse (seed 1, 1.62x), PyBullet's position better (5.97 cm at 150 deg against 7.03), 0.87 CPU h a seed.
+      Trained, the penalized yaw critic's drive points the wrong way mid-turn and its slope at the goal is flattened
+      (seed 0: 0.006 against a true -0.167). Not adopted.
     hyperparams:
       <<: *raw
       critic_action_penalty: [0.0, 1.0]
