@@ -48,7 +48,7 @@ CASES = {  # name: (policy attributes of the fresh critic, model attributes, bat
     "batch_x2": ({}, {}, 2, 1.0, False),
     "lr_half": ({}, {}, 1, 0.5, False),
     "invariant": ({}, {}, 1, 1.0, True),
-    **{f"slope_penalty_{w:g}": ({}, {"critic_action_penalty": [0.0, w]}, 1, 1.0, False) for w in (0.01, 0.1, 1.0)},
+    **{f"slope_penalty_{w:g}": ({}, {"critic_action_penalty": [0.0, w]}, 1, 1.0, False) for w in (0.1, 1.0)},
 }
 
 

@@ -100,11 +100,12 @@ class HookedTD3(TD3):
     :param critic_action_penalty: lambda_g >= 0 (beyond the paper; 0, the default, adds nothing):
         each critic head's loss gains lambda_g mean_b ||dQ_k(s_b, a_b) / da_b||^2 over the agent's
         own action, a penalty on the critic's action slope where the batch's TD targets do not
-        support one. Near the goal and mid-turn the true dQ/da is a few hundredths and the fitted
-        one 3-9x that with a random sign (docs/results.md, twenty-fifth and twenty-sixth
-        sittings); the slope a consistent target asks for survives, spurious ones shrink. MATD3
-        takes one per agent, e.g. ``[0.0, 0.1]`` for the yaw critic alone. It costs one extra
-        backward pass (twice differentiated) per head penalized.
+        support one: mid-turn the recipe's fitted yaw dQ/dM3 is 3-9x the true one with a random
+        sign (docs/results.md, twenty-fifth and twenty-sixth sittings). A supported slope shrinks
+        too: on the yaw critics, 1 flattened the slope the heading's hold needs and slowed the
+        turn (twenty-seventh sitting), so it is no default. MATD3 takes one per agent, e.g.
+        ``[0.0, 1.0]`` for the yaw critic alone. It costs one extra backward pass (twice
+        differentiated) per head penalized.
     :param flush_denormal: make ``learn()`` switch on flush-to-zero while it runs, on every torch
         thread (``torch.set_flush_denormal``, x86 CPUs), and put each thread's previous setting
         back when it returns or raises: the host process's arithmetic is its own again. Over long
