@@ -20,6 +20,12 @@ recipe's equivariant yaw actor follows (``steady_state.mirror_drive``). Reported
 both: the share of points with the true sign, the median |dQ/dM3| (true: the same points' median) and
 the rms error, beside the same numbers for the checkpoint's own (online-trained) critic.
 
+What it cannot show: the points' true dQ/dM3 all share one sign (turn harder), so a fit's share of
+right signs is close to one draw per time, and a frozen policy's data are not the data a run with the
+option would collect. ``slope_penalty_1`` scored a drive rms 2-8x below the plain fits' offline, and
+trained online its drive pointed the wrong way at 77 % of the points (docs/results.md, twenty-seventh
+sitting): a good screen score is needed for a training run, not sufficient.
+
     python benchmarks/critic_refit.py R/arm/ctde_seed2 --updates 30000 --seeds 0 1 \\
         --cases plain layer_norm_yaw --json docs/results/critic_refit/refit.json
 """
