@@ -639,6 +639,19 @@ arms:
     hyperparams:
       <<: *raw
       critic_action_penalty: [0.0, 1.0]
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kw0_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) trained without
+      the yaw reward's rate term (env_kwargs k_W3 0: r2 = max(0, 1 - (k_b1 |e_b1| + k_Ib1 |e_Ib1|) / (k_b1 + k_Ib1)); the
+      protocol's metric is the errors, not the reward). The reward's optimal turn hardly moves without it (12.70 deg
+      against 12.66 at gamma 0.99, twenty-third sitting; 13.06 against 12.71 at 0.98), but every step of a turn pays
+      k_W3 e_W3^2 at once for spinning, while what the turn gains comes later, where the yaw critic's action slope is
+      at chance: the trained critics' mirror drive mid-turn points to braking at 59-77 % of the points (the 300k
+      recipe's, twenty-sixth sitting; the slope-penalty arm's, twenty-seventh). This asks whether the turn brakes
+      later when the one immediate reason to brake is gone; the hold keeps the CAPS terms and the heading integral.
+    hyperparams:
+      <<: *raw
+      env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0, k_W3: 0.0}
   w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_lnyaw_kxabs3:
     description: >-
       w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) with the yaw
