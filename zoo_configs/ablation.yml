@@ -649,6 +649,9 @@ arms:
       at chance: the trained critics' mirror drive mid-turn points to braking at 59-77 % of the points (the 300k
       recipe's, twenty-sixth sitting; the slope-penalty arm's, twenty-seventh). This asks whether the turn brakes
       later when the one immediate reason to brake is gone; the hold keeps the CAPS terms and the heading integral.
+      Measured (docs/results.md, twenty-seventh sitting; seeds 0 and 1): PyBullet 150 deg 16.85 deg against the raw
+      recipe's same seeds' 16.28, 6.74 cm / 1.58 deg at 30 deg against 3.28 / 1.48 (the position target lost), both
+      collapsed (1.45x, 1.56x), 0.45 CPU h a seed. Seed 2 not run. Not adopted.
     hyperparams:
       <<: *raw
       env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0, k_W3: 0.0}
