@@ -186,9 +186,10 @@ def test_the_action_slope_penalty_is_the_heads_mean_squared_slope_by_finite_diff
     assert any(p.grad is not None and p.grad.abs().max() > 0 for p in c.parameters())
 
 
-def small_marl(penalty, **kwargs):
-    env = gym.make("QuadrotorMARL-v0")
-    return MATD3("MlpPolicy", env, policy_kwargs={"critic_net_arch": [32, 32]}, critic_action_penalty=penalty, **SMALL, **kwargs)
+def small_marl(penalty=None):
+    """A small MATD3 on the quadrotor, with ``critic_action_penalty`` given unless None."""
+    option = {} if penalty is None else {"critic_action_penalty": penalty}
+    return MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), policy_kwargs={"critic_net_arch": [32, 32]}, **option, **SMALL)
 
 
 def yaw_slope(model, obs, act):
@@ -198,9 +199,8 @@ def yaw_slope(model, obs, act):
 
 def test_a_zero_penalty_trains_the_default_run_bit_for_bit_and_a_large_one_flattens_the_yaw_critic():
     runs = []
-    for make in (lambda: MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), policy_kwargs={"critic_net_arch": [32, 32]}, **SMALL),
-                 lambda: small_marl(0.0), lambda: small_marl([0.0, 100.0])):
-        runs.append(make().learn(400))  # one at a time: each seeds the global generators at construction
+    for penalty in (None, 0.0, [0.0, 100.0]):
+        runs.append(small_marl(penalty).learn(400))  # one at a time: each seeds the global generators at construction
     default, zero, large = runs
     assert all(th.equal(p, q) for p, q in zip(default.critic.parameters(), zero.critic.parameters()))
     obs, act = (th.as_tensor(x) for x in (default.replay_buffer.observations[:300, 0], default.replay_buffer.actions[:300, 0]))

@@ -48,7 +48,7 @@ def action_gradient_penalty(heads: list[th.Tensor], actions: th.Tensor, columns:
     from ``actions``, which requires grad), with its graph kept so that the critic's weights
     receive its gradient (the ``critic_action_penalty`` term)."""
     grads = [th.autograd.grad(q.sum(), actions, create_graph=True)[0][:, columns] for q in heads]
-    return sum((g.square().sum(dim=1)).mean() for g in grads)
+    return sum(g.square().sum(dim=1).mean() for g in grads)
 
 
 def base_noises(noise: ActionNoise | None) -> list[ActionNoise]:

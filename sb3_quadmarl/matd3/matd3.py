@@ -149,7 +149,7 @@ class MATD3(RegularizedTD3):
         logs = {} if len(per_agent) == 1 else {f"train/{name}/critic_loss": loss.item() for name, loss in zip(self.agent_names, per_agent)}
         for i, ((prefix, columns), weight) in enumerate(zip(self._agent_slices(), penalties)):
             if weight:  # lambda_g,i sum_k mean_b ||dQ_{i,k}/da_i||^2 on agent i's own action
-                penalty = action_gradient_penalty([current_q[i, k] for k in range(self.critic.n_critics)], actions, columns)
+                penalty = action_gradient_penalty(list(current_q[i]), actions, columns)
                 per_agent[i] = per_agent[i] + weight * penalty
                 logs[f"train/{prefix}critic_action_penalty"] = penalty.item()
         return sum(per_agent), logs
