@@ -122,6 +122,11 @@ def actor(model, obs: np.ndarray) -> np.ndarray:
         return model.actor(th.as_tensor(obs, dtype=th.float32)).numpy()
 
 
+def discount(model, agent: int = 0) -> float:
+    """The discount agent ``agent``'s critic learns with: MATD3's ``agent_gamma`` where set, else ``gamma``."""
+    return model.agent_gammas()[agent] if hasattr(model, "agent_gammas") else model.gamma
+
+
 def agent_q(model, obs: np.ndarray, act: np.ndarray, agent: int = 0, critic: str = "critic",
             twin_mean: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(Q1, Q2) of MATD3 agent ``agent`` (0: translation, 1: yaw) or of SARL's single agent,
@@ -165,7 +170,7 @@ def rollout_action_gradient(run: Run, start: int, seconds: float, eps: float = 0
         obs, _, agent_rewards, crashed = env.core.step(np.clip(action, -1.0, 1.0))
         if crashed.any():
             raise RuntimeError(f"a perturbed rollout from start {start} crashed")
-        ret += model.gamma**t * agent_rewards[:, agent]
+        ret += discount(model, agent)**t * agent_rewards[:, agent]
         action = actor(model, obs.astype(np.float32))
         if noise_std:
             action += np.repeat(np.clip(noise_std * rng.standard_normal((draws, action.shape[1])), -noise_clip, noise_clip), width, axis=0)
@@ -313,7 +318,7 @@ def analyse(run: Run, n_starts: int = 20, seconds: float = 20.0) -> dict:
         "gain_e_x_norm": float(np.linalg.norm(k_x, axis=(1, 2)).mean()),
         "gain_e_Ix_norm": float(np.linalg.norm(k_i, axis=(1, 2)).mean()),
         "reward_deficit_per_step": float(deficit.mean()),
-        "discounted_deficit": float(deficit.mean() / (1.0 - model.gamma)),
+        "discounted_deficit": float(deficit.mean() / (1.0 - discount(model))),
         "q1": float(q[0].mean()),
         "q_twin_gap": float(np.abs(q[0] - q[1]).mean()),
         "dq1_da_norm": dq_da_norm,

@@ -252,6 +252,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "n_timesteps": Range("int", **_POSITIVE, note="env steps to train"),
         "learning_rate": Range(**_POSITIVE, schedule=True, note="the initial learning rate"),
         "gamma": Range(low=0.0, high=1.0, low_open=True, note="the discount factor"),
+        "agent_gamma": Range(low=0.0, high=1.0, low_open=True, items="per_agent", none_ok=True, note="each agent's discount factor"),
         "tau": Range(low=0.0, high=1.0, low_open=True, note="the Polyak coefficient of the target update"),
         "buffer_size": _COUNT,
         "batch_size": _COUNT,

@@ -244,3 +244,46 @@ def test_gradient_clipping_is_per_agent(batched):
         model._optimize(module, 1e3 * loss)  # the optimizer step leaves the (clipped) gradients in place
         norms = [th.linalg.vector_norm(th.stack([th.linalg.vector_norm(g) for g in grads])).item() for grads in module.agent_grads()]
         assert norms == pytest.approx([1e-3, 1e-3], rel=1e-3)  # each agent on its own, not jointly
+
+
+# ---- agent_gamma: one discount per agent ------------------------------------------------------
+
+def _quad(**kwargs) -> MATD3:
+    return MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), seed=0, learning_starts=100, batch_size=32, n_steps=3,
+                 policy_kwargs=dict(critic_net_arch=[32, 32]), **kwargs)
+
+
+def test_with_agent_gamma_each_agents_critic_bootstraps_at_its_own_discount():
+    model = _quad(agent_gamma=[0.99, 0.9])
+    model.learn(200)
+    np.random.seed(0)
+    batch = model.replay_buffer.sample(64)
+    th.manual_seed(1)
+    _, logs = model._critic_loss(batch)
+    th.manual_seed(1)  # the same target-smoothing noise
+    with th.no_grad():
+        next_q = model.critic_target(batch.next_observations, model._smoothed_next_actions(batch)).min(dim=1).values  # (N, B, 1)
+        q = model.critic(batch.observations, batch.actions)
+    lengths = np.round(np.log(batch.discounts.numpy()[:, 0]) / np.log(0.99)).astype(int)
+    assert lengths.max() == 3
+    for i, (name, g) in enumerate(zip(model.agent_names, (0.99, 0.9))):
+        np.testing.assert_allclose(batch.agent_discounts[:, i].numpy(), g ** lengths, rtol=1e-5)
+        target = batch.agent_rewards[:, i : i + 1] + (1 - batch.dones) * g ** th.as_tensor(lengths[:, None], dtype=th.float32) * next_q[i]
+        expected = sum(th.nn.functional.mse_loss(q[i, k], target) for k in range(2))
+        assert logs[f"train/{name}/critic_loss"] == pytest.approx(expected.item(), rel=1e-5)
+    assert model.agent_gammas() == [0.99, 0.9]
+
+
+def test_agent_gamma_equal_to_gamma_trains_the_default_run_bit_for_bit():
+    runs = []
+    for agent_gamma in (None, [0.99, 0.99]):
+        model = _quad(agent_gamma=agent_gamma)
+        model.learn(300)
+        runs.append(th.cat([p.detach().flatten() for p in model.policy.parameters()]))
+    assert th.equal(*runs)
+
+
+def test_a_bad_agent_gamma_is_refused_by_name():
+    for bad in ([0.99], [0.99, 0.0], [0.99, 1.5], [0.99, float("nan")], 0.98):
+        with pytest.raises(ValueError, match="agent_gamma must be"):
+            _quad(agent_gamma=bad)

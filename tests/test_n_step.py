@@ -15,12 +15,12 @@ from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer
 OBS, ACT = spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,))
 
 
-def _filled(n_envs: int, size: int, fill: int, n_steps: int, gamma: float = 0.9):
+def _filled(n_envs: int, size: int, fill: int, n_steps: int, gamma: float = 0.9, agent_gamma: list[float] | None = None):
     """SB3's n-step buffer and ours, given the same transitions: about 10 % terminations and 10 %
     time-outs, and per-agent rewards that differ from the joint one and from each other."""
     rng = np.random.default_rng(n_envs * 1000 + fill)
     sb3 = NStepReplayBuffer(size, OBS, ACT, n_envs=n_envs, n_steps=n_steps, gamma=gamma)
-    ours = MultiAgentReplayBuffer(size, OBS, ACT, n_envs=n_envs, n_steps=n_steps, gamma=gamma, n_agents=2)
+    ours = MultiAgentReplayBuffer(size, OBS, ACT, n_envs=n_envs, n_steps=n_steps, gamma=gamma, n_agents=2, agent_gamma=agent_gamma)
     for _ in range(fill):
         obs, next_obs = rng.normal(size=(2, n_envs, 3)).astype(np.float32)
         action = rng.uniform(-1, 1, (n_envs, 2)).astype(np.float32)
@@ -85,6 +85,29 @@ def test_one_step_sampling_is_unchanged_and_an_old_pickled_buffer_reads_as_one_s
     np.random.seed(5)
     again = nstep._get_samples(batch_inds)
     assert again.discounts is None and th.equal(again.rewards, mine.rewards)
+
+
+@pytest.mark.parametrize("n_steps", [1, 4])
+def test_with_agent_gamma_each_agent_is_discounted_at_its_own_gamma_and_the_joint_reward_at_gamma(n_steps):
+    sb3, ours, rng = _filled(2, 40, 95, n_steps=n_steps, agent_gamma=[0.8, 0.5])
+    batch_inds = rng.integers(0, ours.buffer_size, 256)  # full: 20 rows of 2 envs
+    np.random.seed(3)
+    mine = ours._get_samples(batch_inds)
+    np.random.seed(3)
+    env_indices = np.random.randint(0, 2, size=batch_inds.shape)
+    lengths = []
+    for i, (t, e) in enumerate(zip(batch_inds, env_indices)):
+        for agent, g in enumerate((0.8, 0.5)):
+            expected, k = _reference_return(ours, ours.agent_rewards[..., agent : agent + 1], t, e, n_steps, g)
+            np.testing.assert_allclose(mine.agent_rewards[i, agent].item(), expected[0], rtol=1e-5, atol=1e-6)
+            assert mine.agent_discounts[i, agent].item() == pytest.approx(g ** k)
+        joint, k = _reference_return(ours, ours.rewards[..., None], t, e, n_steps, 0.9)
+        np.testing.assert_allclose(mine.rewards[i, 0].item(), joint[0], rtol=1e-5, atol=1e-6)
+        assert mine.discounts[i, 0].item() == pytest.approx(0.9 ** k)
+        lengths.append(k)
+    assert len(set(lengths)) == min(n_steps, 4)  # windows of every length were checked
+    with pytest.raises(ValueError, match=r"agent_gamma must be one discount in \(0, 1\] per agent \(2\)"):
+        MultiAgentReplayBuffer(10, OBS, ACT, n_agents=2, agent_gamma=[0.9])
 
 
 def test_bad_n_step_settings_are_refused():

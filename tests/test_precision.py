@@ -137,7 +137,33 @@ def test_q_offset_shifts_every_head_and_target_by_exactly_the_offset_and_survive
         th.testing.assert_close(th.stack(list(loaded.critic(obs, act))), th.stack(list(models[1].critic(obs, act))))
 
 
+@pytest.mark.parametrize("batched", [True, False])
+@pytest.mark.parametrize("advantage", [False, True])
+def test_a_per_agent_q_offset_shifts_each_agents_heads_by_its_own_offset_and_survives_save_load(batched, advantage, tmp_path):
+    """For agents with their own discount (``agent_gamma``) the values sit at their own scale."""
+    if advantage and not batched:
+        pytest.skip("decomposed heads are batched only")
+    env = gym.make("QuadrotorMARL-v0")
+    models = [MATD3("MlpPolicy", env, seed=0, policy_kwargs=dict(critic_net_arch=[32, 32], batched_critics=batched, q_offset=offset,
+                                                                  critic_advantage=[False, advantage]))
+              for offset in (0.0, [90.0, 45.0])]
+    obs, act = th.rand(6, env.observation_space.shape[0]) * 2 - 1, th.rand(6, env.action_space.shape[0]) * 2 - 1
+    with th.no_grad():
+        plain, shifted = (m.critic(obs, act) for m in models)  # (agents, heads, B, 1)
+        th.testing.assert_close(shifted[0] - plain[0], th.full_like(plain[0], 90.0))
+        th.testing.assert_close(shifted[1] - plain[1], th.full_like(plain[1], 45.0))
+        th.testing.assert_close(models[1].critic.agent_q1(obs, th.stack([act, act]))[1] - models[0].critic.agent_q1(obs, th.stack([act, act]))[1],
+                                th.full((6, 1), 45.0))
+    models[1].save(tmp_path / "m")
+    loaded = MATD3.load(tmp_path / "m")
+    assert loaded.policy.q_offset == [90.0, 45.0]
+    with th.no_grad():
+        th.testing.assert_close(loaded.critic(obs, act), models[1].critic(obs, act))
+
+
 def test_a_bad_q_offset_is_refused_by_name():
-    for bad in (float("nan"), "90", True):
+    for bad in (float("nan"), "90", True, [90.0, float("inf")]):
         with pytest.raises(ValueError, match="q_offset must be a finite number"):
             MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), policy_kwargs=dict(q_offset=bad))
+    with pytest.raises(ValueError, match=r"q_offset must be one number or one per agent \(2\)"):
+        MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), policy_kwargs=dict(q_offset=[90.0, 45.0, 1.0]))

@@ -671,3 +671,18 @@ arms:
     hyperparams:
       <<: *raw
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=90.0, critic_layer_norm=[False, True])"
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_g98yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_kxabs3 (the precise_150k_raw recipe) whose yaw
+      critics learn with a discount of their own (agent_gamma [0.99, 0.98]: a 0.25 s horizon at 200 Hz instead of
+      0.5 s) and a value offset at their own scale (q_offset [90, 45]: r2 / (1 - gamma) is about 50 at the goal). The
+      recipe misses only PyBullet's 150 deg heading, braked too early mid-turn. Training at 100 Hz (a 1 s horizon,
+      twenty-third sitting) braked earlier still, on every seed: a longer horizon in seconds gives an earlier brake,
+      so this tries the shorter one on the yaw agent alone. The yaw reward's optimal turn hardly moves with it (12.71
+      deg at 0.98 against 12.66 at 0.99, benchmarks/reward_optimal_turn.py), and a turn's later gain weighs more
+      against the value's scale: the critic must resolve the turn's 0.1-1 % of a value half as large, from returns
+      that reach half as far. The translation agent keeps 0.99, which holds the 30 deg position.
+    hyperparams:
+      <<: *raw
+      agent_gamma: [0.99, 0.98]
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 45.0])"

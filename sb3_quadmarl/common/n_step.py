@@ -14,8 +14,9 @@ from stable_baselines3.common.buffers import ReplayBuffer
 
 class NStepWindow(NamedTuple):
     """:param indices: (B, n) storage rows of the window. :param weights: (B, n) gamma^j inside
-    the window and 0 after its end. :param last: (B,) the row of its last transition.
-    :param discounts: (B, 1) gamma^k for the bootstrap, k the window's length."""
+    the window and 0 after its end ((B, n, A) for one discount per agent). :param last: (B,) the
+    row of its last transition. :param discounts: (B, 1) gamma^k for the bootstrap, k the
+    window's length ((B, A) for one discount per agent)."""
 
     indices: np.ndarray
     weights: np.ndarray
@@ -23,8 +24,10 @@ class NStepWindow(NamedTuple):
     discounts: np.ndarray
 
 
-def n_step_window(buffer: ReplayBuffer, batch_inds: np.ndarray, env_indices: np.ndarray, n_steps: int, gamma: float) -> NStepWindow:
-    """The n-step window of each sampled transition (``batch_inds``, ``env_indices``) of ``buffer``."""
+def n_step_window(buffer: ReplayBuffer, batch_inds: np.ndarray, env_indices: np.ndarray, n_steps: int,
+                  gamma: float | np.ndarray) -> NStepWindow:
+    """The n-step window of each sampled transition (``batch_inds``, ``env_indices``) of ``buffer``;
+    ``gamma`` one discount, or an array of one per agent (A,)."""
     steps = np.arange(n_steps).reshape(1, -1)
     indices = (batch_inds[:, None] + steps) % buffer.buffer_size
     column = env_indices[:, None]
@@ -32,14 +35,19 @@ def n_step_window(buffer: ReplayBuffer, batch_inds: np.ndarray, env_indices: np.
     ended |= indices == (buffer.pos - 1) % buffer.buffer_size  # what follows the newest one is not its episode yet
     length = np.where(ended.any(axis=1), ended.argmax(axis=1), n_steps - 1)  # offset of the window's last transition
     inside = steps <= length[:, None]
-    weights = gamma ** np.arange(n_steps, dtype=np.float32).reshape(1, -1) * inside
+    if np.ndim(gamma):  # one discount per agent: a column each
+        gamma = np.asarray(gamma, dtype=np.float32)
+        weights = gamma ** np.arange(n_steps, dtype=np.float32).reshape(1, -1, 1) * inside[..., None]
+    else:
+        weights = gamma ** np.arange(n_steps, dtype=np.float32).reshape(1, -1) * inside
     discounts = gamma ** inside.sum(axis=1, keepdims=True).astype(np.float32)
     return NStepWindow(indices, weights, (batch_inds + length) % buffer.buffer_size, discounts)
 
 
 def n_step_return(rewards: np.ndarray, window: NStepWindow) -> np.ndarray:
     """sum_j gamma^j r_{t+j} over the window: ``rewards`` (B, n) gives (B, 1); (B, n, A), one
-    column per agent, gives (B, A)."""
+    column per agent, gives (B, A) (each agent's own gamma where the window has one per agent)."""
     if rewards.ndim == 2:
         return (rewards * window.weights).sum(axis=1, keepdims=True)
-    return (rewards * window.weights[..., None]).sum(axis=1)
+    weights = window.weights if window.weights.ndim == 3 else window.weights[..., None]
+    return (rewards * weights).sum(axis=1)

@@ -54,7 +54,12 @@ def with_fp32_output(net: nn.Sequential, q_offset: float = 0.0) -> nn.Sequential
     return net
 
 
-def check_q_offset(q_offset: float) -> float:
-    """``q_offset`` (in Q's units) as a float; ``ValueError`` naming it unless it is a finite number."""
+def check_q_offset(q_offset: float | list[float], n_agents: int | None = None) -> float | list[float]:
+    """``q_offset`` (in Q's units) as a float, or with ``n_agents`` also as a list of one per agent;
+    ``ValueError`` naming it unless it is finite numbers of that count."""
+    if n_agents is not None and isinstance(q_offset, (list, tuple)):
+        if len(q_offset) != n_agents:
+            raise ValueError(f"q_offset must be one number or one per agent ({n_agents}), got {list(q_offset)!r}")
+        return [check_q_offset(v) for v in q_offset]
     validation.Range().check(q_offset, "q_offset", "policy option")
     return float(q_offset)

@@ -108,7 +108,7 @@ def model_config(source: ExportSource) -> dict[str, Any]:
     """The trained model's settings: class, policy, networks, recipe, steps and seed."""
     model = source.model
     keys = ("mode", "gamma", "tau", "learning_rate", "batch_size", "policy_delay", "target_policy_noise", "target_noise_clip",
-            "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "critic_zoom", "replay_focus", "actor_q_mean", "target_min_weight", "critic_action_penalty", "noise_correlation", "noise_scale", "equivariant_actor", "equivariant_average", "caps_sigma", "max_grad_norm", "mixed_precision", "agent_names", "seed", "num_timesteps")
+            "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "critic_zoom", "replay_focus", "actor_q_mean", "target_min_weight", "critic_action_penalty", "agent_gamma", "noise_correlation", "noise_scale", "equivariant_actor", "equivariant_average", "caps_sigma", "max_grad_norm", "mixed_precision", "agent_names", "seed", "num_timesteps")
     config = {"algo": source.algo, "class": jsonable(type(model)), "policy_class": jsonable(type(model.policy))}
     config.update({k: jsonable(getattr(model, k)) for k in keys if hasattr(model, k) and not callable(getattr(model, k))})
     config["policy_kwargs"] = jsonable(model.policy_kwargs)

@@ -16,7 +16,9 @@ from sb3_quadmarl.common.n_step import n_step_return, n_step_window
 class MultiAgentReplayBufferSamples(NamedTuple):
     """SB3's ``ReplayBufferSamples`` plus ``agent_rewards`` (batch, n_agents) and, with n-step
     returns, ``step_next_observations``: s_{t+1}, where ``next_observations`` is the bootstrap's
-    s_{t+k} (CAPS's L_T needs the former)."""
+    s_{t+k} (CAPS's L_T needs the former), and with one discount per agent ``agent_discounts``
+    (batch, n_agents): each agent's gamma_i^k for its bootstrap (``agent_rewards`` are then
+    discounted with each agent's own gamma_i)."""
 
     observations: th.Tensor
     actions: th.Tensor
@@ -26,6 +28,7 @@ class MultiAgentReplayBufferSamples(NamedTuple):
     discounts: th.Tensor | None
     agent_rewards: th.Tensor
     step_next_observations: th.Tensor | None = None
+    agent_discounts: th.Tensor | None = None
 
 
 class MultiAgentReplayBuffer(ReplayBuffer):
@@ -38,6 +41,9 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         ``step_next_observations`` s_{t+1}; 1 (the default) samples one-step transitions
         exactly as ``ReplayBuffer`` does.
     :param gamma: the discount of the n-step returns (the algorithm's).
+    :param agent_gamma: one discount per agent for the agents' returns and bootstraps
+        (``agent_discounts``; MATD3's ``agent_gamma``); ``None`` (the default): ``gamma`` for all.
+        The joint reward keeps ``gamma``.
     :param focus_columns: observation columns that mark a transition as a focus transition
         when any of them exceeds ``focus_above`` in magnitude at s_t (the observation as the env
         gives it, before any ``VecNormalize``); ``None`` (the default) samples uniformly, as
@@ -52,8 +58,9 @@ class MultiAgentReplayBuffer(ReplayBuffer):
     n_steps: int = 1  # class defaults: a buffer pickled before these existed loads as one-step
     gamma: float = 0.99
     focus_columns: tuple[int, ...] | None = None
+    agent_gamma: tuple[float, ...] | None = None
 
-    def __init__(self, *args: Any, n_agents: int = 1, n_steps: int = 1, gamma: float = 0.99,
+    def __init__(self, *args: Any, n_agents: int = 1, n_steps: int = 1, gamma: float = 0.99, agent_gamma: list[float] | None = None,
                  focus_columns: list[int] | None = None, focus_above: float = 0.0, focus_fraction: float = 0.0, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         if int(n_steps) != n_steps or n_steps < 1:
@@ -62,6 +69,10 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             raise ValueError("n-step returns need every transition's own next observation: set optimize_memory_usage=False")
         self.n_agents, self.n_steps, self.gamma = n_agents, int(n_steps), float(gamma)
         self.agent_rewards = np.zeros((self.buffer_size, self.n_envs, n_agents), dtype=np.float32)
+        if agent_gamma is not None:
+            if len(agent_gamma) != n_agents or not all(np.isfinite(g) and 0.0 < g <= 1.0 for g in agent_gamma):
+                raise ValueError(f"agent_gamma must be one discount in (0, 1] per agent ({n_agents}), got {agent_gamma!r}")
+            self.agent_gamma = tuple(float(g) for g in agent_gamma)
         if focus_columns is not None:
             self._set_focus(focus_columns, focus_above, focus_fraction)
 
@@ -112,7 +123,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         return self._window_samples(rows, columns, env)
 
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> MultiAgentReplayBufferSamples:
-        if self.n_steps > 1:
+        if self.n_steps > 1 or self.agent_gamma is not None:
             return self._window_samples(batch_inds, np.random.randint(0, self.n_envs, size=batch_inds.shape), env)  # as NStepReplayBuffer draws them
         # SB3 draws the env column of each sample inside _get_samples: replay that draw so the
         # agent rewards come from the same transitions (and the RNG stream stays TD3's)
@@ -129,9 +140,10 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         """The transitions (``batch_inds``, ``env_indices``) with their n-step returns (one-step
         ones for ``n_steps`` 1, with ``discounts`` gamma)."""
         window = n_step_window(self, batch_inds, env_indices, self.n_steps, self.gamma)
+        agent_window = window if self.agent_gamma is None else n_step_window(self, batch_inds, env_indices, self.n_steps, np.array(self.agent_gamma))
         column = env_indices[:, None]
         rewards = n_step_return(self._normalize_reward(self.rewards[window.indices, column], env), window)
-        agent_rewards = n_step_return(self._normalize_reward(self.agent_rewards[window.indices, column], env), window)
+        agent_rewards = n_step_return(self._normalize_reward(self.agent_rewards[window.indices, column], env), agent_window)
         dones = self.dones[window.last, env_indices] * (1.0 - self.timeouts[window.last, env_indices])  # a time-out bootstraps
         return MultiAgentReplayBufferSamples(
             observations=self.to_torch(self._normalize_obs(self.observations[batch_inds, env_indices], env)),
@@ -142,4 +154,5 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             discounts=self.to_torch(window.discounts),
             agent_rewards=self.to_torch(agent_rewards),
             step_next_observations=self.to_torch(self._normalize_obs(self.next_observations[batch_inds, env_indices], env)),
+            agent_discounts=None if self.agent_gamma is None else self.to_torch(agent_window.discounts),
         )

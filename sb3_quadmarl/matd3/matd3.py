@@ -50,6 +50,10 @@ class MATD3(RegularizedTD3):
         averages its pre-activations and then squashes, pi_G(o) = tanh(1/|G| sum_g rho(g)^-1 z(g o)),
         as equivariant, and with a gradient where the net saturates at one tanh bound on every
         image (there the output average is 0 with none: DTDE's yaw trap, docs/results.md).
+    :param agent_gamma: one discount per agent (beyond the paper; ``None``, the default, is
+        ``gamma`` for every agent): agent i's critics learn y_i = r_i + gamma_i (1 - d) min_k Q'_{i,k}
+        (gamma_i^k and gamma_i^j inside an n-step window), a horizon of its own in seconds. Its
+        values then sit near r_i / (1 - gamma_i): give the critic a ``q_offset`` per agent to match.
 
     An env without ``agents`` is one agent that sees and does everything: MATD3 is then TD3.
     """
@@ -58,9 +62,10 @@ class MATD3(RegularizedTD3):
     policy: MATD3Policy
 
     def __init__(self, policy: str | type[MATD3Policy], env: GymEnv | str, *args: Any, mode: str = "ctde",
-                 equivariant_actor: bool | list[bool] = False, equivariant_average: str = "output", _init_setup_model: bool = True,
-                 **kwargs: Any) -> None:
+                 equivariant_actor: bool | list[bool] = False, equivariant_average: str = "output", agent_gamma: list[float] | None = None,
+                 _init_setup_model: bool = True, **kwargs: Any) -> None:
         self.mode = mode
+        self.agent_gamma = agent_gamma
         self.equivariant_actor, self.equivariant_average = equivariant_actor, equivariant_average
         self.agent_names: list[str] | None = None
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
@@ -124,17 +129,31 @@ class MATD3(RegularizedTD3):
         if not issubclass(self.replay_buffer_class, MultiAgentReplayBuffer):
             raise ValueError(f"MATD3 needs a MultiAgentReplayBuffer, got {self.replay_buffer_class.__name__}")
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": len(self.agent_names)}
+        if getattr(self, "agent_gamma", None) is not None:  # models saved before the option have none
+            self.replay_buffer_kwargs["agent_gamma"] = self.agent_gammas()
         super()._setup_model()
         self._episode_agent_returns = np.zeros((self.n_envs, len(self.agent_names)))
         self.ep_agent_return_buffer: deque = deque(maxlen=self._stats_window_size)
 
+    def agent_gammas(self) -> list[float]:
+        """Each agent's discount: ``agent_gamma``, or ``gamma`` for all; raises naming a bad value."""
+        if getattr(self, "agent_gamma", None) is None:
+            return [float(self.gamma)] * len(self.agent_names)
+        if not isinstance(self.agent_gamma, (list, tuple)):
+            raise ValueError(f"agent_gamma must be a list of one discount per agent ({len(self.agent_names)}) or None, got {self.agent_gamma!r}")
+        return self._per_agent_numbers("agent_gamma", self.gamma, len(self.agent_names), lambda g: bool(np.isfinite(g)) and 0.0 < g <= 1.0,
+                                       "a discount in (0, 1]")
+
     # ---- the hooks -----------------------------------------------------------------------------
 
     def _critic_loss(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[th.Tensor, Logs]:
-        """sum_i sum_k MSE(Q_{i,k}(s, a), y_i), y_i = r_i + gamma (1 - d) min_k Q'_{i,k}(s', a')
-        (with ``target_min_weight`` beta_i < 1: beta_i min_k + (1 - beta_i) mean_k), plus
-        ``critic_action_penalty`` lambda_g,i sum_k mean_b ||dQ_{i,k}/da_i||^2 where lambda_g,i > 0."""
+        """sum_i sum_k MSE(Q_{i,k}(s, a), y_i), y_i = r_i + gamma_i (1 - d) min_k Q'_{i,k}(s', a')
+        (gamma_i = gamma unless ``agent_gamma``; with ``target_min_weight`` beta_i < 1:
+        beta_i min_k + (1 - beta_i) mean_k), plus ``critic_action_penalty``
+        lambda_g,i sum_k mean_b ||dQ_{i,k}/da_i||^2 where lambda_g,i > 0."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
+        if getattr(replay_data, "agent_discounts", None) is not None:  # (B, N) -> (N, B, 1), one per agent
+            discounts = replay_data.agent_discounts.T.unsqueeze(-1)
         weights = self._target_min_weights(len(self.agent_names))
         with th.no_grad():
             next_actions = self._smoothed_next_actions(replay_data)

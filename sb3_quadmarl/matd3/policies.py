@@ -105,7 +105,8 @@ class MultiAgentCritic(BaseModel):
     :param zoom: (observation column, factor) pairs the heads also read as clip(k o_c, -1, 1)
         (:mod:`sb3_quadmarl.common.zoom`); a DTDE head reads those of its agent's columns.
     :param q_offset: a constant added to every head's output, outside the weights
-        (:func:`~sb3_quadmarl.common.precision.with_fp32_output`).
+        (:func:`~sb3_quadmarl.common.precision.with_fp32_output`); or one per agent, added to
+        that agent's heads (for agents whose values differ in scale, e.g. with MATD3's ``agent_gamma``).
     :param advantage: one flag per agent (beyond the paper; all False, the default, is the
         paper's critic): that agent's heads are advantage-decomposed,
         Q_{i,k}(s, a) = V_{i,k}(s, a_-i) + h_{i,k}(s, a) - h_{i,k}(s, a_-i, 0) (advantage
@@ -133,12 +134,13 @@ class MultiAgentCritic(BaseModel):
         activation_fn: type[nn.Module] = nn.ReLU,
         batched: bool = True,
         zoom: Zoom | None = None,
-        q_offset: float = 0.0,
+        q_offset: float | Sequence[float] = 0.0,
         advantage: Sequence[bool] | None = None,
         layer_norm: Sequence[bool] | None = None,
     ) -> None:
         super().__init__(observation_space, action_space, features_extractor=ZoomExtractor(observation_space, zoom))
-        self.q_offset = float(q_offset)
+        self.q_offset = check_q_offset(q_offset, len(obs_slices))
+        agent_offsets = list(self.q_offset) if isinstance(self.q_offset, list) else [self.q_offset] * len(obs_slices)
         self.zoom = self.features_extractor.zoom
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -166,7 +168,7 @@ class MultiAgentCritic(BaseModel):
                 raise ValueError(f"{what} need batched_critics=True")
             setattr(self, name, flags)
         if not batched:
-            self.heads = nn.ModuleList(with_fp32_output(head, self.q_offset) for head in heads)
+            self.heads = nn.ModuleList(with_fp32_output(head, agent_offsets[h // n_critics]) for h, head in enumerate(heads))
             self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
             return
         # the value heads V_{i,k} come after every Q-head (the Q-heads' initial weights stay those
@@ -188,6 +190,9 @@ class MultiAgentCritic(BaseModel):
         self.register_buffer("value_of", value_of, persistent=False)
         self.register_buffer("reference_mask", reference_mask, persistent=False)
         self._value_rows = {i: slice(n_q + j * n_critics, n_q + (j + 1) * n_critics) for j, i in enumerate(value_agents)}
+        head_agent = [h // n_critics for h in range(n_q)] + [i for i in value_agents for _ in range(n_critics)]
+        self._uniform_offset = None if isinstance(self.q_offset, list) else self.q_offset
+        self.register_buffer("head_offsets", th.tensor([agent_offsets[i] for i in head_agent]).view(-1, 1, 1), persistent=False)
         width = max(len(cols) for cols in head_inputs)
         pad = len(joint)  # index of a constant-zero column appended to the input
         index = [cols + [pad] * (width - len(cols)) for cols in head_inputs]
@@ -203,7 +208,6 @@ class MultiAgentCritic(BaseModel):
         # created only when some agent asks, so a plain critic's state dict is unchanged
         self.norm_gains, self.norm_biases = nn.ParameterList(), nn.ParameterList()
         if any(self.layer_norm):
-            head_agent = [h // n_critics for h in range(n_q)] + [i for i in value_agents for _ in range(n_critics)]
             self.register_buffer("norm_mask", th.tensor([self.layer_norm[i] for i in head_agent])[:, None, None], persistent=False)
             for w in self.weights[:-1]:
                 self.norm_gains.append(nn.Parameter(th.ones(len(heads), 1, w.shape[2])))
@@ -239,7 +243,9 @@ class MultiAgentCritic(BaseModel):
             else:
                 with fp32_output(h):  # Q ~ 100 must resolve 0.01: never a bf16 output
                     h = th.baddbmm(b, h.float(), w)
-        return h + self.q_offset if self.q_offset else h
+        if self._uniform_offset is not None:  # one offset for all (the same arithmetic as before per-agent offsets)
+            return h + self._uniform_offset if self._uniform_offset else h
+        return h + self.head_offsets[heads]
 
     def _normalized(self, h: th.Tensor, layer: int, heads: slice | th.Tensor) -> th.Tensor:
         """Hidden pre-activations h (H', B, F) of ``heads``, layer-normalized over F with each
@@ -313,7 +319,8 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
     :param q_offset: a constant added to every Q-head's output, outside the weights (not trained,
         not weight-decayed), so the heads fit Q - q_offset (0: none, as in the paper; about the
         near-goal value, e.g. 90 at gamma 0.99 with rewards up to 1, keeps that small;
-        :func:`~sb3_quadmarl.common.precision.with_fp32_output`).
+        :func:`~sb3_quadmarl.common.precision.with_fp32_output`); or one per agent, e.g.
+        ``[90.0, 45.0]`` with MATD3's ``agent_gamma`` ``[0.99, 0.98]``.
     :param critic_advantage: one flag for every agent or one per agent (beyond the paper; False,
         the default, is the paper's critic): the agent's Q-heads are advantage-decomposed,
         Q = V(s, a_-i) + h(s, a) - h(s, a_-i, 0) (:class:`MultiAgentCritic`'s ``advantage``),
@@ -347,7 +354,7 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         optimizer_kwargs: dict[str, Any] | None = None,
         n_critics: int = 2,
         critic_zoom: Zoom | None = None,
-        q_offset: float = 0.0,
+        q_offset: float | list[float] = 0.0,
         critic_advantage: bool | list[bool] = False,
         critic_layer_norm: bool | list[bool] = False,
         actor_mirrors: list[list[Mirror]] | None = None,
@@ -355,8 +362,8 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
     ) -> None:
         self.actor_mirrors, self.actor_average = actor_mirrors, actor_average
         self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
-        self.q_offset = check_q_offset(q_offset)
         self.obs_slices = [tuple(s) for s in obs_slices] if obs_slices else [(0, observation_space.shape[0])]
+        self.q_offset = check_q_offset(q_offset, len(self.obs_slices))
         self.action_slices = [tuple(s) for s in action_slices] if action_slices else [(0, get_action_dim(action_space))]
         if len(self.obs_slices) != len(self.action_slices):
             raise ValueError(f"got {len(self.obs_slices)} observation slices but {len(self.action_slices)} action slices")
