@@ -152,7 +152,7 @@ class MATD3(RegularizedTD3):
         beta_i min_k + (1 - beta_i) mean_k), plus ``critic_action_penalty``
         lambda_g,i sum_k mean_b ||dQ_{i,k}/da_i||^2 where lambda_g,i > 0."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
-        if getattr(replay_data, "agent_discounts", None) is not None:  # (B, N) -> (N, B, 1), one per agent
+        if replay_data.agent_discounts is not None:  # (B, N) -> (N, B, 1), one per agent
             discounts = replay_data.agent_discounts.T.unsqueeze(-1)
         weights = self._target_min_weights(len(self.agent_names))
         with th.no_grad():
