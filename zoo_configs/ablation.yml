@@ -681,7 +681,11 @@ arms:
       so this tries the shorter one on the yaw agent alone. The yaw reward's optimal turn hardly moves with it (12.71
       deg at 0.98 against 12.66 at 0.99, benchmarks/reward_optimal_turn.py), and a turn's later gain weighs more
       against the value's scale: the critic must resolve the turn's 0.1-1 % of a value half as large, from returns
-      that reach half as far. The translation agent keeps 0.99, which holds the 30 deg position.
+      that reach half as far. The translation agent keeps 0.99, which holds the 30 deg position. Measured
+      (docs/results.md, twenty-eighth sitting; seeds 0-4, each paired with the raw recipe's): the training env's
+      150 deg turn faster on all five seeds (15.37 deg on the mean against 16.36), PyBullet's on three (17.06
+      against 17.48; seeds 0-2 16.45 against 16.61), the 30 deg heading worse on all five (1.83 against 1.66),
+      the position no worse (5.41 cm against 5.88), one collapse in five (as raw), 0.58 CPU h a seed. Not adopted.
     hyperparams:
       <<: *raw
       agent_gamma: [0.99, 0.98]
