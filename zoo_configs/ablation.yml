@@ -690,3 +690,17 @@ arms:
       <<: *raw
       agent_gamma: [0.99, 0.98]
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 45.0])"
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_g98yaw_caps05yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_g98yaw_kxabs3 with the yaw agent's CAPS weights
+      halved (lambda_t [0.6, 0.02], lambda_s [0.3, 0.01]). At gamma 0.98 the yaw values are about half as large as
+      at 0.99, and so is the action gradient the yaw actor follows (the true median |dQ/dM3| mid-turn 0.021), while
+      L_T and L_S keep their weights: relative to the critic's pull they doubled. The g98yaw arm held the 30 deg
+      heading 0.17 deg worse than the raw recipe on five paired seeds; halving the weights restores the raw
+      recipe's balance of the actor's loss at the new value scale. A two-seed screen (seeds 0 and 1).
+    hyperparams:
+      <<: *raw
+      agent_gamma: [0.99, 0.98]
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 45.0])"
+      lambda_t: [0.6, 0.02]
+      lambda_s: [0.3, 0.01]
