@@ -697,7 +697,9 @@ arms:
       at 0.99, and so is the action gradient the yaw actor follows (the true median |dQ/dM3| mid-turn 0.021), while
       L_T and L_S keep their weights: relative to the critic's pull they doubled. The g98yaw arm held the 30 deg
       heading 0.17 deg worse than the raw recipe on five paired seeds; halving the weights restores the raw
-      recipe's balance of the actor's loss at the new value scale. A two-seed screen (seeds 0 and 1).
+      recipe's balance of the actor's loss at the new value scale. A two-seed screen (seeds 0 and 1). Measured
+      (docs/results.md, twenty-eighth sitting): the hold back (1.67 deg at 30 deg against g98yaw's 1.79, same seeds),
+      the turn slower (PyBullet 150 deg 16.98 against 16.66), 6.28 cm at 30 deg, seed 0 collapsed. Not adopted.
     hyperparams:
       <<: *raw
       agent_gamma: [0.99, 0.98]
