@@ -191,7 +191,6 @@ class MultiAgentCritic(BaseModel):
         self.register_buffer("reference_mask", reference_mask, persistent=False)
         self._value_rows = {i: slice(n_q + j * n_critics, n_q + (j + 1) * n_critics) for j, i in enumerate(value_agents)}
         head_agent = [h // n_critics for h in range(n_q)] + [i for i in value_agents for _ in range(n_critics)]
-        self._uniform_offset = None if isinstance(self.q_offset, list) else self.q_offset
         self.register_buffer("head_offsets", th.tensor([agent_offsets[i] for i in head_agent]).view(-1, 1, 1), persistent=False)
         width = max(len(cols) for cols in head_inputs)
         pad = len(joint)  # index of a constant-zero column appended to the input
@@ -243,9 +242,7 @@ class MultiAgentCritic(BaseModel):
             else:
                 with fp32_output(h):  # Q ~ 100 must resolve 0.01: never a bf16 output
                     h = th.baddbmm(b, h.float(), w)
-        if self._uniform_offset is not None:  # one offset for all (the same arithmetic as before per-agent offsets)
-            return h + self._uniform_offset if self._uniform_offset else h
-        return h + self.head_offsets[heads]
+        return h + self.head_offsets[heads]  # each head's agent's q_offset (the same fp32 sum as adding one number)
 
     def _normalized(self, h: th.Tensor, layer: int, heads: slice | th.Tensor) -> th.Tensor:
         """Hidden pre-activations h (H', B, F) of ``heads``, layer-normalized over F with each
