@@ -706,3 +706,19 @@ arms:
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 45.0])"
       lambda_t: [0.6, 0.02]
       lambda_s: [0.3, 0.01]
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75tr_g98yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75tr_kxabs3 (the precise_300k recipe: 300k
+      steps, the translation actor averaged from 225k) whose yaw critics learn at a discount of their own, as in
+      the g98yaw arm (agent_gamma [0.99, 0.98], q_offset [90, 45]). The two levers that each moved PyBullet's 150 deg
+      turn, put together: the 300k steps took the raw recipe's last yaw actors there from 17.48 to 16.29 deg on
+      five seeds (16.25 on the recipe's three), and gamma 0.98 sped the training env's turn on five seeds of five
+      (by 1.0 deg on the mean, 0.4 of it kept in PyBullet), at 0.17 deg of the 30 deg hold, which the 300k recipe
+      holds at 1.57 deg against the paper's 1.81. Neither alone meets 16.0.
+    hyperparams:
+      <<: *raw
+      agent_gamma: [0.99, 0.98]
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 45.0])"
+      callback:
+        - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+        - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 20000, start_fraction: 0.75, agents: [0]}
