@@ -714,7 +714,10 @@ arms:
       turn, put together: the 300k steps took the raw recipe's last yaw actors there from 17.48 to 16.29 deg on
       five seeds (16.25 on the recipe's three), and gamma 0.98 sped the training env's turn on five seeds of five
       (by 1.0 deg on the mean, 0.4 of it kept in PyBullet), at 0.17 deg of the 30 deg hold, which the 300k recipe
-      holds at 1.57 deg against the paper's 1.81. Neither alone meets 16.0.
+      holds at 1.57 deg against the paper's 1.81. Neither alone meets 16.0. Measured (docs/results.md, twenty-ninth
+      sitting; seeds 0-2, each paired with precise_300k's): 3.48 cm / 1.58 deg at 30 deg, no collapse (0.89-0.99x),
+      0 crashes, PyBullet 150 deg 16.23 deg against 16.25 (seeds 0 and 2 faster, 15.50 / 15.79, seed 1 slower,
+      17.40), 1.31 CPU h a seed. The levers do not add on three seeds; seeds 3 and 4 started. Not adopted.
     hyperparams:
       <<: *raw
       agent_gamma: [0.99, 0.98]
