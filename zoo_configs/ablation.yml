@@ -686,7 +686,7 @@ arms:
       150 deg turn faster on all five seeds (15.37 deg on the mean against 16.36), PyBullet's on three (17.06
       against 17.48; seeds 0-2 16.45 against 16.61), the 30 deg heading worse on all five (1.83 against 1.66),
       the position no worse (5.41 cm against 5.88), one collapse in five (as raw), 0.58 CPU h a seed. Not adopted.
-    hyperparams:
+    hyperparams: &g98yaw
       <<: *raw
       agent_gamma: [0.99, 0.98]
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 45.0])"
@@ -701,17 +701,15 @@ arms:
       (docs/results.md, twenty-eighth sitting): the hold back (1.67 deg at 30 deg against g98yaw's 1.79, same seeds),
       the turn slower (PyBullet 150 deg 16.98 against 16.66), 6.28 cm at 30 deg, seed 0 collapsed. Not adopted.
     hyperparams:
-      <<: *raw
-      agent_gamma: [0.99, 0.98]
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 45.0])"
+      <<: *g98yaw
       lambda_t: [0.6, 0.02]
       lambda_s: [0.3, 0.01]
   w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75tr_g98yaw_kxabs3:
     description: >-
-      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75tr_kxabs3 (the precise_300k recipe: 300k
-      steps, the translation actor averaged from 225k) whose yaw critics learn at a discount of their own, as in
-      the g98yaw arm (agent_gamma [0.99, 0.98], q_offset [90, 45]). The two levers that each moved PyBullet's 150 deg
-      turn, put together: the 300k steps took the raw recipe's last yaw actors there from 17.48 to 16.29 deg on
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_g98yaw_kxabs3 (the yaw critics at a discount of
+      their own, agent_gamma [0.99, 0.98], q_offset [90, 45]) as the precise_300k recipe trains: 300k steps (the
+      precision budget), the translation actor averaged from 225k (the avg75tr arm's callback). The two levers
+      that each moved PyBullet's 150 deg turn, put together: the 300k steps took the raw recipe's last yaw actors there from 17.48 to 16.29 deg on
       five seeds (16.25 on the recipe's three), and gamma 0.98 sped the training env's turn on five seeds of five
       (by 1.0 deg on the mean, 0.4 of it kept in PyBullet), at 0.17 deg of the 30 deg hold, which the 300k recipe
       holds at 1.57 deg against the paper's 1.81. Neither alone meets 16.0. Measured (docs/results.md, twenty-ninth
@@ -719,9 +717,7 @@ arms:
       0 crashes, PyBullet 150 deg 16.23 deg against 16.25 (seeds 0 and 2 faster, 15.50 / 15.79, seed 1 slower,
       17.40), 1.31 CPU h a seed. The levers do not add on three seeds; seeds 3 and 4 started. Not adopted.
     hyperparams:
-      <<: *raw
-      agent_gamma: [0.99, 0.98]
-      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 45.0])"
+      <<: *g98yaw
       callback:
         - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
         - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 20000, start_fraction: 0.75, agents: [0]}
