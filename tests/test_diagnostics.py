@@ -414,3 +414,29 @@ def test_critic_refit_names_a_bad_argument(tmp_path: Path, flags: list[str], mes
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "critic_refit.py"), str(tmp_path), *flags], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
     assert message.format(run=tmp_path / "checkpoint" / "replay_buffer.pkl") in out.stderr
+
+
+def test_heading_floor_trades_the_position_loop_for_the_turn(monkeypatch, tmp_path: Path) -> None:
+    """A softer position loop leaves the yaw more of the motors: from 150 deg the softened geometric
+    controller turns faster and sits farther from the goal; every setting's gains are written; a bad
+    brake or scale is refused by name."""
+    import json
+
+    heading_floor = _benchmark("heading_floor")
+    out = tmp_path / "floor.json"
+    monkeypatch.setattr(sys, "argv", ["heading_floor.py", "--starts", "3", "--yaw0", "150", "--physics", "ode", "--position-scales", "1", "0.25",
+                                      "--brakes", "none", "0.7", "--yaw-rate-gains", "0.378", "--json", str(out)])
+    heading_floor.main()
+    rows = {(r["position_scale"], r["brake"]): r for r in json.loads(out.read_text())}
+    assert set(rows) == {(1.0, None), (1.0, 0.7), (0.25, None), (0.25, 0.7)}
+    stock, soft = rows[(1.0, None)]["rows"][0], rows[(0.25, None)]["rows"][0]
+    assert soft["eb1_deg"] < stock["eb1_deg"] - 0.5 and soft["ex_cm"] > stock["ex_cm"]
+    braked = rows[(0.25, 0.7)]
+    assert braked["gains"]["yaw_brake"] == pytest.approx(0.7 * braked["yaw_accel"]) and rows[(0.25, None)]["gains"]["yaw_brake"] is None
+    assert braked["gains"]["k_x"] == pytest.approx(0.25 * 54.0) and braked["gains"]["k_v"] == pytest.approx(0.5 * 18.3)
+    monkeypatch.setattr(sys, "argv", ["heading_floor.py", "--brakes", "fast"])
+    with pytest.raises(SystemExit, match="heading_floor.py: error: .*fast"):
+        heading_floor.main()
+    monkeypatch.setattr(sys, "argv", ["heading_floor.py", "--position-scales", "0"])
+    with pytest.raises(SystemExit, match="must be positive"):
+        heading_floor.main()

@@ -142,3 +142,49 @@ def test_protocol_passes_episode_start_to_the_predictor():
         np.testing.assert_array_equal(flags[k + 1 : k + steps], crashed[k : k + steps - 1])
     assert flags[1:steps].any()
     env.close()
+
+
+def test_yaw_brake_caps_the_commanded_yaw_rate_at_the_stopping_rate():
+    """M3 = k_wy (W3_cmd - W3) with W3_cmd = -sign(e_b1) min(k_y/k_wy |e_b1|, sqrt(2 yaw_brake |e_b1|), max_yaw_rate):
+    the same law as the linear one where the linear command is the smaller."""
+    from sb3_quadmarl.controllers import GeometricGains
+    from sb3_quadmarl.dynamics.so3 import rotation_z
+    from sb3_quadmarl.envs.observations import decode_physical
+
+    env = QuadrotorVecEnv("marl", 1)
+    brake = 3.0
+    linear, braked = GeometricController(env), GeometricController(env, GeometricGains(yaw_brake=brake))
+    k = braked.gains
+    for psi_deg in (-150.0, -40.0, -2.0, 1.0, 10.0, 90.0, 170.0):
+        env.set_options([{"state": {"x": np.zeros(3), "v": np.zeros(3), "R": rotation_z(np.deg2rad(psi_deg)), "W": np.zeros(3)}}])
+        obs = env.reset().astype(np.float64)
+        e = decode_physical(obs, env.core.task.layouts, env.config)["e_b1"][0]
+        rate = min(k.k_y / k.k_wy * abs(e), np.sqrt(2 * brake * abs(e)), k.max_yaw_rate)
+        M3, M3_linear = braked._control(obs)[0, -1], linear._control(obs)[0, -1]
+        assert M3 == pytest.approx(-k.k_wy * np.sign(e) * rate, rel=1e-9, abs=1e-12)
+        if np.sqrt(2 * brake * abs(e)) < min(k.k_y / k.k_wy * abs(e), k.max_yaw_rate):  # mid-turn: slower than the linear law
+            assert abs(M3) < abs(M3_linear)
+        else:  # near the heading, or at the rate cap: the linear law itself
+            assert M3 == pytest.approx(M3_linear, rel=1e-12)
+    env.close()
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="yaw_brake"):
+            GeometricGains(yaw_brake=bad)
+
+
+def test_yaw_brake_stops_the_turn_on_lagging_motors_where_the_linear_law_overshoots():
+    """From 150 deg on 30 ms motors the linear heading law swings past the heading by several degrees;
+    braking at 0.7 of the motors' yaw acceleration stops on it."""
+    from sb3_quadmarl.controllers import GeometricGains
+
+    env = QuadrotorVecEnv("marl", 1)
+    accel = env.config.yaw_moment_scale / env.config.nominal.J[2, 2]
+    overshoot = {}
+    for name, gains in (("linear", GeometricGains()), ("brake", GeometricGains(yaw_brake=0.7 * accel))):
+        (row,) = run_protocol(GeometricController(env, gains), "marl", ProtocolConfig(n_starts=3, yaw0_deg=(150.0,)),
+                              record_start=0, overrides={"motor_time_constant": 0.03})
+        e = np.rad2deg(np.array(row.trajectory["e_b1"]))
+        assert row.crashes == 0 and abs(e[-1]) < 0.5
+        overshoot[name] = max(0.0, -(np.sign(e[0]) * e).min())
+    env.close()
+    assert overshoot["linear"] > 4.0 and overshoot["brake"] < 2.0, overshoot
