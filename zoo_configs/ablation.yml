@@ -721,3 +721,17 @@ arms:
       callback:
         - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
         - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 20000, start_fraction: 0.75, agents: [0]}
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_g97yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_g98yaw_kxabs3 one step further: the yaw critics at
+      gamma 0.97 (a 0.17 s horizon at 200 Hz) with the value offset at that scale (q_offset [90, 30]; r2 / (1 - gamma)
+      is about 33 at the goal). Going from 0.99 to 0.98 sped the training env's 150 deg turn on five seeds of five (by
+      1.0 deg on the mean) at 0.17 deg of the 30 deg hold; at 300k steps the hold had 0.23 deg left to the paper's
+      1.81 (1.58 deg, twenty-ninth sitting). The geometric controller with a softened position loop and a braking
+      yaw law turns from 150 deg in realistic PyBullet in 15.32 deg at 7.39 cm, the learned policies' 7-8 cm
+      (benchmarks/heading_floor.py, thirtieth sitting), so 16.0 is not the vehicle's floor: the learned turn brakes early. A
+      three-seed screen at 150k (seeds 0-2, paired with the g98yaw arm's and the raw recipe's).
+    hyperparams:
+      <<: *g98yaw
+      agent_gamma: [0.99, 0.97]
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 30.0])"
