@@ -31,11 +31,11 @@ import numpy as np
 import torch as th
 
 from released_actor import DEFAULT_MIRROR, ReleasedCTDE, read_weights
-from steady_state import MODELS, load_run, write_rows
+from steady_state import MODELS, load_run, parse_marl_args, write_rows
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
-from sb3_quadmarl.zoo import CheckedStoreDict, ConfigError, check_env_kwargs
+from sb3_quadmarl.zoo import CheckedStoreDict
 
 WINDOWS_S = (0.0, 0.25, 0.5, 1.0, 2.0, 7.0)
 
@@ -105,11 +105,7 @@ def main() -> None:
                    help="also fly each run with e_Ix and e_Ib1 fed as 0 from S seconds on (the integrals' memory of the transient)")
     p.add_argument("--gym-rotor", type=Path, default=DEFAULT_MIRROR, help="the gym-rotor repository 'released' reads its actors from")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
-    try:
-        args = p.parse_args()
-        check_env_kwargs("QuadrotorMARL-v0", args.env_kwargs, "--env-kwargs")
-    except ConfigError as exc:
-        raise SystemExit(f"error_budget.py: error: {exc}") from exc
+    args = parse_marl_args(p, "error_budget.py")
     if args.mask_integral_after is not None and not 0.0 <= args.mask_integral_after <= ProtocolConfig().duration_s:
         raise SystemExit(f"error_budget.py: error: --mask-integral-after is a time within the protocol's {ProtocolConfig().duration_s} s, "
                          f"got {args.mask_integral_after}")

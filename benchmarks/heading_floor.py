@@ -33,11 +33,11 @@ import time
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from steady_state import write_rows
+from steady_state import parse_marl_args, write_rows
 from sb3_quadmarl.controllers import GeometricController, GeometricGains
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
-from sb3_quadmarl.zoo import CheckedStoreDict, ConfigError, check_env_kwargs
+from sb3_quadmarl.zoo import CheckedStoreDict
 
 RECIPE_ENV = {"k_x_abs": 3.0, "alpha": 1.0}  # the precise recipes' env options (zoo_configs/*_precise_*.yml)
 PHYSICS = {"ode": {"physics": "ode"}, "pybullet": {"physics": "pybullet", "physics_kwargs": {"preset": "realistic", "seed": 0}}}
@@ -64,11 +64,7 @@ def main() -> None:
     p.add_argument("--env-kwargs", nargs="+", action=CheckedStoreDict, default=dict(RECIPE_ENV), metavar="KEY:VALUE",
                    help="the env options flown (default: the precise recipes')")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
-    try:
-        args = p.parse_args()
-        check_env_kwargs("QuadrotorMARL-v0", args.env_kwargs, "--env-kwargs")
-    except ConfigError as exc:
-        raise SystemExit(f"heading_floor.py: error: {exc}") from exc
+    args = parse_marl_args(p, "heading_floor.py")
     try:
         brakes = [None if b == "none" else float(b) for b in args.brakes]
     except ValueError:

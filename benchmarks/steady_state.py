@@ -51,7 +51,7 @@ from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, protocol_starts
 from sb3_quadmarl.experiments.runs import CHECKPOINT
-from sb3_quadmarl.zoo import OUR_ALGOS, TASK_OF_ENV
+from sb3_quadmarl.zoo import OUR_ALGOS, TASK_OF_ENV, ConfigError, check_env_kwargs
 
 
 @dataclass
@@ -326,6 +326,17 @@ def analyse(run: Run, n_starts: int = 20, seconds: float = 20.0) -> dict:
         # agent and for SARL), balances dQ/da at this distance from a_bar
         "lm_balanced_deviation": dq_da_norm * 4 / (2 * _lambda_m(model)),
     }
+
+
+def parse_marl_args(p: argparse.ArgumentParser, prog: str) -> argparse.Namespace:
+    """``p``'s arguments with its ``--env-kwargs`` checked as the MARL env's options (train.py's
+    check); a malformed or unknown one exits naming ``prog``."""
+    try:
+        args = p.parse_args()
+        check_env_kwargs("QuadrotorMARL-v0", args.env_kwargs, "--env-kwargs")
+    except ConfigError as exc:
+        raise SystemExit(f"{prog}: error: {exc}") from exc
+    return args
 
 
 def write_rows(path: Path | None, rows: list[dict]) -> None:
