@@ -715,7 +715,9 @@ arms:
       holds at 1.57 deg against the paper's 1.81. Neither alone meets 16.0. Measured (docs/results.md, twenty-ninth
       sitting; seeds 0-2, each paired with precise_300k's): 3.48 cm / 1.58 deg at 30 deg, no collapse (0.89-0.99x),
       0 crashes, PyBullet 150 deg 16.23 deg against 16.25 (seeds 0 and 2 faster, 15.50 / 15.79, seed 1 slower,
-      17.40), 1.31 CPU h a seed. The levers do not add on three seeds; seeds 3 and 4 started. Not adopted.
+      17.40), 1.31 CPU h a seed. Seeds 3 and 4 (thirtieth sitting): 15.49 and 16.17 deg against the raw recipe's
+      300k 16.30 / 16.39, so 16.07 deg over five seeds (precise_300k's five 16.29), faster on four of five paired
+      seeds, 3.43 cm / 1.60 deg at 30 deg, no collapse, 0 crashes in 2000. Not adopted: 0.07 deg short.
     hyperparams:
       <<: *g98yaw
       callback:
