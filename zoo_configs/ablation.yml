@@ -732,7 +732,11 @@ arms:
       1.81 (1.58 deg, twenty-ninth sitting). The geometric controller with a softened position loop and a braking
       yaw law turns from 150 deg in realistic PyBullet in 15.32 deg at 7.39 cm, the learned policies' 7-8 cm
       (benchmarks/heading_floor.py, thirtieth sitting), so 16.0 is not the vehicle's floor: the learned turn brakes early. A
-      three-seed screen at 150k (seeds 0-2, paired with the g98yaw arm's and the raw recipe's).
+      three-seed screen at 150k (seeds 0-2, paired with the g98yaw arm's and the raw recipe's). Measured
+      (docs/results.md, thirtieth sitting): every CTDE target met on the three seeds, PyBullet 150 deg 7.65 cm /
+      15.69 deg (each seed under 16.0: 15.77, 15.96, 15.33; g98yaw's same seeds 16.45, raw 16.61), 5.46 cm /
+      1.76 deg at 30 deg (thin: seed 2 at 9.22 cm; raw 3.80 / 1.59), 0 crashes, no collapse, 0.48 CPU h a seed.
+      No DTDE / SARL runs yet (the ordering), no seeds 3-4.
     hyperparams:
       <<: *g98yaw
       agent_gamma: [0.99, 0.97]
