@@ -736,7 +736,7 @@ arms:
       (docs/results.md, thirtieth sitting): every CTDE target met on the three seeds, PyBullet 150 deg 7.65 cm /
       15.69 deg (each seed under 16.0: 15.77, 15.96, 15.33; g98yaw's same seeds 16.45, raw 16.61), 5.46 cm /
       1.76 deg at 30 deg (thin: seed 2 at 9.22 cm; raw 3.80 / 1.59), 0 crashes, no collapse, 0.48 CPU h a seed.
-      No DTDE / SARL runs yet (the ordering), no seeds 3-4.
+      DTDE seeds 0-2: 7.05 / 7.05 / 9.20 / 8.96 cm, so with the raw SARL the ordering holds. No seeds 3-4 yet.
     hyperparams:
       <<: *g98yaw
       agent_gamma: [0.99, 0.97]
