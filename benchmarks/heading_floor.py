@@ -37,10 +37,10 @@ from steady_state import parse_marl_args, write_rows
 from sb3_quadmarl.controllers import GeometricController, GeometricGains
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
+from sb3_quadmarl.experiments.runs import protocol_kwargs
 from sb3_quadmarl.zoo import CheckedStoreDict
 
 RECIPE_ENV = {"k_x_abs": 3.0, "alpha": 1.0}  # the precise recipes' env options (zoo_configs/*_precise_*.yml)
-PHYSICS = {"ode": {"physics": "ode"}, "pybullet": {"physics": "pybullet", "physics_kwargs": {"preset": "realistic", "seed": 0}}}
 
 
 def floor_gains(position_scale: float, brake: float | None, k_wy: float, yaw_accel: float, base: GeometricGains = GeometricGains()) -> GeometricGains:
@@ -60,7 +60,7 @@ def main() -> None:
     p.add_argument("--brakes", nargs="+", default=["none", "0.5", "0.7", "0.85"],
                    help="yaw_brake as fractions of the motors' yaw acceleration at hover, or 'none'")
     p.add_argument("--yaw-rate-gains", type=float, nargs="+", default=[GeometricGains().k_wy, 0.6], help="k_wy [N m s/rad]")
-    p.add_argument("--physics", nargs="+", choices=sorted(PHYSICS), default=["ode", "pybullet"])
+    p.add_argument("--physics", nargs="+", choices=["ode", "pybullet"], default=["ode", "pybullet"])
     p.add_argument("--env-kwargs", nargs="+", action=CheckedStoreDict, default=dict(RECIPE_ENV), metavar="KEY:VALUE",
                    help="the env options flown (default: the precise recipes')")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
@@ -82,7 +82,7 @@ def main() -> None:
     for physics in args.physics:
         for scale, brake, k_wy, gains in settings:
             t0 = time.perf_counter()
-            result = run_protocol(GeometricController(env, gains), "marl", config, env_kwargs={**args.env_kwargs, **PHYSICS[physics]})
+            result = run_protocol(GeometricController(env, gains), "marl", config, env_kwargs=protocol_kwargs(physics, args.env_kwargs))
             row = {"physics": physics, "position_scale": scale, "brake": brake, "k_wy": k_wy, "yaw_accel": yaw_accel,
                    "gains": asdict(gains), "rows": [r.to_dict() for r in result], "wall_s": time.perf_counter() - t0}
             cells = "  ".join(f"{r.yaw0_deg:g} deg: {r.ex_cm:6.2f} cm / {r.eb1_deg:6.2f} deg ({r.crashes} crashes)" for r in result)

@@ -120,7 +120,8 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | No
     return True
 
 
-def _protocol_kwargs(physics: str, env_kwargs: dict) -> dict:
+def protocol_kwargs(physics: str, env_kwargs: dict) -> dict:
+    """``env_kwargs`` flown in ``physics`` as the final protocol flies it (PyBullet: the realistic preset, seed 0)."""
     kwargs = {**env_kwargs, "physics": physics}
     if physics == "pybullet":
         kwargs["physics_kwargs"] = {"preset": "realistic", "seed": 0}
@@ -133,7 +134,7 @@ def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs:
     config = ProtocolConfig(n_starts=ev.protocol_starts, yaw0_deg=tuple(ev.yaw0_deg))
     rows, trajectories = {}, {}
     for physics in ev.physics:
-        result = run_protocol(policy, task, config, env_kwargs=_protocol_kwargs(physics, env_kwargs or {}),
+        result = run_protocol(policy, task, config, env_kwargs=protocol_kwargs(physics, env_kwargs or {}),
                               record_start=ev.trajectory_start if record else None)
         rows[physics] = [r.to_dict() for r in result]
         if record:
