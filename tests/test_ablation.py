@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -148,6 +149,8 @@ RECIPES = [  # (reproduce.yml budget and recipe, its zoo config, the ablation bu
     ("precise_150k_pretanh", "matd3_precise_150k_pretanh.yml", "precision_150k", "w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyawpre_a1_lm0yaw_kxabs3",
      150_000),
     ("precise_300k", "matd3_precise_300k.yml", "precision", "w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75tr_kxabs3", 300_000),
+    ("precise_150k_g97yaw", "matd3_precise_150k_g97yaw.yml", "precision_150k", "w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_g97yaw_kxabs3",
+     150_000),
 ]
 
 
@@ -184,7 +187,11 @@ def test_the_schemes_of_a_recipe_differ_only_where_the_paper_compares_them(recip
     if ctde.get("callback") != sarl.get("callback"):  # MATD3 may average some agents' actors; SARL averages its one actor
         assert [_without_agents(entry) for entry in ctde["callback"]] == sarl["callback"]
         multi_agent_only = multi_agent_only | {"callback"}
+    if "agent_gamma" in ctde:  # one discount per agent; SARL's one agent keeps the translation agent's
+        assert ctde["agent_gamma"][0] == ctde["gamma"] == sarl["gamma"]
+        multi_agent_only = multi_agent_only | {"agent_gamma"}
     assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} <= multi_agent_only
     assert {k for k in set(ctde) | set(sarl) if ctde.get(k) != sarl.get(k)} >= multi_agent_only - equivariant
     assert "qf=[128, 128]" in sarl["policy_kwargs"] and "critic_net_arch=[128, 128]" in ctde["policy_kwargs"]
-    assert ("q_offset=90.0" in sarl["policy_kwargs"]) == ("q_offset=90.0" in ctde["policy_kwargs"])
+    # SARL's value offset is the translation agent's (MATD3 may give each agent its own)
+    assert ("q_offset=90.0" in sarl["policy_kwargs"]) == bool(re.search(r"q_offset=\[?90\.0\b", ctde["policy_kwargs"]))

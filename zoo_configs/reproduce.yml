@@ -11,6 +11,7 @@ recipes:                           # beyond the paper: a zoo config per method; 
   precise_150k_raw: {ctde: matd3_precise_150k_raw.yml, dtde: matd3_dtde_precise_150k_raw.yml, sarl: caps_td3_precise_150k_raw.yml}
   precise_300k: {ctde: matd3_precise_300k.yml, dtde: matd3_dtde_precise_300k.yml, sarl: caps_td3_precise_300k.yml}
   precise_150k_pretanh: {ctde: matd3_precise_150k_pretanh.yml, dtde: matd3_dtde_precise_150k_pretanh.yml, sarl: caps_td3_precise_150k_raw.yml}   # SARL has no equivariant actor
+  precise_150k_g97yaw: {ctde: matd3_precise_150k_g97yaw.yml, dtde: matd3_dtde_precise_150k_g97yaw.yml, sarl: caps_td3_precise_150k_raw.yml}   # SARL has no yaw agent to discount apart
 budgets:
   paper:                           # the paper: 1.5M steps, 5 seeds (a bigger machine or a GPU)
     n_timesteps: 1500000
@@ -54,6 +55,10 @@ budgets:
     n_timesteps: 300000
     seeds: [0, 1, 2]
     recipe: precise_300k
+  precise_150k_g97yaw:             # precise_150k_raw with the yaw agent's critics at gamma 0.97 (docs/results.md, "thirtieth sitting")
+    n_timesteps: 150000
+    seeds: [0, 1, 2]
+    recipe: precise_150k_g97yaw
 evaluation:
   eval_freq: 10000                 # eval return without noise, as the paper's learning curves
   n_eval_episodes: 5
