@@ -741,3 +741,20 @@ arms:
       <<: *g98yaw
       agent_gamma: [0.99, 0.97]
       policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 30.0])"
+  w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_avg75tr_g97yaw_kxabs3:
+    description: >-
+      w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_g97yaw_kxabs3 (yaw critics at gamma 0.97,
+      q_offset [90, 30]) as the precise_300k recipe trains: 300k steps (the precision budget), the translation actor
+      averaged from 225k (the avg75tr arm's callback). At 150k the g97yaw arm met every CTDE target on seeds 0-2,
+      but its seeds 3 and 4 end 6.85 and 6.19 cm from the goal (five seeds 5.88 cm) and seed 3 trails its
+      best-protocol model 1.38x (thirty-first sitting): the 150k translation agent's end position is a draw. At
+      300k with the late average the same translation agent ended 3.43 +- 0.09 cm over five seeds without a collapse
+      (the g98yaw arm at 300k), so this arm asks whether the 0.97 turn and that hold add up. Seeds 0-2, each
+      paired with the avg75tr_g98yaw arm's.
+    hyperparams:
+      <<: *g98yaw
+      agent_gamma: [0.99, 0.97]
+      policy_kwargs: "dict(actor_net_archs=[[16, 16], [8, 8]], critic_net_arch=[128, 128], optimizer_class=AdamW, q_offset=[90.0, 30.0])"
+      callback:
+        - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
+        - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 20000, start_fraction: 0.75, agents: [0]}
