@@ -35,12 +35,13 @@ from pathlib import Path
 
 from steady_state import parse_marl_args, write_rows
 from sb3_quadmarl.controllers import GeometricController, GeometricGains
+from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.runs import protocol_kwargs
-from sb3_quadmarl.zoo import CheckedStoreDict
+from sb3_quadmarl.zoo import CheckedStoreDict, load_config
 
-RECIPE_ENV = {"k_x_abs": 3.0, "alpha": 1.0}  # the precise recipes' env options (zoo_configs/*_precise_*.yml)
+RECIPE_CONFIG = Path(__file__).resolve().parents[1] / "zoo_configs" / "matd3_precise_150k_g97yaw.yml"
 
 
 def floor_gains(position_scale: float, brake: float | None, k_wy: float, yaw_accel: float, base: GeometricGains = GeometricGains()) -> GeometricGains:
@@ -61,8 +62,9 @@ def main() -> None:
                    help="yaw_brake as fractions of the motors' yaw acceleration at hover, or 'none'")
     p.add_argument("--yaw-rate-gains", type=float, nargs="+", default=[GeometricGains().k_wy, 0.6], help="k_wy [N m s/rad]")
     p.add_argument("--physics", nargs="+", choices=["ode", "pybullet"], default=["ode", "pybullet"])
-    p.add_argument("--env-kwargs", nargs="+", action=CheckedStoreDict, default=dict(RECIPE_ENV), metavar="KEY:VALUE",
-                   help="the env options flown (default: the precise recipes')")
+    recipe_env = evaluation_env_kwargs(load_config(RECIPE_CONFIG, "QuadrotorMARL-v0").get("env_kwargs"))
+    p.add_argument("--env-kwargs", nargs="+", action=CheckedStoreDict, default=recipe_env, metavar="KEY:VALUE",
+                   help=f"the env options flown (default: those {RECIPE_CONFIG.name} evaluates with)")
     p.add_argument("--json", type=Path, default=None, help="write all rows here")
     args = parse_marl_args(p, "heading_floor.py")
     try:
