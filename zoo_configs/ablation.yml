@@ -750,7 +750,11 @@ arms:
       best-protocol model 1.38x (thirty-first sitting): the 150k translation agent's end position is a draw. At
       300k with the late average the same translation agent ended 3.43 +- 0.09 cm over five seeds without a collapse
       (the g98yaw arm at 300k), so this arm asks whether the 0.97 turn and that hold add up. Seeds 0-2, each
-      paired with the avg75tr_g98yaw arm's.
+      paired with the avg75tr_g98yaw arm's. Measured (docs/results.md, thirty-first sitting, run in the
+      thirty-second): 3.62 cm / 1.68 deg at 30 deg (3.31-3.92 cm), 0 crashes, but PyBullet 150 deg 7.64 cm /
+      16.10 deg (15.68, 15.63, 16.97; at 150k the same seeds 15.77, 15.96, 15.33; g98yaw at 300k 16.23), and seed 2
+      ends 1.30x its 290k snapshot (3.64 against 2.79 cm), 1.26 CPU h a seed. Not adopted: the longer run keeps
+      the hold and loses the turn's margin.
     hyperparams:
       <<: *g98yaw
       agent_gamma: [0.99, 0.97]
