@@ -2,12 +2,12 @@
 """Reproduce Yu & Lee: train SARL, DTDE and CTDE over seeds, evaluate, publish the table and figures.
 
     python benchmarks/reproduce.py --budget quick                 # 3 seeds x 300k steps, local pool
-    python benchmarks/reproduce.py --budget quick --hours 2.5     # one sitting: checkpoint and stop after 2.5 h
+    python benchmarks/reproduce.py --budget quick --hours 2.5     # checkpoint and stop after 2.5 h
     python benchmarks/reproduce.py --budget paper --jobs 5 --threads 4
     python benchmarks/reproduce.py --budget quick --list          # the runs, by index, and their state
     python benchmarks/reproduce.py --budget quick --run-index 4   # one run (a cluster array task)
     python benchmarks/reproduce.py --budget quick --report        # outputs from the runs done so far
-    python benchmarks/reproduce.py --budget precise --adopt R/<arm>/ctde_seed0   # a finished run of the same training
+    python benchmarks/reproduce.py --budget recommended --adopt R/<arm>/ctde_seed0   # a finished run of the same training
 
 Resumable: every run checkpoints (model + replay buffer) every `checkpoint_freq` steps and writes
 `result.json` when evaluated; re-running skips finished runs and resumes the others. Runs go to
@@ -49,7 +49,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--plan", type=Path, default=PLAN_FILE, help="plan file")
     p.add_argument("--methods", nargs="+", default=None, help="subset of methods (sarl dtde ctde)")
     p.add_argument("--seeds", nargs="+", type=int, default=None, help="override the budget's seeds")
-    p.add_argument("--arms", nargs="+", default=None, help="subset of the plan's arms (zoo_configs/ablation.yml)")
+    p.add_argument("--arms", nargs="+", default=None, help="subset of the plan's arms (a plan file with an arms: section)")
     p.add_argument("--steps", type=int, default=None, help="override the budget's steps per run")
     p.add_argument("-params", "--hyperparams", nargs="+", action=StoreDict, default=None, help="hyperparameter overrides, key:value")
     p.add_argument("--eval", nargs="+", action=StoreDict, default=None, help="evaluation overrides, key:value")

@@ -179,12 +179,6 @@ def _plural(text: str) -> str:
     return text.replace("a finite number", "finite numbers").replace("an integer", "integers")
 
 
-def _average_names() -> tuple[str, ...]:
-    from sb3_quadmarl.common.equivariance import AVERAGES  # torch: imported only when checked
-
-    return AVERAGES
-
-
 def _backend_names() -> list[str]:
     from sb3_quadmarl.physics import backend_names  # the registry: a backend registered later counts
 
@@ -267,8 +261,6 @@ RANGES: dict[str, dict[str, Range]] = {
         "noise_std": Range(low=0.0, note="a standard deviation"),
         "final_action_noise": Range(low=0.0, none_ok=True, note="a standard deviation"),
         "noise_decay_steps": Range("int", low=1, none_ok=True),
-        "noise_correlation": Range(low=0.0, high=1.0, high_open=True, items="per_agent", note="the noise's AR(1) coefficient per step"),
-        "noise_scale": Range(low=0.0, items="per_agent", note="a factor on the noise's standard deviation"),
         "max_grad_norm": Range(**_POSITIVE, none_ok=True),
         "lambda_t": Range(low=0.0, items="per_agent", note="a regularizer weight"),
         "lambda_s": Range(low=0.0, items="per_agent", note="a regularizer weight"),
@@ -276,16 +268,11 @@ RANGES: dict[str, dict[str, Range]] = {
         "lambda_sym": Range(low=0.0, items="per_agent", note="a regularizer weight"),
         "mirror_batch": Range(low=0.0, high=1.0, note="a fraction of the batch"),
         "critic_zoom": Range("dict", none_ok=True),
-        "replay_focus": Range("dict", none_ok=True),
         "caps_sigma": Range(low=0.0, note="a standard deviation"),
         "mode": Range("choice", choices=("ctde", "dtde"), note="MATD3 mode"),
         "mixed_precision": Range("bool"),
         "flush_denormal": Range("bool"),
-        "actor_q_mean": Range("bool", items="per_agent"),
-        "target_min_weight": Range(low=0.0, high=1.0, items="per_agent", note="the weight of the heads' minimum"),
-        "critic_action_penalty": Range(low=0.0, items="per_agent", note="the weight of the critic's action-slope penalty"),
         "equivariant_actor": Range("bool", items="per_agent"),
-        "equivariant_average": Range("choice", choices=_average_names, note="group average"),
         "optimize_memory_usage": Range("bool"),
         "sgdr_kwargs": Range("dict", none_ok=True),
         "n_envs": _COUNT,

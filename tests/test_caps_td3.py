@@ -35,7 +35,7 @@ def test_all_weights_zero_is_bit_identical_to_sb3_td3():
 
 @pytest.fixture(scope="module")
 def warm_model():
-    model = CAPSTD3("MlpPolicy", gym.make("Pendulum-v1"), learning_starts=300, seed=0, policy_kwargs=SMALL, nominal_action=[0.5], **OFF)
+    model = CAPSTD3("MlpPolicy", gym.make("Pendulum-v1"), learning_starts=300, seed=0, policy_kwargs=SMALL, **OFF)
     model.learn(300)  # fills the buffer, no gradient step
     return model, model.replay_buffer.sample(64)
 
@@ -95,23 +95,20 @@ def test_spatial_term_is_a_ridge_on_the_policys_gain():
         assert logs["train/caps_spatial"] == pytest.approx(ridge, rel=0.02)
 
 
-def test_nominal_action_defaults_to_hover_and_converts_physical_units():
+def test_the_magnitude_target_is_the_hover_thrust_on_the_action_scale():
     env = gym.make("QuadrotorSARL-v0")
     default = CAPSTD3("MlpPolicy", env, seed=0)
     hover = env.unwrapped.params.hover_thrust
     np.testing.assert_allclose(default.nominal_action_scaled, env.unwrapped.physical_to_action(np.full(4, hover)), atol=1e-6)
     # paper T_bar = mg/4 on the affine [T_min, T_max] -> [-1, 1] scale, typed in: -0.14005
     assert default.nominal_action_scaled == pytest.approx(np.full(4, 2 * (2.15 * 9.81 / 4 - 0.5) / (2.2 * 2.15 * 9.81 / 4 - 0.5) - 1), abs=1e-6)
-    given = CAPSTD3("MlpPolicy", env, seed=0, nominal_action=np.full(4, hover))
-    np.testing.assert_allclose(given.nominal_action_scaled, default.nominal_action_scaled, atol=1e-6)
-    with pytest.raises(ValueError, match="action shape"):
-        CAPSTD3("MlpPolicy", env, nominal_action=[1.0, 2.0])
+    assert np.array_equal(CAPSTD3("MlpPolicy", gym.make("Pendulum-v1"), seed=0).nominal_action_scaled, [0.0])  # no hover: the centre
 
 
 def test_bad_configurations_are_refused():
     env = gym.make("Pendulum-v1")
     with pytest.raises(ValueError, match="next observation"):  # it replaces s_{t+1}, which L_T needs
-        CAPSTD3("MlpPolicy", env, optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False}, nominal_action=[0.0])
+        CAPSTD3("MlpPolicy", env, optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False})
     with pytest.raises(ValueError, match="lambda_s"):
         CAPSTD3("MlpPolicy", env, lambda_s=-1.0)
     with pytest.raises(ValueError, match="sgdr_kwargs"):
@@ -156,7 +153,6 @@ def test_recipe_drives_learning_rate_and_noise(tmp_path):
         max_grad_norm=100.0,
         learning_starts=50,
         seed=0,
-        nominal_action=[0.0],
     )
     model.learn(400)
     lr = model.actor.optimizer.param_groups[0]["lr"]
@@ -217,7 +213,7 @@ def test_quadrotor_run_logs_every_term_to_tensorboard(tmp_path):
 def test_learns_pendulum_quickly():
     model = CAPSTD3(
         "MlpPolicy", gym.make("Pendulum-v1"), learning_rate=1e-3, gamma=0.98, learning_starts=1000, seed=0,
-        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)), nominal_action=[0.0],
+        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
         lambda_t=0.1, lambda_s=0.1, lambda_m=0.01, policy_kwargs=dict(net_arch=[64, 64]),
     )
     model.learn(8000)
@@ -229,7 +225,7 @@ def test_learns_pendulum_quickly():
 def test_fused_adamw_is_the_default_and_mixed_precision_learns_as_well():
     model = CAPSTD3(
         "MlpPolicy", gym.make("Pendulum-v1"), learning_rate=1e-3, gamma=0.98, learning_starts=1000, seed=0, mixed_precision=True,
-        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)), nominal_action=[0.0],
+        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
         lambda_t=0.1, lambda_s=0.1, lambda_m=0.01, policy_kwargs=dict(net_arch=[64, 64]),
     )
     assert model.actor.optimizer.defaults.get("fused") is True and isinstance(model.actor.optimizer, th.optim.AdamW)

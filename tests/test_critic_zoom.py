@@ -81,66 +81,37 @@ def test_the_actors_are_the_papers_and_a_saved_model_keeps_its_zoom(tmp_path):
     assert CAPSTD3.load(tmp_path / "s").policy.critic_zoom == [(0, 10.0), (1, 10.0), (2, 10.0)]
 
 
-# ---- actor_q_mean: the actor on the mean of the twin critics --------------------------------
+# ---- the actor path: each agent's first head ------------------------------------------------
 
 
 @pytest.mark.parametrize("batched", [True, False])
-def test_the_actor_path_gives_the_first_head_or_the_heads_mean(batched):
+def test_the_actor_path_gives_each_agents_first_head(batched):
     env = gym.make("QuadrotorMARL-v0")
     model = MATD3("MlpPolicy", env, policy_kwargs=dict(critic_net_arch=[32, 32], batched_critics=batched), **SMALL)
     obs, act = th.rand(8, env.observation_space.shape[0]) * 2 - 1, th.rand(2, 8, 5) * 2 - 1  # each agent its own joint action
     with th.no_grad():
         per_head = th.stack([model.critic(obs, act[i])[i] for i in range(2)])  # (agents, critics, B, 1)
-        first, mean = model.critic.agent_q1(obs, act), model.critic.agent_q1(obs, act, mean=True)
+        first = model.critic.agent_q1(obs, act)
     th.testing.assert_close(first, per_head[:, 0], rtol=1e-5, atol=1e-5)
-    th.testing.assert_close(mean, per_head.mean(dim=1), rtol=1e-5, atol=1e-5)
-    assert not th.allclose(first, mean)
 
 
-def test_actor_q_mean_is_the_actor_loss_of_both_algorithms():
-    """With the regularizers off, the actor loss is -Q over the batch: the first head's (TD3)
-    without actor_q_mean, the heads' mean with it; MATD3 per agent, on the joint action whose
-    own slice comes from the agent's actor."""
+def test_the_actor_loss_of_both_algorithms_is_minus_the_first_head():
+    """With the regularizers off, the actor loss is -Q1 over the batch (TD3); MATD3's per agent,
+    on the joint action whose own slice comes from the agent's actor."""
     for algo, env_id in ((MATD3, "QuadrotorMARL-v0"), (CAPSTD3, "QuadrotorSARL-v0")):
         arch = dict(critic_net_arch=[32, 32]) if algo is MATD3 else dict(net_arch=[32, 32])
-        losses = {}
-        for flag in (False, True) + (([False, True],) if algo is MATD3 else ()):
-            model = algo("MlpPolicy", gym.make(env_id), actor_q_mean=flag, policy_kwargs=arch, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, **SMALL)
-            model.learn(60)
-            batch = model.replay_buffer.sample(16)
-            with th.no_grad():
-                loss, _ = model._actor_loss(batch)
-                pi = model.actor(batch.observations)
-                if algo is CAPSTD3:
-                    heads = th.stack(model.critic(batch.observations, pi))  # (critics, B, 1)
-                    expected = -(heads.mean(0) if flag else heads[0]).mean()
-                else:
-                    expected = 0.0
-                    for i, agent in enumerate(model.env.get_attr("agents")[0]):
-                        joint = batch.actions.clone()
-                        joint[:, agent.action_slice] = pi[:, agent.action_slice]
-                        heads = model.critic(batch.observations, joint)[i]  # (critics, B, 1)
-                        agent_flag = flag[i] if isinstance(flag, list) else flag
-                        expected = expected - (heads.mean(0) if agent_flag else heads[0]).mean()
-            th.testing.assert_close(loss, th.as_tensor(expected), rtol=1e-5, atol=1e-5)
-            losses[str(flag)] = float(loss)
-        assert len(set(losses.values())) == len(losses)
-
-
-def test_actor_q_mean_per_agent_takes_the_mean_for_the_flagged_agents_only():
-    """[False, True]: the translation agent keeps its first head, the yaw agent the heads' mean;
-    a list of the wrong length, or a non-flag, is refused when the model is built."""
-    env = gym.make("QuadrotorMARL-v0")
-    model = MATD3("MlpPolicy", env, actor_q_mean=[False, True], policy_kwargs=dict(critic_net_arch=[32, 32]), **SMALL)
-    obs, act = th.rand(8, env.observation_space.shape[0]) * 2 - 1, th.rand(2, 8, 5) * 2 - 1
-    with th.no_grad():
-        first, mean = model.critic.agent_q1(obs, act), model.critic.agent_q1(obs, act, mean=True)
-        mixed = model.critic.agent_q1(obs, act, mean=model._actor_q_mean_flags(2))
-    th.testing.assert_close(mixed[0], first[0], rtol=1e-6, atol=1e-6)
-    th.testing.assert_close(mixed[1], mean[1], rtol=1e-6, atol=1e-6)
-    assert not th.allclose(mixed[1], first[1])
-    for bad in ([True], [False, True, True], ["yes", True]):
-        with pytest.raises(ValueError, match="actor_q_mean must be true, false or one of them per agent"):
-            MATD3("MlpPolicy", env, actor_q_mean=bad, **SMALL)
-    with pytest.raises(ValueError, match=r"actor_q_mean must be .* per agent \(1\)"):
-        CAPSTD3("MlpPolicy", gym.make("QuadrotorSARL-v0"), actor_q_mean=[False, True], **SMALL)
+        model = algo("MlpPolicy", gym.make(env_id), policy_kwargs=arch, lambda_t=0.0, lambda_s=0.0, lambda_m=0.0, **SMALL)
+        model.learn(60)
+        batch = model.replay_buffer.sample(16)
+        with th.no_grad():
+            loss, _ = model._actor_loss(batch)
+            pi = model.actor(batch.observations)
+            if algo is CAPSTD3:
+                expected = -model.critic(batch.observations, pi)[0].mean()
+            else:
+                expected = 0.0
+                for i, agent in enumerate(model.env.get_attr("agents")[0]):
+                    joint = batch.actions.clone()
+                    joint[:, agent.action_slice] = pi[:, agent.action_slice]
+                    expected = expected - model.critic(batch.observations, joint)[i][0].mean()
+        th.testing.assert_close(loss, th.as_tensor(expected), rtol=1e-5, atol=1e-5)

@@ -46,10 +46,9 @@ def test_the_mirrors_generate_the_square_for_translation_and_a_pair_for_yaw():
             assert tuple(inv[0][0]) + tuple(inv[0][1]) + tuple(inv[1][0]) + tuple(inv[1][1]) in keys
 
 
-@pytest.mark.parametrize("average", ["output", "pre_tanh"])
-def test_the_group_average_is_equivariant_under_every_mirror_and_the_plain_actor_is_not(average):
+def test_the_group_average_is_equivariant_under_every_mirror_and_the_plain_actor_is_not():
     obs = _obs()
-    models = {flag: MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=flag, equivariant_average=average, **SMALL)
+    models = {flag: MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=flag, **SMALL)
               for flag in (False, True)}
     for model in models.values():
         _push_biases(model)
@@ -103,57 +102,6 @@ def test_bad_settings_are_refused_by_name():
         GroupAveragedNet(net, [([0, 0, 2], [1.0, 1.0, 1.0], [0], [-1.0])])
     with pytest.raises(ValueError, match="at least one mirror"):
         GroupAveragedNet(net, [])
-    with pytest.raises(ValueError, match="equivariant_average must be one of"):
-        MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=[False, True], equivariant_average="pre-tanh", **SMALL)
-    with pytest.raises(ValueError, match="equivariant_average must be one of"):
-        MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_average="before", **SMALL)
-    with pytest.raises(ValueError, match="'pre_tanh' needs an nn.Sequential net whose last layer is nn.Tanh"):
-        GroupAveragedNet(th.nn.Sequential(th.nn.Linear(3, 1)), [([0, 1, 2], [1.0, -1.0, 1.0], [0], [-1.0])], average="pre_tanh")
-
-
-def _saturated_yaw(average: str) -> tuple[MATD3, th.Tensor]:
-    """A model whose yaw net sits at tanh = -1 on a state and on its mirror image, as DTDE seed 2's
-    did (docs/results.md), and a batch of such states."""
-    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=[False, True], equivariant_average=average, **SMALL)
-    with th.no_grad():
-        last = model.actor.agents[1].net[-2]
-        last.bias.fill_(-20.0)
-    return model, _obs(32)
-
-
-def test_averaged_before_the_tanh_a_saturated_yaw_net_still_passes_a_gradient():
-    grads = {}
-    for average in ("output", "pre_tanh"):
-        model, obs = _saturated_yaw(average)
-        yaw = model.actor.agents[1]
-        o = obs[:, slice(*model.policy.obs_slices[1])]
-        with th.no_grad():
-            assert (yaw.net(o) + 1).abs().max().item() < 1e-6  # the plain net: -1 on every state
-            # averaged outputs cancel to M3 = 0 everywhere; the pre-activations' antisymmetric part still shows
-            assert (yaw(o).abs().max().item() < 1e-6) == (average == "output")
-        model.actor.zero_grad()
-        yaw(o).sum().backward()
-        grads[average] = sum(p.grad.abs().sum().item() for p in yaw.parameters())
-    assert grads["output"] < 1e-6  # the trap: tanh' = 0 on both images, so the actor loss cannot move it
-    assert grads["pre_tanh"] > 1.0  # tanh'(0) = 1 at the mean of the pre-activations
-
-
-def test_pre_tanh_is_the_tanh_of_the_mean_pre_activation_with_the_same_weights():
-    obs = _obs(64)
-    kw = dict(equivariant_actor=[False, True], **SMALL)
-    out_model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_average="output", **kw)
-    pre_model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_average="pre_tanh", **kw)
-    _push_biases(out_model)
-    pre_model.actor.load_state_dict(out_model.actor.state_dict())  # same parameters, same keys
-    pre, out = pre_model.actor.agents[1], out_model.actor.agents[1]
-    o = obs[:, slice(*pre_model.policy.obs_slices[1])]
-    g = pre_model.policy.actor_mirrors[1][0]
-    mirrored = o[:, g[0]] * th.as_tensor(g[1], dtype=o.dtype)
-    with th.no_grad():
-        z, z_g = pre.net[:-1](o), pre.net[:-1](mirrored)
-        np.testing.assert_allclose(pre(o).numpy(), th.tanh((z - z_g) / 2).numpy(), atol=1e-6)  # rho(g) = -1 on M3
-        np.testing.assert_allclose(out(o).numpy(), ((th.tanh(z) - th.tanh(z_g)) / 2).numpy(), atol=1e-6)
-        assert (pre(o) - out(o)).abs().max().item() > 1e-3  # two different actors
 
 
 def test_the_export_flies_the_average(tmp_path):
@@ -167,25 +115,3 @@ def test_the_export_flies_the_average(tmp_path):
     assert (translation["network"]["group_average"], yaw["network"]["group_average"]) == (1, 2)
     assert yaw["network"]["hidden"] == [8, 8]
     assert manifest["model_config"]["equivariant_actor"] == [False, True]
-    assert (translation["network"]["group_average_at"], yaw["network"]["group_average_at"]) == (None, "output")
-
-
-def test_pre_tanh_survives_save_load_and_export(tmp_path):
-    obs = _obs(64)
-    model = MATD3("MlpPolicy", gym.make("QuadrotorMARL-v0"), equivariant_actor=[False, True], equivariant_average="pre_tanh", **SMALL)
-    model.learn(200)
-    model.save(tmp_path / "m.zip")
-    loaded = MATD3.load(tmp_path / "m.zip", env=gym.make("QuadrotorMARL-v0"))
-    assert loaded.equivariant_average == "pre_tanh" and loaded.actor.agents[1].average == "pre_tanh"
-    np.testing.assert_array_equal(loaded.predict(obs.numpy(), deterministic=True)[0], model.predict(obs.numpy(), deterministic=True)[0])
-    out = tmp_path / "export"
-    assert export_main([str(tmp_path / "m.zip"), "--env", "QuadrotorMARL-v0", "--format", "torchscript", "-o", str(out)]) == 0
-    manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["agents"][1]["network"]["group_average_at"] == "pre_tanh"
-    assert manifest["model_config"]["equivariant_average"] == "pre_tanh"
-    yaw = th.jit.load(str(out / "yaw.pt"))
-    o = obs[:, slice(*model.policy.obs_slices[1])]
-    with th.no_grad():
-        expected = model.actor.agents[1](o).clamp(-1, 1).numpy()
-    yaw_map = manifest["agents"][1]["action"]
-    np.testing.assert_allclose(yaw(o).detach().numpy(), np.asarray(yaw_map["offset"]) + np.asarray(yaw_map["scale"]) * expected, atol=1e-6)  # in N m

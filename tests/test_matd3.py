@@ -160,8 +160,6 @@ def test_bad_configurations_are_refused():
         MATD3("MlpPolicy", env, lambda_m=[0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match="optimize_memory_usage"):  # n-step returns need every s_{t+1}
         MATD3("MlpPolicy", env, n_steps=3, optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False})
-    with pytest.raises(ValueError, match="action shape"):
-        MATD3("MlpPolicy", env, nominal_action=[1.0])
 
 
 def test_predict_save_load_and_agent_actors(tmp_path, ctde):

@@ -67,7 +67,7 @@ def test_n_step_samples_equal_sb3s_and_each_agent_gets_its_own_return(n_envs, si
     assert 0 < shortened < len(batch_inds)  # episode ends cut some windows, not all
 
 
-def test_one_step_sampling_is_unchanged_and_an_old_pickled_buffer_reads_as_one_step():
+def test_one_step_sampling_is_sb3s_replay_buffer_sampling():
     _, ours, rng = _filled(1, 50, 40, n_steps=1)
     plain = ReplayBuffer(50, OBS, ACT)
     plain.__dict__.update({k: v for k, v in ours.__dict__.items() if k in plain.__dict__})
@@ -79,12 +79,6 @@ def test_one_step_sampling_is_unchanged_and_an_old_pickled_buffer_reads_as_one_s
     for name in theirs._fields:
         assert (getattr(theirs, name) is None and getattr(mine, name) is None) or th.equal(getattr(theirs, name), getattr(mine, name)), name
     assert mine.step_next_observations is None  # next_observations is s_{t+1} already
-    _, nstep, _ = _filled(1, 50, 40, n_steps=3)
-    for attribute in ("n_steps", "gamma"):  # a checkpoint's buffer pickled before n-step returns existed
-        del nstep.__dict__[attribute]
-    np.random.seed(5)
-    again = nstep._get_samples(batch_inds)
-    assert again.discounts is None and th.equal(again.rewards, mine.rewards)
 
 
 @pytest.mark.parametrize("n_steps", [1, 4])
@@ -115,7 +109,7 @@ def test_bad_n_step_settings_are_refused():
         MultiAgentReplayBuffer(10, OBS, ACT, n_steps=0)
     with pytest.raises(ValueError, match="next observation s_{t\\+1}"):  # SB3's buffer drops s_{t+1}, which L_T needs
         CAPSTD3("MlpPolicy", gym.make("Pendulum-v1"), n_steps=3, replay_buffer_class=NStepReplayBuffer,
-                replay_buffer_kwargs={"n_steps": 3}, nominal_action=[0.0])
+                replay_buffer_kwargs={"n_steps": 3})
 
 
 @pytest.mark.parametrize("algo, env_id", [(MATD3, "QuadrotorMARL-v0"), (CAPSTD3, "QuadrotorSARL-v0")])

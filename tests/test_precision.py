@@ -138,14 +138,10 @@ def test_q_offset_shifts_every_head_and_target_by_exactly_the_offset_and_survive
 
 
 @pytest.mark.parametrize("batched", [True, False])
-@pytest.mark.parametrize("advantage", [False, True])
-def test_a_per_agent_q_offset_shifts_each_agents_heads_by_its_own_offset_and_survives_save_load(batched, advantage, tmp_path):
+def test_a_per_agent_q_offset_shifts_each_agents_heads_by_its_own_offset_and_survives_save_load(batched, tmp_path):
     """For agents with their own discount (``agent_gamma``) the values sit at their own scale."""
-    if advantage and not batched:
-        pytest.skip("decomposed heads are batched only")
     env = gym.make("QuadrotorMARL-v0")
-    models = [MATD3("MlpPolicy", env, seed=0, policy_kwargs=dict(critic_net_arch=[32, 32], batched_critics=batched, q_offset=offset,
-                                                                  critic_advantage=[False, advantage]))
+    models = [MATD3("MlpPolicy", env, seed=0, policy_kwargs=dict(critic_net_arch=[32, 32], batched_critics=batched, q_offset=offset))
               for offset in (0.0, [90.0, 45.0])]
     obs, act = th.rand(6, env.observation_space.shape[0]) * 2 - 1, th.rand(6, env.action_space.shape[0]) * 2 - 1
     with th.no_grad():

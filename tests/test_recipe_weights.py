@@ -30,9 +30,9 @@ N_ENTRIES = 32
 RECIPES = {
     "paper_ctde": ("matd3", "QuadrotorMARL-v0", "matd3.yml", []),
     "paper_sarl": ("caps_td3", "QuadrotorSARL-v0", "caps_td3.yml", []),
-    "recommended_ctde": ("matd3", "QuadrotorMARL-v0", "matd3_precise_150k_g97yaw.yml", []),
-    "recommended_dtde": ("matd3", "QuadrotorMARL-v0", "matd3_precise_150k_g97yaw.yml", ["mode:'dtde'"]),
-    "recommended_sarl": ("caps_td3", "QuadrotorSARL-v0", "caps_td3_precise_150k_raw.yml", []),
+    "recommended_ctde": ("matd3", "QuadrotorMARL-v0", "matd3_recommended.yml", []),
+    "recommended_dtde": ("matd3", "QuadrotorMARL-v0", "matd3_recommended.yml", ["mode:'dtde'"]),
+    "recommended_sarl": ("caps_td3", "QuadrotorSARL-v0", "caps_td3_recommended.yml", []),
 }
 
 
@@ -41,7 +41,8 @@ def train_short(name: str, folder: Path) -> dict[str, np.ndarray]:
     algo, env, conf, params = RECIPES[name]
     cmd = [sys.executable, str(ROOT / "train.py"), "--algo", algo, "--env", env, "--conf-file", str(ROOT / "zoo_configs" / conf),
            "-n", "500", "--seed", "3", "-params", "learning_starts:200", *params, "-f", str(folder), "--eval-freq", "-1", "--threads", "1"]
-    subprocess.run(cmd, check=True, cwd=folder, capture_output=True)
+    done = subprocess.run(cmd, cwd=folder, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-3000:]
     (model,) = folder.glob(f"{algo}/{env}_1/{env}.zip")
     with zipfile.ZipFile(model) as archive, archive.open("policy.pth") as f:
         state = th.load(f, map_location="cpu", weights_only=True)

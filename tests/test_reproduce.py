@@ -81,7 +81,7 @@ def test_a_sitting_killed_after_a_checkpoint_keeps_its_wall_time(tmp_path):
         _, err = proc.communicate()
     assert wall_file.exists(), err.decode()[-2000:]
     record = json.loads(wall_file.read_text())
-    assert record["wall_s"] > 0 and len(record["code_per_sitting"]) == 1
+    assert record["wall_s"] > 0 and len(record["code_per_invocation"]) == 1
     plan = load_plan("quick", methods=["ctde"], seeds=[0], n_timesteps=1200, hyperparams={"learning_starts": 200, **FAST},
                      evaluation={**TINY_EVAL, "physics": ["ode"]})
     step = json.loads((tmp_path / "ctde_seed0" / CHECKPOINT / "state.json").read_text())["num_timesteps"]

@@ -44,7 +44,7 @@ def _argv(folder: Path, sigint_at: int) -> list[str]:
             "-f", str(folder / "logs"), "-tb", str(folder / "tb"), "--eval-freq", "250", "--eval-episodes", "1",
             "--save-replay-buffer", "--checkpoint-freq", "200",
             "-params", "learning_starts:100", "batch_size:32", "policy_delay:2", "buffer_size:2000",
-            "policy_kwargs:dict(critic_net_arch=[32,32])", "noise_correlation:[0.0,0.9]", callbacks]  # the noise memory resumes too
+            "policy_kwargs:dict(critic_net_arch=[32,32])", "n_steps:3", "mirror_batch:0.5", callbacks]  # n-step windows and the mirror draws resume too
 
 
 def _train(folder: Path, argv: list[str]) -> int:

@@ -1,17 +1,12 @@
 # The reproduction of Yu & Lee (benchmarks/reproduce.py): which runs, how long, how evaluated.
 # Each method trains from its own zoo config (the paper's recipe); a budget may override
 # hyperparameters for every method. Unknown keys are refused.
-methods:
+methods:                           # hyperparams: the method's overrides under every recipe (before the budget's)
   ctde: {algo: matd3, env: QuadrotorMARL-v0, conf: matd3.yml}
-  dtde: {algo: matd3, env: QuadrotorMARL-v0, conf: matd3_dtde.yml}
+  dtde: {algo: matd3, env: QuadrotorMARL-v0, conf: matd3_dtde.yml, hyperparams: {mode: dtde}}
   sarl: {algo: caps_td3, env: QuadrotorSARL-v0, conf: caps_td3.yml}
 recipes:                           # beyond the paper: a zoo config per method; `paper` is the methods' own
-  precise: {ctde: matd3_precise.yml, dtde: matd3_dtde_precise.yml, sarl: caps_td3_precise.yml}
-  precise_150k: {ctde: matd3_precise_150k.yml, dtde: matd3_dtde_precise_150k.yml, sarl: caps_td3_precise_150k.yml}
-  precise_150k_raw: {ctde: matd3_precise_150k_raw.yml, dtde: matd3_dtde_precise_150k_raw.yml, sarl: caps_td3_precise_150k_raw.yml}
-  precise_300k: {ctde: matd3_precise_300k.yml, dtde: matd3_dtde_precise_300k.yml, sarl: caps_td3_precise_300k.yml}
-  precise_150k_pretanh: {ctde: matd3_precise_150k_pretanh.yml, dtde: matd3_dtde_precise_150k_pretanh.yml, sarl: caps_td3_precise_150k_raw.yml}   # SARL has no equivariant actor
-  precise_150k_g97yaw: {ctde: matd3_precise_150k_g97yaw.yml, dtde: matd3_dtde_precise_150k_g97yaw.yml, sarl: caps_td3_precise_150k_raw.yml}   # SARL has no yaw agent to discount apart
+  recommended: {ctde: matd3_recommended.yml, dtde: matd3_recommended.yml, sarl: caps_td3_recommended.yml}
 budgets:
   paper:                           # the paper: 1.5M steps, 5 seeds (a bigger machine or a GPU)
     n_timesteps: 1500000
@@ -26,7 +21,7 @@ budgets:
       buffer_size: 300000          # never wraps in 300k steps: the same algorithm, a smaller file to checkpoint
   acc24:                           # the released ACC24 code's schedule step for step, to its checkpoints' 1.44-2.18M steps
     n_timesteps: 1600000           # docs/reproduction.md lists where it still differs from the released code
-    seeds: [0, 1]                  # the issue's runs: --methods ctde dtde, and --methods sarl --seeds 0
+    seeds: [0, 1]                  # published: --methods ctde dtde, and --methods sarl --seeds 0
     hyperparams:
       learning_starts: 500000      # 500k steps of uniform random actions before the first update
       learning_rate: 1.0e-4
@@ -35,30 +30,10 @@ budgets:
       noise_decay_steps: 5000000
       buffer_size: 1000000
       mixed_precision: false
-  precise:                         # the issue's budget with the precise recipe (docs/results.md, "Toward precise flight")
-    n_timesteps: 300000
-    seeds: [0, 1, 2]
-    recipe: precise
-  precise_150k:                    # the precise_150k recipe in its own 150k steps (docs/results.md, "twelfth sitting")
+  recommended:                     # the recommended recipe in its own 150k steps (docs/results.md)
     n_timesteps: 150000
     seeds: [0, 1, 2]
-    recipe: precise_150k
-  precise_150k_raw:                # precise_150k whose final models are the runs' last actors (docs/results.md, "thirteenth sitting")
-    n_timesteps: 150000
-    seeds: [0, 1, 2]
-    recipe: precise_150k_raw
-  precise_150k_pretanh:            # precise_150k_raw with the yaw actor averaged before its tanh (docs/results.md, "fourteenth sitting")
-    n_timesteps: 150000
-    seeds: [0, 1, 2]
-    recipe: precise_150k_pretanh
-  precise_300k:                    # precise_150k_raw for the issue's 300k steps, the translation actor averaged (docs/results.md, "twenty-first sitting")
-    n_timesteps: 300000
-    seeds: [0, 1, 2]
-    recipe: precise_300k
-  precise_150k_g97yaw:             # precise_150k_raw with the yaw agent's critics at gamma 0.97 (docs/results.md, "thirtieth sitting")
-    n_timesteps: 150000
-    seeds: [0, 1, 2]
-    recipe: precise_150k_g97yaw
+    recipe: recommended
 evaluation:
   eval_freq: 10000                 # eval return without noise, as the paper's learning curves
   n_eval_episodes: 5

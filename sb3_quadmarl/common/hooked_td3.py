@@ -31,26 +31,6 @@ SelfHookedTD3 = TypeVar("SelfHookedTD3", bound="HookedTD3")
 Logs = dict[str, float]
 
 
-def twin_target(next_q: th.Tensor, min_weight: th.Tensor | float, dim: int) -> th.Tensor:
-    """The bootstrap over the target critics' heads along ``dim`` (kept):
-    beta min_k Q'_k + (1 - beta) mean_k Q'_k, beta = ``min_weight``. TD3's clipped double Q is
-    beta = 1 (returned as the bare minimum); smaller beta trades its underestimation, which
-    grows with the heads' disagreement, for some of DDPG's overestimation (WD3, He & Hou 2020).
-    ``min_weight`` is a number or a tensor that broadcasts against the result (one per agent)."""
-    low = th.min(next_q, dim=dim, keepdim=True)[0]
-    if isinstance(min_weight, (int, float)) and min_weight == 1:
-        return low
-    return min_weight * low + (1 - min_weight) * next_q.mean(dim=dim, keepdim=True)
-
-
-def action_gradient_penalty(heads: list[th.Tensor], actions: th.Tensor, columns: slice) -> th.Tensor:
-    """sum_k mean_b ||dQ_k(s_b, a_b) / da_b[columns]||^2 over the Q-heads (each (B, 1), computed
-    from ``actions``, which requires grad), with its graph kept so that the critic's weights
-    receive its gradient (the ``critic_action_penalty`` term)."""
-    grads = [th.autograd.grad(q.sum(), actions, create_graph=True)[0][:, columns] for q in heads]
-    return sum(g.square().sum(dim=1).mean() for g in grads)
-
-
 def base_noises(noise: ActionNoise | None) -> list[ActionNoise]:
     """The per-env noises of ``noise`` (itself where it is not vectorized; none for None)."""
     if noise is None:
@@ -89,23 +69,6 @@ class HookedTD3(TD3):
         model (``custom_objects={"learning_rate": 0.0}``), stays a constant 0.
     :param mixed_precision: run the networks' forward passes under bf16 autocast (weights,
         gradients, losses and the optimizer stay fp32); for CPUs and GPUs with bf16 matrix units.
-    :param actor_q_mean: the actor follows the mean of the ``n_critics`` Q-heads instead of the
-        first (TD3's Q1; the default, False). The heads are initialized and fitted apart, so
-        their errors in dQ/da partly cancel in the mean: near the goal, where the true action
-        gradient is a few hundredths, the first head's alone can point either way (beyond the
-        paper; docs/results.md). The critic targets keep the minimum. MATD3 takes one flag per
-        agent too, e.g. ``[False, True]`` for the yaw agent alone.
-    :param target_min_weight: beta in the bootstrap beta min_k Q'_k + (1 - beta) mean_k Q'_k
-        (:func:`twin_target`; 1, the default, is TD3's minimum); MATD3 takes one per agent too.
-    :param critic_action_penalty: lambda_g >= 0 (beyond the paper; 0, the default, adds nothing):
-        each critic head's loss gains lambda_g mean_b ||dQ_k(s_b, a_b) / da_b||^2 over the agent's
-        own action, a penalty on the critic's action slope where the batch's TD targets do not
-        support one: mid-turn the recipe's fitted yaw dQ/dM3 is 3-9x the true one with a random
-        sign (docs/results.md, twenty-fifth and twenty-sixth sittings). A supported slope shrinks
-        too: on the yaw critics, 1 flattened the slope the heading's hold needs and slowed the
-        turn (twenty-seventh sitting), so it is no default. MATD3 takes one per agent, e.g.
-        ``[0.0, 1.0]`` for the yaw critic alone. It costs one extra backward pass (twice
-        differentiated) per head penalized.
     :param flush_denormal: make ``learn()`` switch on flush-to-zero while it runs, on every torch
         thread (``torch.set_flush_denormal``, x86 CPUs), and put each thread's previous setting
         back when it returns or raises: the host process's arithmetic is its own again. Over long
@@ -147,14 +110,8 @@ class HookedTD3(TD3):
         sgdr_kwargs: dict[str, Any] | None = None,
         mixed_precision: bool = False,
         flush_denormal: bool = True,
-        actor_q_mean: bool | list[bool] = False,
-        target_min_weight: float | list[float] = 1.0,
-        critic_action_penalty: float | list[float] = 0.0,
         _init_setup_model: bool = True,
     ) -> None:
-        self.actor_q_mean = actor_q_mean
-        self.target_min_weight = target_min_weight
-        self.critic_action_penalty = critic_action_penalty
         self.mixed_precision = mixed_precision
         self.flush_denormal = flush_denormal
         self.max_grad_norm = max_grad_norm
@@ -218,7 +175,7 @@ class HookedTD3(TD3):
             self.learning_rate = SGDRSchedule(float(initial), **self.sgdr_kwargs)
         if self.max_grad_norm is not None and not self.max_grad_norm > 0:
             raise ValueError(f"max_grad_norm must be positive or None, got {self.max_grad_norm}")
-        decay = getattr(self, "noise_decay_steps", None)  # models saved before the option have none
+        decay = self.noise_decay_steps
         if decay is not None and (isinstance(decay, bool) or int(decay) != decay or decay < 1):
             raise ValueError(f"noise_decay_steps must be an integer >= 1 or None, got {decay!r}")
         if decay is not None and self.final_action_noise is None:
@@ -243,16 +200,10 @@ class HookedTD3(TD3):
         with th.no_grad():
             next_actions = self._smoothed_next_actions(replay_data)
             next_q_values = th.cat(self.critic_target(replay_data.next_observations, next_actions), dim=1)
-            next_q_values = twin_target(next_q_values, self._target_min_weights(1)[0], dim=1)
+            next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
             target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
-        (weight,) = self._critic_action_penalties(1)
-        actions = replay_data.actions.detach().clone().requires_grad_(True) if weight else replay_data.actions
-        current_q_values = self.critic(replay_data.observations, actions)
-        loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-        if not weight:
-            return loss, {}
-        penalty = action_gradient_penalty(list(current_q_values), actions, slice(None))
-        return loss + weight * penalty, {"train/critic_action_penalty": penalty.item()}
+        current_q_values = self.critic(replay_data.observations, replay_data.actions)
+        return sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values), {}
 
     def _smoothed_next_actions(self, replay_data: ReplayBufferSamples) -> th.Tensor:
         """Target policy smoothing: pi'(s') + clipped Gaussian noise, within [-1, 1]."""
@@ -261,43 +212,24 @@ class HookedTD3(TD3):
         return (self.actor_target(replay_data.next_observations) + noise).clamp(-1, 1)
 
     def _actor_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
-        """Deterministic policy gradient through the first critic: -Q1(s, pi(s)) (the heads' mean
-        with ``actor_q_mean``)."""
+        """Deterministic policy gradient through the first critic: -Q1(s, pi(s))."""
         return -self._actor_q(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
 
     def _per_agent_flags(self, name: str, n_agents: int) -> list[bool]:
-        """Option ``name`` per agent: one flag for all, or a list of one per agent (False where
-        a model saved before the option has none)."""
-        return per_agent_flags(getattr(self, name, False), name, n_agents)
+        """Option ``name`` per agent: one flag for all, or a list of one per agent."""
+        return per_agent_flags(getattr(self, name), name, n_agents)
 
-    def _target_min_weights(self, n_agents: int) -> list[float]:
-        """``target_min_weight`` per agent: one number in [0, 1] for all, or one per agent (1,
-        TD3's minimum, where a model saved before the option has none)."""
-        return self._per_agent_numbers("target_min_weight", 1.0, n_agents, lambda w: 0.0 <= w <= 1.0, "a number in [0, 1]")
-
-    def _critic_action_penalties(self, n_agents: int) -> list[float]:
-        """``critic_action_penalty`` per agent: one number >= 0 for all, or one per agent (0 where
-        a model saved before the option has none)."""
-        return self._per_agent_numbers("critic_action_penalty", 0.0, n_agents, lambda w: bool(np.isfinite(w)) and w >= 0.0, "a number >= 0")
-
-    def _per_agent_numbers(self, name: str, default: float, n_agents: int, ok: Callable[[float], bool], what: str) -> list[float]:
-        """Option ``name`` as one number per agent (``default`` where a saved model lacks it); raises naming ``what`` it must be."""
-        value = getattr(self, name, default)  # models saved before the option have none
+    def _per_agent_numbers(self, name: str, n_agents: int, ok: Callable[[float], bool], what: str) -> list[float]:
+        """Option ``name`` as one number per agent; raises naming ``what`` it must be."""
+        value = getattr(self, name)
         values = list(value) if isinstance(value, (list, tuple)) else [value] * n_agents
         if len(values) != n_agents or not all(isinstance(v, (int, float, np.floating)) and not isinstance(v, bool) and ok(v) for v in values):
             raise ValueError(f"{name} must be {what} or one per agent ({n_agents}), got {value!r}")
         return [float(v) for v in values]
 
-    def _actor_q_mean_flags(self, n_agents: int) -> list[bool]:
-        """``actor_q_mean`` per agent."""
-        return self._per_agent_flags("actor_q_mean", n_agents)
-
     def _actor_q(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """Q1(s, a) (or, with ``actor_q_mean``, the heads' mean) for the actor loss, with the
-        critic's own weight gradients skipped."""
+        """Q1(s, a) for the actor loss, with the critic's own weight gradients skipped."""
         with frozen(self.critic):
-            if self._actor_q_mean_flags(1)[0]:
-                return th.cat(self.critic(observations, actions), dim=1).mean(dim=1, keepdim=True)
             return self.critic.q1_forward(observations, actions)
 
     # ---- the shared training step ------------------------------------------------------------
@@ -367,7 +299,7 @@ class HookedTD3(TD3):
         super()._on_step()
         noises = base_noises(self.action_noise)
         if self.final_action_noise is not None and noises:
-            progress = noise_progress_remaining(self.num_timesteps, self._current_progress_remaining, getattr(self, "noise_decay_steps", None))
+            progress = noise_progress_remaining(self.num_timesteps, self._current_progress_remaining, self.noise_decay_steps)
             sigma = linear_decay(self.initial_action_noise, self.final_action_noise, progress)
             for noise in noises:
                 noise._sigma = sigma.copy()
@@ -383,8 +315,7 @@ class HookedTD3(TD3):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfHookedTD3:
-        flush = getattr(self, "flush_denormal", True)  # models saved before the option default to it
-        with flush_denormal_scope(True) if flush else nullcontext():
+        with flush_denormal_scope(True) if self.flush_denormal else nullcontext():
             return super().learn(
                 total_timesteps=total_timesteps,
                 callback=callback,

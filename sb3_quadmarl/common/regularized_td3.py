@@ -8,13 +8,11 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3.common.buffers import NStepReplayBuffer
-from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNoise
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
-from sb3_quadmarl.common.hooked_td3 import HookedTD3, base_noises
-from sb3_quadmarl.common.noise import shape_noise
+from sb3_quadmarl.common.hooked_td3 import HookedTD3
 from sb3_quadmarl.common.regularizers import CAPSGroup, MirrorMap, caps_penalty
-from sb3_quadmarl.common.zoom import field_columns, zoom_columns
+from sb3_quadmarl.common.zoom import zoom_columns
 
 PerAgent = float | list[float]
 
@@ -43,35 +41,11 @@ class RegularizedTD3(HookedTD3):
         observation (:mod:`sb3_quadmarl.common.zoom`; beyond the paper). The actors keep the
         paper's observation. It needs an env with ``observation_columns`` (the quadrotor envs);
         ``None``, the default, gives the critics the observation alone.
-    :param replay_focus: a share of every batch drawn from chosen transitions (beyond the paper;
-        ``None``, the default, samples uniformly as SB3 does): ``{"field": name, "above": t,
-        "fraction": p}`` draws the fraction p of each batch uniformly from the stored transitions
-        whose observation field (e.g. ``"e_b1"``) exceeds t in magnitude at s_t, in the env's
-        observation units (the quadrotor envs' e_b1 is the heading error over pi: 10 deg is
-        0.0556), and the rest uniformly from all. The critics and actors then fit those states
-        with more samples; the TD target is the same at every transition, so only where the fit
-        is weighted changes. It needs an env with ``observation_columns`` and the buffer
-        :class:`~sb3_quadmarl.matd3.buffers.MultiAgentReplayBuffer` (taken when
-        ``replay_buffer_class`` is left out).
     :param caps_sigma: standard deviation of the observation perturbation of L_S, in the units
         the buffer returns (normalized observations for the quadrotor envs).
-    :param noise_correlation: the exploration noise's AR(1) coefficient rho per env step, one for
-        every agent or one per agent, each in [0, 1) (beyond the paper; 0, the default, is the
-        paper's white noise and draws the same numbers). Each action dimension of an agent with
-        rho > 0 gets noise sigma z_t, z_t = rho z_{t-1} + sqrt(1 - rho^2) N(0, 1): the same
-        standard deviation, correlated over 1 / (1 - rho) steps
-        (:class:`~sb3_quadmarl.common.noise.CorrelatedNormalActionNoise`; 0.975 at 200 Hz is 0.2 s).
-        It needs a ``NormalActionNoise`` (``noise_type: normal``).
-    :param noise_scale: a factor on the exploration noise's standard deviation, one for every
-        agent or one per agent, each >= 0 (beyond the paper; 1, the default, is the noise as
-        ``noise_std`` and its schedule give it; 0: the agent explores only by the others' noise).
-        The schedule (``final_action_noise``) decays the noise before the factor applies.
-    :param nominal_action: a_bar for the joint action in the env's physical units (motor thrusts
-        in N for ``QuadrotorSARL-v0``; (f, tau, M3) for ``QuadrotorMARL-v0``), converted to the
-        actor's [-1, 1] scale. ``None`` takes the env's own ``nominal_action`` when it has one
-        (hover thrust; (mg, 0, 0, 0) and 0), else the centre of the action space.
 
-    The defaults of ``lambda_*``/``caps_sigma`` are the authors' released ones.
+    a_bar of L_M is the env's ``nominal_action`` (hover thrust; (mg, 0, 0, 0) and 0), else the
+    centre of the action space. The defaults of ``lambda_*``/``caps_sigma`` are the authors' released ones.
 
     ``n_steps`` > 1 (TD3's argument: n-step returns) samples from a
     :class:`~sb3_quadmarl.matd3.buffers.MultiAgentReplayBuffer` with n-step returns (one agent's
@@ -91,23 +65,16 @@ class RegularizedTD3(HookedTD3):
         lambda_sym: PerAgent = 0.0,
         mirror_batch: float = 0.0,
         critic_zoom: dict[str, float] | None = None,
-        replay_focus: dict[str, Any] | None = None,
         caps_sigma: float = 0.05,
-        nominal_action: np.ndarray | list[float] | None = None,
-        noise_correlation: PerAgent = 0.0,
-        noise_scale: PerAgent = 1.0,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
-        self.noise_correlation, self.noise_scale = noise_correlation, noise_scale
         self.lambda_t, self.lambda_s, self.lambda_m, self.lambda_sym = lambda_t, lambda_s, lambda_m, lambda_sym
         self.caps_sigma = caps_sigma
         self.mirror_batch = mirror_batch
         self.critic_zoom = dict(critic_zoom) if critic_zoom else None
-        self.replay_focus = dict(replay_focus) if replay_focus else None
         self.symmetries: tuple | None = None  # the env's, read at set-up and saved with the model
         self.symmetry_agents: tuple[str, ...] = ()  # the env's agents the mirrors refer to
-        self.nominal_action = None if nominal_action is None else np.asarray(nominal_action, dtype=np.float64)
         self.nominal_action_scaled: np.ndarray | None = None
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:
@@ -184,34 +151,18 @@ class RegularizedTD3(HookedTD3):
         return replay_data._replace(**out)
 
     def _own_buffer(self) -> bool:
-        """With ``n_steps`` > 1 or a ``replay_focus``, make the replay buffer ours (a
-        ``MultiAgentReplayBuffer``, one agent for CAPS-TD3); True when it is."""
+        """With ``n_steps`` > 1, make the replay buffer ours (a ``MultiAgentReplayBuffer``, one
+        agent for CAPS-TD3); True when it is."""
         from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer  # here: sb3_quadmarl.matd3 imports this module
 
-        if self.n_steps <= 1 and not self.replay_focus:
+        if self.n_steps <= 1:
             return False
         if self.replay_buffer_class is None:
             self.replay_buffer_class = MultiAgentReplayBuffer
         if not issubclass(self.replay_buffer_class, MultiAgentReplayBuffer):
-            if self.replay_focus:
-                raise ValueError(f"replay_focus needs a MultiAgentReplayBuffer, got {self.replay_buffer_class.__name__}")
             return False
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_steps": self.n_steps, "gamma": self.gamma}
-        if self.replay_focus and self.env is not None:  # load() without an env keeps the saved columns
-            self.replay_buffer_kwargs.update(self._focus_buffer_kwargs())
         return True
-
-    def _focus_buffer_kwargs(self) -> dict[str, Any]:
-        """``replay_focus`` as the buffer's ``focus_*`` arguments, its field resolved to columns."""
-        spec = self.replay_focus
-        missing, unknown = {"field", "above", "fraction"} - set(spec), set(spec) - {"field", "above", "fraction"}
-        if missing or unknown:
-            raise ValueError(f"replay_focus must be a dict with exactly the keys field, above, fraction; "
-                             f"missing {sorted(missing)}, unknown {sorted(unknown)}")
-        if not isinstance(spec["field"], str):
-            raise ValueError(f"replay_focus field must be one observation field's name, got {spec['field']!r}")
-        columns = field_columns([spec["field"]], self._observation_columns(), self.observation_space.shape[0], "replay_focus")
-        return {"focus_columns": columns[spec["field"]], "focus_above": spec["above"], "focus_fraction": spec["fraction"]}
 
     def _observation_columns(self) -> dict[str, list[int]] | None:
         """The env's named observation fields (``observation_columns``), None where it names none."""
@@ -246,11 +197,7 @@ class RegularizedTD3(HookedTD3):
             raise ValueError("mirror_batch > 0, but the env declares no mirror symmetry that holds for every agent "
                              "(QuadrotorMARL-v0 has one, unless frame stacking or observation normalization changes its observation; "
                              "the SARL observation has none): set mirror_batch=0")
-        groups = self._caps_groups()
-        self._actor_q_mean_flags(len(groups))  # a bad value is refused here, not at the first update
-        self._target_min_weights(len(groups))
-        self._critic_action_penalties(len(groups))
-        self._shape_action_noise(groups)
+        groups = self._caps_groups()  # a bad weight is refused here, not at the first update
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")
         if any(g.lambda_t > 0 for g in groups) and (isinstance(self.replay_buffer, NStepReplayBuffer) or self.optimize_memory_usage):
@@ -262,41 +209,12 @@ class RegularizedTD3(HookedTD3):
             self.nominal_action_scaled = self._scaled_nominal_action()
         self._nominal_tensor = th.as_tensor(self.nominal_action_scaled, dtype=th.float32, device=self.device)
 
-    def _shape_action_noise(self, groups: list[CAPSGroup]) -> None:
-        """Give the exploration noise each agent's ``noise_correlation`` and ``noise_scale`` on the agent's action dims."""
-        rho, scale = np.zeros(self.action_space.shape), np.ones(self.action_space.shape)
-        for group, r, k in zip(groups,
-                               self._per_agent_numbers("noise_correlation", 0.0, len(groups), lambda v: 0.0 <= v < 1.0, "a number in [0, 1)"),
-                               self._per_agent_numbers("noise_scale", 1.0, len(groups), lambda v: np.isfinite(v) and v >= 0.0, "a number >= 0")):
-            rho[group.actions], scale[group.actions] = r, k
-        shaped = np.any(rho) or not np.all(scale == 1.0)
-        noises = base_noises(self.action_noise)
-        if not noises:
-            if shaped:
-                raise ValueError("noise_correlation > 0 or noise_scale != 1 needs exploration noise: set noise_type normal and noise_std")
-            return
-        if not all(isinstance(n, NormalActionNoise) for n in noises):
-            if shaped:
-                raise ValueError(f"noise_correlation and noise_scale need a NormalActionNoise (noise_type normal), got {type(noises[0]).__name__}")
-            return
-        out = [shape_noise(n, rho, scale) for n in noises]
-        if isinstance(self.action_noise, VectorizedActionNoise):
-            self.action_noise.noises = out
-        else:
-            self.action_noise = out[0]
-
     def _scaled_nominal_action(self) -> np.ndarray:
-        shape = self.action_space.shape
-        if self.nominal_action is None:
-            if self.env is not None and self.env.has_attr("nominal_action"):  # in the env's action units
-                return self.policy.scale_action(np.asarray(self.env.get_attr("nominal_action")[0], dtype=np.float32)).astype(np.float64)
-            return np.zeros(shape)
-        physical = self.nominal_action
-        if physical.shape != shape:
-            raise ValueError(f"nominal_action must have the action shape {shape}, got {physical.shape}")
-        if self.env is not None and self.env.has_attr("physical_to_action"):
-            physical = np.asarray(self.env.env_method("physical_to_action", physical, indices=0)[0])
-        return self.policy.scale_action(physical.astype(np.float32)).astype(np.float64)
+        """a_bar of L_M on the actor's [-1, 1] scale: the env's ``nominal_action`` (in its action
+        units: the hover thrusts; (mg, 0, 0, 0) and 0), else the centre of the action space."""
+        if self.env is not None and self.env.has_attr("nominal_action"):
+            return self.policy.scale_action(np.asarray(self.env.get_attr("nominal_action")[0], dtype=np.float32)).astype(np.float64)
+        return np.zeros(self.action_space.shape)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_nominal_tensor", "_mirror_maps", "_joint_mirrors"]

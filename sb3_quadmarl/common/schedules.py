@@ -67,7 +67,7 @@ class SGDRSchedule:
         return {k: v for k, v in self.__dict__.items() if k != "_scheduler"} | {"_scheduler": None}
 
     def __setstate__(self, state: dict) -> None:
-        self.__dict__.update({"t0_updates": None, **state})  # models saved before t0_updates existed
+        self.__dict__.update(state)
 
     def __repr__(self) -> str:
         length = f"t0_updates={self.t0_updates}" if self.t0_updates is not None else f"t0_fraction={self.t0_fraction}"

@@ -90,13 +90,11 @@ def network_description(network: nn.Module) -> dict[str, Any]:
     :param network: an ``nn.Sequential`` of Linear layers and activations, or its group average.
     """
     group_size = getattr(network, "group_size", 1)
-    average = getattr(network, "average", None)
     network = getattr(network, "net", network)
     layers = list(network.children()) if isinstance(network, nn.Sequential) else []
     linears = [m for m in layers if isinstance(m, nn.Linear)]
     return {
         "group_average": group_size,
-        "group_average_at": average,  # "output" or "pre_tanh" (GroupAveragedNet); None without one
         "inputs": linears[0].in_features if linears else None,
         "hidden": [m.out_features for m in linears[:-1]],
         "outputs": linears[-1].out_features if linears else None,
@@ -108,7 +106,7 @@ def model_config(source: ExportSource) -> dict[str, Any]:
     """The trained model's settings: class, policy, networks, recipe, steps and seed."""
     model = source.model
     keys = ("mode", "gamma", "tau", "learning_rate", "batch_size", "policy_delay", "target_policy_noise", "target_noise_clip",
-            "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "critic_zoom", "replay_focus", "actor_q_mean", "target_min_weight", "critic_action_penalty", "agent_gamma", "noise_correlation", "noise_scale", "equivariant_actor", "equivariant_average", "caps_sigma", "max_grad_norm", "mixed_precision", "agent_names", "seed", "num_timesteps")
+            "lambda_t", "lambda_s", "lambda_m", "lambda_sym", "mirror_batch", "critic_zoom", "agent_gamma", "equivariant_actor", "caps_sigma", "max_grad_norm", "mixed_precision", "agent_names", "seed", "num_timesteps")
     config = {"algo": source.algo, "class": jsonable(type(model)), "policy_class": jsonable(type(model.policy))}
     config.update({k: jsonable(getattr(model, k)) for k in keys if hasattr(model, k) and not callable(getattr(model, k))})
     config["policy_kwargs"] = jsonable(model.policy_kwargs)

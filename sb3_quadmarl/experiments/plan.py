@@ -3,9 +3,10 @@
 
 A recipe is a set of zoo config files, one per method: ``paper`` is the methods' own (the
 paper's recipe); ``recipes:`` names others, and a budget trains one of them (``recipe:``).
-A plan may also name **arms** (``zoo_configs/ablation.yml``): variants of the recipe, each a
-set of hyperparameter overrides on top of the budget's (and optionally another recipe). Every arm runs every method and seed
-of the budget, in ``<runs-dir>/<arm>/<method>_seed<k>``; the same runner trains them all."""
+A plan may also name **arms** (a plan file of its own with an ``arms:`` section): variants of the
+recipe, each a set of hyperparameter overrides on top of the budget's (and optionally another
+recipe). Every arm runs every method and seed of the budget, in
+``<runs-dir>/<arm>/<method>_seed<k>``; the same runner trains them all."""
 
 from __future__ import annotations
 
@@ -24,12 +25,15 @@ PLAN_FILE = CONFIG_DIR / "reproduce.yml"
 @dataclass(frozen=True)
 class Method:
     """One training scheme. :param name: ``sarl``, ``dtde`` or ``ctde``. :param algo: zoo
-    algorithm name. :param env: env id. :param conf: zoo config file (relative to ``zoo_configs/``)."""
+    algorithm name. :param env: env id. :param conf: zoo config file (relative to ``zoo_configs/``).
+    :param hyperparams: the method's own overrides of every recipe's config (DTDE's ``mode``),
+    applied before the budget's."""
 
     name: str
     algo: str
     env: str
     conf: str
+    hyperparams: dict[str, Any] = field(default_factory=dict)
 
     @property
     def conf_path(self) -> Path:
@@ -131,7 +135,7 @@ def load_plan(
         base = yaml.safe_load(PLAN_FILE.read_text())
         data = {"methods": base["methods"], "recipes": base.get("recipes", {}), "evaluation": base.get("evaluation", {}), **data}
     all_methods = {
-        name: Method(name=name, **_checked(m, {"algo", "env", "conf"}, f"{path}: methods.{name}"))
+        name: Method(name=name, **_checked(m, {"algo", "env", "conf", "hyperparams"}, f"{path}: methods.{name}"))
         for name, m in data["methods"].items()
     }
     budgets = data["budgets"]

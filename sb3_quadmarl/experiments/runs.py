@@ -5,7 +5,7 @@ A run folder is the zoo's layout (``<run>/<env>.zip``, ``best_model.zip``, ``eva
 
 - ``result.json`` present: the run is done and is skipped.
 - ``checkpoint/`` present: training resumes from it exactly (:mod:`sb3_quadmarl.resume`: the
-  whole training state, random streams included), so a run split over sittings gives the bytes
+  whole training state, random streams included), so a run split over several invocations gives the bytes
   of one that never stopped.
 - neither: the run starts from scratch (a folder left by a run that died before its first
   checkpoint is moved aside to ``<run>.failed-<time>``, never deleted).
@@ -64,11 +64,16 @@ def best_protocol_step(run_dir: Path) -> int | None:
 def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
     """The method's zoo config with the budget's overrides, as the zoo merges them (checked)."""
     zoo.register()
-    hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **spec.hyperparams}
-    where = f"{spec.method.conf_path} [{spec.method.env}] + budget overrides"
+    hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **overrides(spec)}
+    where = f"{spec.method.conf_path} [{spec.method.env}] + method and budget overrides"
     zoo.check_hyperparams(spec.method.algo, hyperparams, where)
     zoo.check_env_kwargs(spec.method.env, hyperparams.get("env_kwargs"), where)
     return hyperparams
+
+
+def overrides(spec: RunSpec) -> dict[str, Any]:
+    """What the run sets on top of its zoo config: the method's overrides, then the budget's, arm's and command line's."""
+    return {**spec.method.hyperparams, **spec.hyperparams}
 
 
 def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str):
@@ -77,11 +82,11 @@ def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str
 
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
     args = argparse.Namespace(method=spec.method.name, algo=spec.method.algo, env=spec.method.env, seed=spec.seed,
-                              n_timesteps=spec.n_timesteps, conf_file=str(spec.method.conf_path), hyperparams=spec.hyperparams)
+                              n_timesteps=spec.n_timesteps, conf_file=str(spec.method.conf_path), hyperparams=overrides(spec))
     exp = ExperimentManager(
         args, spec.method.algo, spec.method.env, str(run_dir.parent), tensorboard_log=str(run_dir / "tb"),
         n_timesteps=spec.n_timesteps, eval_freq=ev.eval_freq, n_eval_episodes=ev.n_eval_episodes,
-        hyperparams=spec.hyperparams, eval_env_kwargs=evaluation_env_kwargs(env_kwargs),
+        hyperparams=overrides(spec), eval_env_kwargs=evaluation_env_kwargs(env_kwargs),
         trained_agent=trained_agent, seed=spec.seed, verbose=0, config=str(spec.method.conf_path),
     )
     exp.save_path, exp.params_path = str(run_dir), str(run_dir / spec.method.env)  # one fixed folder per run
@@ -159,8 +164,8 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
     """Protocol of the final, best-return and best-protocol models (and the raw final one of a run
     whose final actor is an average, ``final_raw``) in every physics; writes
     ``result.json`` with ``code`` (this checkout), ``trained_by`` (the code of each training
-    sitting), ``wall_s`` and ``cpu_s`` (the training process's CPU time, which a paused or
-    crowded sitting does not inflate; None when a sitting predates its record)."""
+    invocation), ``wall_s`` and ``cpu_s`` (the training process's CPU time, which a paused or
+    crowded machine does not inflate; None when an invocation predates its record)."""
     import rl_zoo3
 
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
@@ -185,7 +190,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
     tmp = run_dir / f"tmp_{RESULT}"
     tmp.write_text(json.dumps(result, indent=1))
     os.replace(tmp, run_dir / RESULT)
-    return json.loads(tmp.with_name(RESULT).read_text())  # as a later sitting reads it
+    return json.loads(tmp.with_name(RESULT).read_text())  # as a later invocation reads it
 
 
 def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = None, threads: int | None = None,
@@ -225,13 +230,13 @@ def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: floa
         return json.loads((run_dir / RESULT).read_text())
     if threads:
         th.set_num_threads(threads)
-    wall_file = run_dir / "wall_s.json"  # training time summed over sittings, and the code each sitting ran
+    wall_file = run_dir / "wall_s.json"  # training time summed over invocations, and the code each one ran
     record = json.loads(wall_file.read_text()) if wall_file.exists() else {"wall_s": 0.0, "cpu_s": 0.0}
     code, start, before = code_version(), time.time(), record["wall_s"]  # the code that trains, not the code at evaluation
-    cpu_start, cpu_before = time.process_time(), record.get("cpu_s")  # None: an earlier sitting did not count it
-    record["code_per_sitting"] = [*record.get("code_per_sitting", []), code]
+    cpu_start, cpu_before = time.process_time(), record.get("cpu_s")  # None: an earlier invocation did not count it
+    record["code_per_invocation"] = [*record.get("code_per_invocation", []), code]
 
-    def note_wall() -> None:  # at every checkpoint too: a killed sitting keeps its time up to the last one
+    def note_wall() -> None:  # at every checkpoint too: a killed invocation keeps its time up to the last one
         record["wall_s"] = before + time.time() - start
         record["cpu_s"] = None if cpu_before is None else cpu_before + time.process_time() - cpu_start
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -241,7 +246,7 @@ def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: floa
     note_wall()
     if not done:
         return None
-    return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_sitting"], record["cpu_s"])
+    return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_invocation"], record["cpu_s"])
 
 
 def json_plain(value: Any) -> Any:

@@ -1,5 +1,4 @@
-"""Replay buffer that keeps each agent's reward next to the joint transition, with n-step returns
-and an optional share of every batch drawn from chosen transitions (``focus``)."""
+"""Replay buffer that keeps each agent's reward next to the joint transition, with n-step returns."""
 
 from __future__ import annotations
 
@@ -44,24 +43,13 @@ class MultiAgentReplayBuffer(ReplayBuffer):
     :param agent_gamma: one discount per agent for the agents' returns and bootstraps
         (``agent_discounts``; MATD3's ``agent_gamma``); ``None`` (the default): ``gamma`` for all.
         The joint reward keeps ``gamma``.
-    :param focus_columns: observation columns that mark a transition as a focus transition
-        when any of them exceeds ``focus_above`` in magnitude at s_t (the observation as the env
-        gives it, before any ``VecNormalize``); ``None`` (the default) samples uniformly, as
-        ``ReplayBuffer`` does.
-    :param focus_above: that threshold, in the observation's units.
-    :param focus_fraction: the share of every batch drawn uniformly from the focus transitions
-        stored so far; the rest is drawn uniformly from all (so a focus transition is also in
-        that part at its natural rate). While none is stored the whole batch is uniform.
     All other arguments are ``ReplayBuffer``'s.
     """
 
-    n_steps: int = 1  # class defaults: a buffer pickled before these existed loads as one-step
-    gamma: float = 0.99
-    focus_columns: tuple[int, ...] | None = None
     agent_gamma: tuple[float, ...] | None = None
 
     def __init__(self, *args: Any, n_agents: int = 1, n_steps: int = 1, gamma: float = 0.99, agent_gamma: list[float] | None = None,
-                 focus_columns: list[int] | None = None, focus_above: float = 0.0, focus_fraction: float = 0.0, **kwargs: Any) -> None:
+                 **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         if int(n_steps) != n_steps or n_steps < 1:
             raise ValueError(f"n_steps must be an integer >= 1, got {n_steps!r}")
@@ -73,22 +61,6 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             if len(agent_gamma) != n_agents or not all(np.isfinite(g) and 0.0 < g <= 1.0 for g in agent_gamma):
                 raise ValueError(f"agent_gamma must be one discount in (0, 1] per agent ({n_agents}), got {agent_gamma!r}")
             self.agent_gamma = tuple(float(g) for g in agent_gamma)
-        if focus_columns is not None:
-            self._set_focus(focus_columns, focus_above, focus_fraction)
-
-    def _set_focus(self, columns: list[int], above: float, fraction: float) -> None:
-        n_obs = int(np.prod(self.obs_shape))
-        columns = tuple(int(c) for c in columns)
-        if not columns or any(not 0 <= c < n_obs for c in columns) or len(self.obs_shape) != 1:
-            raise ValueError(f"focus_columns must name columns of the flat {n_obs}-column observation, got {list(columns)!r}")
-        if not (np.isfinite(above) and above >= 0):
-            raise ValueError(f"focus_above must be a finite number >= 0, got {above!r}")
-        if not (np.isfinite(fraction) and 0.0 < fraction <= 1.0):
-            raise ValueError(f"focus_fraction must be a fraction in (0, 1], got {fraction!r}")
-        if self.optimize_memory_usage:
-            raise ValueError("a focus needs every transition's own next observation: set optimize_memory_usage=False")
-        self.focus_columns, self.focus_above, self.focus_fraction = columns, float(above), float(fraction)
-        self.focus = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
 
     def add(self, obs, next_obs, action, reward, done, infos: list[dict[str, Any]]) -> None:
         pos = self.pos
@@ -102,25 +74,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
                 self.agent_rewards[pos, k] = reward[k]
             else:
                 raise ValueError(f"a {self.n_agents}-agent buffer needs info['agent_rewards'] from the env")
-        if self.focus_columns is not None:
-            marks = np.abs(np.asarray(obs, dtype=np.float64).reshape(self.n_envs, -1)[:, list(self.focus_columns)])
-            self.focus[pos] = (marks > self.focus_above).any(axis=1)
         super().add(obs, next_obs, action, reward, done, infos)
-
-    def sample(self, batch_size: int, env: VecNormalize | None = None) -> MultiAgentReplayBufferSamples:
-        """``ReplayBuffer.sample``; with a focus, ``focus_fraction`` of the batch comes from the
-        focus transitions (rows and env columns drawn together)."""
-        if self.focus_columns is None:
-            return super().sample(batch_size, env)
-        upper = self.buffer_size if self.full else self.pos
-        rows = np.random.randint(0, upper, size=batch_size)
-        columns = np.random.randint(0, self.n_envs, size=batch_size)
-        marked = np.flatnonzero(self.focus[:upper])  # row-major: row * n_envs + column
-        n_focus = int(round(self.focus_fraction * batch_size)) if len(marked) else 0
-        if n_focus:
-            picked = marked[np.random.randint(0, len(marked), size=n_focus)]
-            rows[:n_focus], columns[:n_focus] = np.divmod(picked, self.n_envs)
-        return self._window_samples(rows, columns, env)
 
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> MultiAgentReplayBufferSamples:
         if self.n_steps > 1 or self.agent_gamma is not None:

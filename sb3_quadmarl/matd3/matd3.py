@@ -13,8 +13,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 from torch.nn import functional as F
 
-from sb3_quadmarl.common.equivariance import AVERAGES
-from sb3_quadmarl.common.hooked_td3 import Logs, action_gradient_penalty, twin_target
+from sb3_quadmarl.common.hooked_td3 import Logs
 from sb3_quadmarl.common.optim import clip_grad_norm
 from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
 from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
@@ -26,14 +25,13 @@ class MATD3(RegularizedTD3):
     """Multi-agent TD3 for an env whose ``agents`` attribute lists each agent's observation and
     action slice and nominal action (``QuadrotorMARL-v0``: translation (f, tau) and yaw M3).
 
-    Training: agent i's twin critics learn y_i = r_i + gamma (1 - d) min_k Q'_{i,k}(s', a')
-    (``target_min_weight`` per agent can soften the minimum),
+    Training: agent i's twin critics learn y_i = r_i + gamma (1 - d) min_k Q'_{i,k}(s', a'),
     a' = (pi'_1(o'_1), ..., pi'_N(o'_N)) + clipped noise (target policy smoothing for every
     agent); the actor of agent i follows grad_{a_i} Q_{i,1}(s, a) with the other agents'
     actions from the batch, plus its CAPS terms. Execution is decentralized: a_i = pi_i(o_i).
 
     All arguments of :class:`~sb3_quadmarl.common.regularized_td3.RegularizedTD3` (CAPS weights
-    shared or one per agent, ``caps_sigma``, ``nominal_action``) and of
+    shared or one per agent, ``caps_sigma``) and of
     :class:`~sb3_quadmarl.common.hooked_td3.HookedTD3`, plus:
 
     :param mode: ``"ctde"`` (critics see all observations and actions) or ``"dtde"`` (each
@@ -45,11 +43,6 @@ class MATD3(RegularizedTD3):
         no moment where the state is its own mirror image. ``QuadrotorMARL-v0``: the yaw agent's
         group has 2 maps (identity and the mirror through the heading), the translation agent's 8.
         The deployed actor is that average (:meth:`agent_actor`, the export).
-    :param equivariant_average: where those actors take the group's mean (beyond the paper):
-        ``"output"`` (the default) averages the net's tanh outputs as above; ``"pre_tanh"``
-        averages its pre-activations and then squashes, pi_G(o) = tanh(1/|G| sum_g rho(g)^-1 z(g o)),
-        as equivariant, and with a gradient where the net saturates at one tanh bound on every
-        image (there the output average is 0 with none: DTDE's yaw trap, docs/results.md).
     :param agent_gamma: one discount per agent (beyond the paper; ``None``, the default, is
         ``gamma`` for every agent): agent i's critics learn y_i = r_i + gamma_i (1 - d) min_k Q'_{i,k}
         (gamma_i^k and gamma_i^j inside an n-step window), a horizon of its own in seconds. Its
@@ -62,11 +55,11 @@ class MATD3(RegularizedTD3):
     policy: MATD3Policy
 
     def __init__(self, policy: str | type[MATD3Policy], env: GymEnv | str, *args: Any, mode: str = "ctde",
-                 equivariant_actor: bool | list[bool] = False, equivariant_average: str = "output", agent_gamma: list[float] | None = None,
+                 equivariant_actor: bool | list[bool] = False, agent_gamma: list[float] | None = None,
                  _init_setup_model: bool = True, **kwargs: Any) -> None:
         self.mode = mode
         self.agent_gamma = agent_gamma
-        self.equivariant_actor, self.equivariant_average = equivariant_actor, equivariant_average
+        self.equivariant_actor = equivariant_actor
         self.agent_names: list[str] | None = None
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:
@@ -99,8 +92,6 @@ class MATD3(RegularizedTD3):
         """``actor_mirrors`` for the policy: per agent with ``equivariant_actor``, its mirrors as
         maps of its own observation and action; raises for an agent that has none."""
         flags = self._per_agent_flags("equivariant_actor", len(self.agent_names))
-        if self.equivariant_average not in AVERAGES:  # refused even where no actor is averaged
-            raise ValueError(f"equivariant_average must be one of {AVERAGES}, got {self.equivariant_average!r}")
         if not any(flags):
             return {"actor_mirrors": None}
         obs_slices, action_slices = self.policy_kwargs["obs_slices"], self.policy_kwargs["action_slices"]
@@ -118,7 +109,7 @@ class MATD3(RegularizedTD3):
                 ((s.obs_index[o0:o1] - o0).tolist(), s.obs_sign[o0:o1].tolist(), (s.action_index[a0:a1] - a0).tolist(), s.action_sign[a0:a1].tolist())
                 for s in (self.symmetries[k] for k in mirrors)
             ])
-        return {"actor_mirrors": per_agent, "actor_average": self.equivariant_average}
+        return {"actor_mirrors": per_agent}
 
     def _setup_model(self) -> None:
         if self.agent_names is None:  # first construction; load() restores these
@@ -129,7 +120,7 @@ class MATD3(RegularizedTD3):
         if not issubclass(self.replay_buffer_class, MultiAgentReplayBuffer):
             raise ValueError(f"MATD3 needs a MultiAgentReplayBuffer, got {self.replay_buffer_class.__name__}")
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": len(self.agent_names)}
-        if getattr(self, "agent_gamma", None) is not None:  # models saved before the option have none
+        if self.agent_gamma is not None:
             self.replay_buffer_kwargs["agent_gamma"] = self.agent_gammas()
         super()._setup_model()
         self._episode_agent_returns = np.zeros((self.n_envs, len(self.agent_names)))
@@ -137,45 +128,33 @@ class MATD3(RegularizedTD3):
 
     def agent_gammas(self) -> list[float]:
         """Each agent's discount: ``agent_gamma``, or ``gamma`` for all; raises naming a bad value."""
-        if getattr(self, "agent_gamma", None) is None:
+        if self.agent_gamma is None:
             return [float(self.gamma)] * len(self.agent_names)
         if not isinstance(self.agent_gamma, (list, tuple)):
             raise ValueError(f"agent_gamma must be a list of one discount per agent ({len(self.agent_names)}) or None, got {self.agent_gamma!r}")
-        return self._per_agent_numbers("agent_gamma", self.gamma, len(self.agent_names), lambda g: bool(np.isfinite(g)) and 0.0 < g <= 1.0,
+        return self._per_agent_numbers("agent_gamma", len(self.agent_names), lambda g: bool(np.isfinite(g)) and 0.0 < g <= 1.0,
                                        "a discount in (0, 1]")
 
     # ---- the hooks -----------------------------------------------------------------------------
 
     def _critic_loss(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[th.Tensor, Logs]:
         """sum_i sum_k MSE(Q_{i,k}(s, a), y_i), y_i = r_i + gamma_i (1 - d) min_k Q'_{i,k}(s', a')
-        (gamma_i = gamma unless ``agent_gamma``; with ``target_min_weight`` beta_i < 1:
-        beta_i min_k + (1 - beta_i) mean_k), plus ``critic_action_penalty``
-        lambda_g,i sum_k mean_b ||dQ_{i,k}/da_i||^2 where lambda_g,i > 0."""
+        (gamma_i = gamma unless ``agent_gamma``)."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
         if replay_data.agent_discounts is not None:  # (B, N) -> (N, B, 1), one per agent
             discounts = replay_data.agent_discounts.T.unsqueeze(-1)
-        weights = self._target_min_weights(len(self.agent_names))
         with th.no_grad():
             next_actions = self._smoothed_next_actions(replay_data)
-            beta = 1.0 if all(w == 1 for w in weights) else th.tensor(weights, device=self.device).view(-1, 1, 1, 1)
-            next_q = twin_target(self.critic_target(replay_data.next_observations, next_actions), beta, dim=1)[:, 0]  # (N, B, 1)
+            next_q = th.min(self.critic_target(replay_data.next_observations, next_actions), dim=1, keepdim=True)[0][:, 0]  # (N, B, 1)
             rewards = replay_data.agent_rewards.T.unsqueeze(-1)
             target_q = rewards + (1 - replay_data.dones) * discounts * next_q
-        penalties = self._critic_action_penalties(len(self.agent_names))
-        actions = replay_data.actions.detach().clone().requires_grad_(True) if any(penalties) else replay_data.actions
-        current_q = self.critic(replay_data.observations, actions)
+        current_q = self.critic(replay_data.observations, replay_data.actions)
         per_agent = [sum(F.mse_loss(current_q[i, k], target_q[i]) for k in range(self.critic.n_critics)) for i in range(len(self.agent_names))]
         logs = {} if len(per_agent) == 1 else {f"train/{name}/critic_loss": loss.item() for name, loss in zip(self.agent_names, per_agent)}
-        for i, ((prefix, columns), weight) in enumerate(zip(self._agent_slices(), penalties)):
-            if weight:  # lambda_g,i sum_k mean_b ||dQ_{i,k}/da_i||^2 on agent i's own action
-                penalty = action_gradient_penalty(list(current_q[i]), actions, columns)
-                per_agent[i] = per_agent[i] + weight * penalty
-                logs[f"train/{prefix}critic_action_penalty"] = penalty.item()
         return sum(per_agent), logs
 
     def _agent_actor_losses(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[list[th.Tensor], Logs]:
-        """Per agent i: -Q_{i,1}(s, a_1, .., pi_i(o_i), .., a_N) + CAPS_i (with ``actor_q_mean``
-        the mean of agent i's heads in place of Q_{i,1}). Agent i's own action
+        """Per agent i: -Q_{i,1}(s, a_1, .., pi_i(o_i), .., a_N) + CAPS_i. Agent i's own action
         comes from its actor and the others' from the batch, so no agent's loss reaches another
         agent's actor."""
         obs, groups = replay_data.observations, self._caps_groups()
@@ -185,7 +164,7 @@ class MATD3(RegularizedTD3):
             a = replay_data.actions.clone()
             a[:, group.actions] = actions[:, group.actions]
             joint.append(a)
-        q = self.critic.agent_q1(obs, th.stack(joint), mean=self._actor_q_mean_flags(len(joint)))  # (N, B, 1)
+        q = self.critic.agent_q1(obs, th.stack(joint))  # (N, B, 1)
         penalties, logs = self._caps_penalty(obs, self._temporal_next(replay_data), actions, groups)
         losses = [-q[i].mean() + penalties[i] for i in range(len(joint))]
         if len(losses) > 1:

@@ -16,7 +16,6 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
 from sb3_quadmarl.common.equivariance import GroupAveragedNet, Mirror
-from sb3_quadmarl.common.hooked_td3 import per_agent_flags
 from sb3_quadmarl.common.optim import CachedTrainingMode, frozen, optimizer_defaults
 from sb3_quadmarl.common.precision import check_q_offset, fp32_output, with_fp32_output
 from sb3_quadmarl.common.zoom import Zoom, ZoomExtractor
@@ -38,8 +37,6 @@ class MultiAgentActor(BasePolicy):
     :param agent_mirrors: per agent, the mirrors its actor is averaged over
         (:class:`~sb3_quadmarl.common.equivariance.GroupAveragedNet`; an empty list or ``None``:
         the plain MLP), each as maps of the agent's own observation and action.
-    :param agent_average: where those actors take the group's mean, ``"output"`` or
-        ``"pre_tanh"`` (:class:`~sb3_quadmarl.common.equivariance.GroupAveragedNet`'s ``average``).
     """
 
     def __init__(
@@ -51,7 +48,6 @@ class MultiAgentActor(BasePolicy):
         net_archs: list[list[int]],
         activation_fn: type[nn.Module] = nn.ReLU,
         agent_mirrors: list[list[Mirror]] | None = None,
-        agent_average: str = "output",
     ) -> None:
         super().__init__(observation_space, action_space, features_extractor=FlattenExtractor(observation_space), squash_output=True)
         order = sorted(range(len(action_slices)), key=lambda i: action_slices[i][0])
@@ -61,18 +57,18 @@ class MultiAgentActor(BasePolicy):
         self.obs_slices, self.action_slices, self.net_archs = obs_slices, action_slices, net_archs
         self.activation_fn = activation_fn
         self._order = order
-        self.agent_mirrors, self.agent_average = agent_mirrors or [[] for _ in obs_slices], agent_average
+        self.agent_mirrors = agent_mirrors or [[] for _ in obs_slices]
         if len(self.agent_mirrors) != len(obs_slices):
             raise ValueError(f"agent_mirrors needs one list per agent ({len(obs_slices)}), got {len(self.agent_mirrors)}")
         mlps = [nn.Sequential(*create_mlp(o[1] - o[0], a[1] - a[0], arch, activation_fn, squash_output=True))
                 for o, a, arch in zip(obs_slices, action_slices, net_archs)]
-        self.agents = nn.ModuleList(GroupAveragedNet(mlp, mirrors, agent_average) if mirrors else mlp for mlp, mirrors in zip(mlps, self.agent_mirrors))
+        self.agents = nn.ModuleList(GroupAveragedNet(mlp, mirrors) if mirrors else mlp for mlp, mirrors in zip(mlps, self.agent_mirrors))
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.pop("normalize_images", None)
         data.update(obs_slices=self.obs_slices, action_slices=self.action_slices, net_archs=self.net_archs, activation_fn=self.activation_fn,
-                    agent_mirrors=self.agent_mirrors, agent_average=self.agent_average)
+                    agent_mirrors=self.agent_mirrors)
         return data
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
@@ -107,19 +103,6 @@ class MultiAgentCritic(BaseModel):
     :param q_offset: a constant added to every head's output, outside the weights
         (:func:`~sb3_quadmarl.common.precision.with_fp32_output`); or one per agent, added to
         that agent's heads (for agents whose values differ in scale, e.g. with MATD3's ``agent_gamma``).
-    :param advantage: one flag per agent (beyond the paper; all False, the default, is the
-        paper's critic): that agent's heads are advantage-decomposed,
-        Q_{i,k}(s, a) = V_{i,k}(s, a_-i) + h_{i,k}(s, a) - h_{i,k}(s, a_-i, 0) (advantage
-        updating, Baird 1993; Tallec et al. 2019): V is a head of its own that does not read the
-        agent's action, and h's difference is zero at the reference action a_i = 0 (the middle
-        of its normalized range), so V carries all of the value the action does not change and
-        the fit of V's error never moves dQ/da_i. Batched critics only. Measured (docs/results.md,
-        twenty-fourth sitting): h's difference learns a noisier dQ/da_i than one plain head.
-    :param layer_norm: one flag per agent (beyond the paper; all False, the default, is the
-        paper's critic): that agent's heads normalize every hidden layer before its activation,
-        Linear -> LayerNorm (a gain and a bias per unit, per head) -> activation (Ba et al. 2016;
-        as in the critics of DroQ, Hiraoka et al. 2022, and CrossQ, Bhatt et al. 2024). Batched
-        critics only; the linear weights are those of the plain critic for the same seed.
     """
 
     def __init__(
@@ -135,8 +118,6 @@ class MultiAgentCritic(BaseModel):
         batched: bool = True,
         zoom: Zoom | None = None,
         q_offset: float | Sequence[float] = 0.0,
-        advantage: Sequence[bool] | None = None,
-        layer_norm: Sequence[bool] | None = None,
     ) -> None:
         super().__init__(observation_space, action_space, features_extractor=ZoomExtractor(observation_space, zoom))
         self.q_offset = check_q_offset(q_offset, len(obs_slices))
@@ -157,41 +138,12 @@ class MultiAgentCritic(BaseModel):
         # SB3 ContinuousCritic's construction order (agent by agent, head by head), so the
         # initial weights match stock TD3 for the same seed
         heads = [nn.Sequential(*create_mlp(len(inputs[i]), 1, net_arch, activation_fn)) for i in range(self.n_agents) for _ in range(n_critics)]
-        # name: (flags, what the option makes, for the error of an unbatched critic)
-        options = {"advantage": (advantage, "advantage-decomposed critics (critic_advantage)"),
-                   "layer_norm": (layer_norm, "layer-normalized critics (critic_layer_norm)")}
-        for name, (value, what) in options.items():
-            flags = [bool(f) for f in value] if value is not None else [False] * self.n_agents
-            if len(flags) != self.n_agents:
-                raise ValueError(f"{name} needs one flag per agent ({self.n_agents}), got {list(value)!r}")
-            if not batched and any(flags):
-                raise ValueError(f"{what} need batched_critics=True")
-            setattr(self, name, flags)
         if not batched:
             self.heads = nn.ModuleList(with_fp32_output(head, agent_offsets[h // n_critics]) for h, head in enumerate(heads))
             self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
             return
-        # the value heads V_{i,k} come after every Q-head (the Q-heads' initial weights stay those
-        # of the plain critic for the same seed) and read the agent's inputs less its own action
-        own_actions = [{obs_dim + j for j in range(a[0], a[1])} for a in action_slices]
-        value_agents = [i for i, flag in enumerate(self.advantage) if flag]
         head_inputs = [inputs[h // n_critics] for h in range(len(heads))]
-        for i in value_agents:
-            cols = [c for c in inputs[i] if c not in own_actions[i]]
-            heads += [nn.Sequential(*create_mlp(len(cols), 1, net_arch, activation_fn)) for _ in range(n_critics)]
-            head_inputs += [cols] * n_critics
-        n_q = self.n_agents * n_critics
-        value_of = th.full((n_q,), -1, dtype=th.long)  # each Q-head's value head, -1 for a plain head
-        reference_mask = th.ones(n_q, 1, len(joint))  # zeroes the agent's own action: h(s, a_-i, 0)
-        for j, i in enumerate(value_agents):
-            for k in range(n_critics):
-                value_of[i * n_critics + k] = n_q + j * n_critics + k
-                reference_mask[i * n_critics + k, 0, sorted(own_actions[i])] = 0.0
-        self.register_buffer("value_of", value_of, persistent=False)
-        self.register_buffer("reference_mask", reference_mask, persistent=False)
-        self._value_rows = {i: slice(n_q + j * n_critics, n_q + (j + 1) * n_critics) for j, i in enumerate(value_agents)}
-        head_agent = [h // n_critics for h in range(n_q)] + [i for i in value_agents for _ in range(n_critics)]
-        self.register_buffer("head_offsets", th.tensor([agent_offsets[i] for i in head_agent]).view(-1, 1, 1), persistent=False)
+        self.register_buffer("head_offsets", th.tensor([agent_offsets[h // n_critics] for h in range(len(heads))]).view(-1, 1, 1), persistent=False)
         width = max(len(cols) for cols in head_inputs)
         pad = len(joint)  # index of a constant-zero column appended to the input
         index = [cols + [pad] * (width - len(cols)) for cols in head_inputs]
@@ -204,22 +156,14 @@ class MultiAgentCritic(BaseModel):
                 w[h, : head[layer].in_features] = head[layer].weight.detach().T
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(th.stack([head[layer].bias.detach() for head in linears])[:, None, :]))
-        # created only when some agent asks, so a plain critic's state dict is unchanged
-        self.norm_gains, self.norm_biases = nn.ParameterList(), nn.ParameterList()
-        if any(self.layer_norm):
-            self.register_buffer("norm_mask", th.tensor([self.layer_norm[i] for i in head_agent])[:, None, None], persistent=False)
-            for w in self.weights[:-1]:
-                self.norm_gains.append(nn.Parameter(th.ones(len(heads), 1, w.shape[2])))
-                self.norm_biases.append(nn.Parameter(th.zeros(len(heads), 1, w.shape[2])))
 
     def agent_grads(self) -> list[list[th.Tensor]]:
         """Each agent's share of the parameter gradients, as views (for per-agent clipping)."""
         k = self.n_critics
         if not self.batched:
             return [[p.grad for head in self.heads[i * k : (i + 1) * k] for p in head.parameters() if p.grad is not None] for i in range(self.n_agents)]
-        params = [p for p in (*self.weights, *self.biases, *self.norm_gains, *self.norm_biases) if p.grad is not None]
-        rows = [[slice(i * k, (i + 1) * k)] + ([self._value_rows[i]] if i in self._value_rows else []) for i in range(self.n_agents)]
-        return [[p.grad[r] for p in params for r in agent_rows] for agent_rows in rows]
+        params = [p for p in (*self.weights, *self.biases) if p.grad is not None]
+        return [[p.grad[i * k : (i + 1) * k] for p in params] for i in range(self.n_agents)]
 
     def _joint_input(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         features = self.extract_features(obs, self.features_extractor)
@@ -235,71 +179,31 @@ class MultiAgentCritic(BaseModel):
         for layer, (w, b) in enumerate(zip(self.weights, self.biases)):
             w, b = w[heads], b[heads]  # indexing by a tensor copies the weights: only for a subset of heads
             if layer < last:
-                h = th.baddbmm(b, h, w)
-                if self.norm_gains:
-                    h = self._normalized(h, layer, heads)
-                h = self.activation(h)
+                h = self.activation(th.baddbmm(b, h, w))
             else:
                 with fp32_output(h):  # Q ~ 100 must resolve 0.01: never a bf16 output
                     h = th.baddbmm(b, h.float(), w)
         return h + self.head_offsets[heads]  # each head's agent's q_offset (the same fp32 sum as adding one number)
 
-    def _normalized(self, h: th.Tensor, layer: int, heads: slice | th.Tensor) -> th.Tensor:
-        """Hidden pre-activations h (H', B, F) of ``heads``, layer-normalized over F with each
-        head's gain and bias where its agent asks for it, untouched elsewhere."""
-        rows = th.nonzero(self.norm_mask[heads].view(-1)).squeeze(1)  # positions in h (normalizing only these is faster)
-        if rows.numel() == 0:
-            return h
-        normed = nn.functional.layer_norm(h[rows], h.shape[-1:]) * self.norm_gains[layer][heads][rows] + self.norm_biases[layer][heads][rows]
-        return h.index_copy(0, rows, normed)
-
-    def _q_heads(self, x: th.Tensor, heads: th.Tensor | None = None) -> th.Tensor:
-        """Q of the Q-heads ``heads`` (all when None) on their joint inputs x (H', B, D): a plain
-        head's output, or V + h(s, a) - h(s, a_-i, 0) for an advantage agent's (the q_offset of
-        h's two outputs cancels, V's stays)."""
-        q = self._batched(x, heads)
-        if not self._value_rows:
-            return q
-        heads = th.arange(x.shape[0], device=x.device) if heads is None else heads
-        value = self.value_of[heads]
-        picked = th.nonzero(value >= 0).squeeze(1)
-        if picked.numel() == 0:
-            return q
-        xs, own = x[picked], heads[picked]
-        reference = self._batched(xs * self.reference_mask[own], own)
-        return q.index_copy(0, picked, self._batched(xs, value[picked]) + q[picked] - reference)
-
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Every head on the same joint (obs, actions): (n_agents, n_critics, B, 1)."""
         x = self._joint_input(obs, actions)
         if self.batched:
-            q = self._q_heads(x.expand(self.n_agents * self.n_critics, -1, -1))
+            q = self._batched(x.expand(self.n_agents * self.n_critics, -1, -1))
         else:
             q = th.stack([head(x[:, cols]) for head, cols in zip(self.heads, self._inputs)])
         return q.view(self.n_agents, self.n_critics, *q.shape[1:])
 
-    def agent_q1(self, obs: th.Tensor, agent_actions: th.Tensor, mean: bool | Sequence[bool] = False) -> th.Tensor:
+    def agent_q1(self, obs: th.Tensor, agent_actions: th.Tensor) -> th.Tensor:
         """Q_{i,1}(s, a^(i)) for each agent i with its own joint action a^(i) (n_agents, B, A):
-        (n_agents, B, 1); with ``mean``, the mean over agent i's ``n_critics`` heads instead
-        (one flag for every agent, or one per agent). The critic's own parameters get no
-        gradient from this call."""
-        flags = [bool(m) for m in mean] if isinstance(mean, (list, tuple)) else [bool(mean)] * self.n_agents
-        if len(flags) != self.n_agents:
-            raise ValueError(f"mean must be one flag or one per agent ({self.n_agents}), got {list(mean)!r}")
+        (n_agents, B, 1). The critic's own parameters get no gradient from this call."""
         features = self.extract_features(obs, self.features_extractor)
         x = th.cat([features.expand(self.n_agents, -1, -1), agent_actions], dim=-1)
-        k = self.n_critics if any(flags) else 1
-        heads = th.arange(self.n_agents * self.n_critics, device=x.device).view(self.n_agents, self.n_critics)[:, :k].reshape(-1)
-        x = x.repeat_interleave(k, dim=0)  # the agent's own joint action for each of its heads
+        heads = th.arange(0, self.n_agents * self.n_critics, self.n_critics, device=x.device)  # each agent's first head
         with frozen(self):
             if self.batched:
-                q = self._q_heads(x, None if k == self.n_critics else heads)
-            else:
-                q = th.stack([self.heads[h](x[j][:, self._inputs[h]]) for j, h in enumerate(heads.tolist())])
-        q = q.view(self.n_agents, k, *q.shape[1:])
-        if all(flags) or k == 1:
-            return q.mean(dim=1)
-        return th.stack([q[i].mean(dim=0) if flag else q[i, 0] for i, flag in enumerate(flags)])
+                return self._batched(x, heads)
+            return th.stack([self.heads[h](x[j][:, self._inputs[h]]) for j, h in enumerate(heads.tolist())])
 
 
 class MATD3Policy(CachedTrainingMode, TD3Policy):
@@ -318,18 +222,8 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         near-goal value, e.g. 90 at gamma 0.99 with rewards up to 1, keeps that small;
         :func:`~sb3_quadmarl.common.precision.with_fp32_output`); or one per agent, e.g.
         ``[90.0, 45.0]`` with MATD3's ``agent_gamma`` ``[0.99, 0.98]``.
-    :param critic_advantage: one flag for every agent or one per agent (beyond the paper; False,
-        the default, is the paper's critic): the agent's Q-heads are advantage-decomposed,
-        Q = V(s, a_-i) + h(s, a) - h(s, a_-i, 0) (:class:`MultiAgentCritic`'s ``advantage``),
-        so the heads' fit of the state's value cannot move the agent's action gradient (measured:
-        a noisier action gradient than the plain head's; not in any recipe).
-    :param critic_layer_norm: one flag for every agent or one per agent (beyond the paper; False,
-        the default, is the paper's critic): the agent's Q-heads layer-normalize every hidden
-        layer (:class:`MultiAgentCritic`'s ``layer_norm``; batched critics only).
     :param actor_mirrors: per agent, the mirrors its actor is averaged over (the algorithm's
         ``equivariant_actor`` fills it from the env's; ``None``: the paper's actors).
-    :param actor_average: where those actors take the mean, ``"output"`` (the default, and every
-        model saved before the option) or ``"pre_tanh"`` (the algorithm's ``equivariant_average``).
     :param optimizer_class: AdamW, as in the paper (fused when torch has it and no
         ``optimizer_kwargs`` are given); one optimizer per role over all agents.
     Other arguments as ``TD3Policy``.
@@ -352,12 +246,9 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         n_critics: int = 2,
         critic_zoom: Zoom | None = None,
         q_offset: float | list[float] = 0.0,
-        critic_advantage: bool | list[bool] = False,
-        critic_layer_norm: bool | list[bool] = False,
         actor_mirrors: list[list[Mirror]] | None = None,
-        actor_average: str = "output",
     ) -> None:
-        self.actor_mirrors, self.actor_average = actor_mirrors, actor_average
+        self.actor_mirrors = actor_mirrors
         self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
         self.obs_slices = [tuple(s) for s in obs_slices] if obs_slices else [(0, observation_space.shape[0])]
         self.q_offset = check_q_offset(q_offset, len(self.obs_slices))
@@ -372,8 +263,6 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             raise ValueError(f"actor_net_archs needs one entry per agent ({len(self.obs_slices)}), got {self.actor_net_archs}")
         self.critic_net_arch = critic_net_arch or [512, 512]
         self.mode, self.batched_critics = mode, batched_critics
-        self.critic_advantage = per_agent_flags(critic_advantage, "critic_advantage", len(self.obs_slices))  # the critic refuses unbatched heads
-        self.critic_layer_norm = per_agent_flags(critic_layer_norm, "critic_layer_norm", len(self.obs_slices))
         super().__init__(
             observation_space,
             action_space,
@@ -398,23 +287,19 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             batched_critics=self.batched_critics,
             critic_zoom=self.critic_zoom,
             q_offset=self.q_offset,
-            critic_advantage=self.critic_advantage,
-            critic_layer_norm=self.critic_layer_norm,
             actor_mirrors=self.actor_mirrors,
-            actor_average=self.actor_average,
         )
         return data
 
     def make_actor(self, features_extractor=None) -> MultiAgentActor:
         return MultiAgentActor(self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.actor_net_archs,
-                               self.activation_fn, agent_mirrors=self.actor_mirrors, agent_average=self.actor_average).to(self.device)
+                               self.activation_fn, agent_mirrors=self.actor_mirrors).to(self.device)
 
     def make_critic(self, features_extractor=None) -> MultiAgentCritic:
         return MultiAgentCritic(
             self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.critic_net_arch,
             mode=self.mode, n_critics=self.critic_kwargs["n_critics"], activation_fn=self.activation_fn, batched=self.batched_critics,
-            zoom=self.critic_zoom, q_offset=self.q_offset, advantage=self.critic_advantage,
-            layer_norm=self.critic_layer_norm,
+            zoom=self.critic_zoom, q_offset=self.q_offset,
         ).to(self.device)
 
 

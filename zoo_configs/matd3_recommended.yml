@@ -1,12 +1,10 @@
-# DTDE with the precise_150k_g97yaw recipe: beyond the paper (docs/results.md, "thirtieth sitting"),
-# arm w128_yaw_si_anneal1e4_sym_mb05_zoom_n3_qoff90_eqyaw_a1_lm0yaw_g97yaw_kxabs3 of ablation.yml.
-# The precise_150k_raw recipe (matd3_dtde_precise_150k_raw.yml) line for line with the yaw agent's critics at a discount
-# of their own, gamma 0.97 (a 0.17 s horizon at 200 Hz), and their value offset at that scale (r2 / (1 - gamma)
-# is about 33 at the goal): the shorter horizon turns from 150 deg faster; the translation agent keeps 0.99.
+# The recommended recipe (docs/results.md): the paper's CTDE with the departures that reach its accuracy
+# in 150k steps, each marked "beyond the paper" below and explained in docs/algorithms.md.
+# DTDE: the same file with -params "mode:'dtde'" (benchmarks/reproduce.py's dtde method sets it).
 QuadrotorMARL-v0:
   n_timesteps: 150000
   policy: MlpPolicy
-  mode: dtde
+  mode: ctde
   learning_rate: 3.0e-4
   sgdr_kwargs: {eta_min: 1.0e-4, t0_fraction: 1.0}   # one cosine over the run, no restart
   buffer_size: 150000            # never wraps in 150k steps

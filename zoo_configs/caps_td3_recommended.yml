@@ -1,15 +1,12 @@
-# SARL with the precise_300k recipe: beyond the paper (docs/results.md, "twenty-third sitting").
-# caps_td3_precise_150k_raw.yml for the issue's full 300k steps, with the actor averaged from 225k on
-# (half-life 20k steps), as CTDE's translation agent: SARL's one actor flies both position and heading,
-# so it gets the average that helped CTDE's position on 3 of 3 seeds (ActorAveragingCallback's `agents`
-# is MATD3 only). The ordering the issue asks for is in e_x, where this is SARL's stronger choice.
+# The recommended recipe for SARL (docs/results.md): one CAPS-TD3 agent with the recommended recipe's
+# departures that a single agent has (no agent_gamma, mirrors or equivariant actor: no yaw agent to apply them to).
 QuadrotorSARL-v0:
-  n_timesteps: 300000
+  n_timesteps: 150000
   policy: MlpPolicy
   policy_kwargs: "dict(net_arch=dict(pi=[16, 16], qf=[128, 128]), optimizer_class=AdamW, q_offset=90.0)"
   learning_rate: 3.0e-4
   sgdr_kwargs: {eta_min: 1.0e-4, t0_fraction: 1.0}   # one cosine over the run, no restart
-  buffer_size: 300000            # never wraps in 300k steps
+  buffer_size: 150000            # never wraps in 150k steps
   batch_size: 256
   gamma: 0.99
   tau: 0.005
@@ -30,5 +27,4 @@ QuadrotorSARL-v0:
   caps_sigma: 0.05
   callback:
     - sb3_quadmarl.callbacks.ProtocolEvalCallback: {eval_freq: 10000, n_starts: 10}
-    - sb3_quadmarl.callbacks.ActorAveragingCallback: {halflife_steps: 20000, start_fraction: 0.75}
   env_kwargs: {domain_randomization: true, k_x_abs: 3.0, alpha: 1.0}   # alpha: the integrals leak in 1 s
