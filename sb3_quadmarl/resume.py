@@ -63,7 +63,7 @@ class CheckpointOptions:
     :param deadline: ``time.time()`` after which the run checkpoints and stops (None: never).
     :param stop_at_step: step count at which the run checkpoints and stops (None: never).
     :param on_save: called after each checkpoint is written (a runner records its wall time
-        there, so a sitting that is killed keeps what it trained up to its last checkpoint).
+        there, so an invocation that is killed keeps what it trained up to its last checkpoint).
     """
 
     save_freq: int = 20_000

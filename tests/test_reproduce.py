@@ -38,7 +38,7 @@ def test_a_stopped_run_resumes_where_its_checkpoint_is(tmp_path):
                      evaluation={**TINY_EVAL, "physics": ["ode"]})
     spec, ev = plan.runs[0], plan.evaluation
     run_dir = tmp_path / spec.name
-    assert run_job(spec, tmp_path, ev, threads=1, stop_at_step=700) is None  # a sitting ends mid-run
+    assert run_job(spec, tmp_path, ev, threads=1, stop_at_step=700) is None  # an invocation ends mid-run
     state = json.loads((run_dir / CHECKPOINT / "state.json").read_text())
     assert state["num_timesteps"] == 700 and not (run_dir / RESULT).exists()
     algo = rl_zoo3.ALGOS["matd3"]
@@ -47,12 +47,12 @@ def test_a_stopped_run_resumes_where_its_checkpoint_is(tmp_path):
     result = run_job(spec, tmp_path, ev, threads=1)
     final = algo.load(run_dir / "QuadrotorMARL-v0.zip")
     assert final.num_timesteps == 1200  # continued, not restarted from 0
-    assert result["eval_curve"]["timesteps"] == [200, 400, 600, 800, 1000, 1200]  # one curve across sittings
-    assert len(result["trained_by"]) == 2 and result["trained_by"][0] == result["code"]  # the code of each sitting
+    assert result["eval_curve"]["timesteps"] == [200, 400, 600, 800, 1000, 1200]  # one curve across invocations
+    assert len(result["trained_by"]) == 2 and result["trained_by"][0] == result["code"]  # the code of each invocation
     assert not (run_dir / CHECKPOINT).exists()
     rows = result["protocol"]["final"]["ode"]
     assert [r["yaw0_deg"] for r in rows] == [30.0, 150.0] and all(r["n_starts"] == 2 for r in rows)
-    acc = EventAccumulator(str(run_dir / "tb" / "QuadrotorMARL-v0" / "ctde_1"))  # one TensorBoard run across sittings
+    acc = EventAccumulator(str(run_dir / "tb" / "QuadrotorMARL-v0" / "ctde_1"))  # one TensorBoard run across invocations
     acc.Reload()
     steps = [e.step for e in acc.Scalars("eval/mean_reward")]
     assert steps[0] == 200 and steps[-1] == 1200
@@ -60,9 +60,9 @@ def test_a_stopped_run_resumes_where_its_checkpoint_is(tmp_path):
     assert run_job(spec, tmp_path, ev, threads=1) == result
 
 
-def test_a_sitting_killed_after_a_checkpoint_keeps_its_wall_time(tmp_path):
+def test_an_invocation_killed_after_a_checkpoint_keeps_its_wall_time(tmp_path):
     """SIGKILL (a session that ends) gives no chance to write anything at the end: the wall time up
-    to the last checkpoint is on disk already, and the resumed sitting adds its own."""
+    to the last checkpoint is on disk already, and the resumed invocation adds its own."""
     script = (
         "import sys; from pathlib import Path; from sb3_quadmarl.experiments.plan import load_plan; "
         "from sb3_quadmarl.experiments.runs import run_job; "
@@ -88,7 +88,7 @@ def test_a_sitting_killed_after_a_checkpoint_keeps_its_wall_time(tmp_path):
     assert 400 <= step < 1200
     result = run_job(plan.runs[0], tmp_path, plan.evaluation, threads=1)
     assert result["wall_s"] > record["wall_s"] and len(result["trained_by"]) == 2
-    assert 0 < record["cpu_s"] < result["cpu_s"]  # the training process's CPU time, summed over the sittings too
+    assert 0 < record["cpu_s"] < result["cpu_s"]  # the training process's CPU time, summed over the invocations too
 
 
 def test_a_run_in_use_by_another_process_is_left_alone(tmp_path):
