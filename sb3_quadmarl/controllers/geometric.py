@@ -35,10 +35,6 @@ class GeometricGains:
     :param k_yi: gain on the heading integral e_Ib1 [N m/(rad s)] (needs ``heading_error_obs``).
     :param max_tilt_rate: cap on the commanded rate of b3 [rad/s].
     :param max_yaw_rate: cap on the commanded yaw rate [rad/s].
-    :param yaw_brake: None (the default: the linear heading law), or a deceleration [rad/s^2]:
-        the commanded yaw rate is also capped at sqrt(2 yaw_brake |e_b1|), the rate from which a
-        brake at ``yaw_brake`` stops on the heading, the time-optimal (bang-bang) approach of a
-        double integrator. The motors' own bound at hover is ``yaw_moment_scale / J3``.
 
     The attitude loops are PD laws written as angle -> capped rate command -> rate loop, the
     same law as long as no cap is active; the caps keep large errors (a 150 deg heading error,
@@ -55,11 +51,6 @@ class GeometricGains:
     k_yi: float = 0.0
     max_tilt_rate: float = 4.0
     max_yaw_rate: float = 4.0
-    yaw_brake: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.yaw_brake is not None and not (np.isfinite(self.yaw_brake) and self.yaw_brake > 0):
-            raise ValueError(f"GeometricGains.yaw_brake is a deceleration > 0 [rad/s^2] or None, got {self.yaw_brake!r}")
 
 
 def _cap(a: np.ndarray, limit: float) -> np.ndarray:
@@ -132,10 +123,7 @@ class GeometricController:
         tau = -k.k_w * (w12 - w12_cmd)
         tau -= _dot(tau, b3)[:, None] * b3  # tau . b3 = 0
         # heading (lowest priority): double integrator in e_b1
-        W3_cap = k.max_yaw_rate
-        if k.yaw_brake is not None:  # the fastest rate that can still stop on the heading
-            W3_cap = np.minimum(W3_cap, np.sqrt(2.0 * k.yaw_brake * np.abs(s["e_b1"])))
-        W3_cmd = np.clip(-(k.k_y / k.k_wy) * s["e_b1"], -W3_cap, W3_cap)
+        W3_cmd = np.clip(-(k.k_y / k.k_wy) * s["e_b1"], -k.max_yaw_rate, k.max_yaw_rate)
         M3 = -k.k_wy * (W[:, 2] - W3_cmd) - k.k_yi * s["e_Ib1"]
         if self.task.name == "marl":
             return np.concatenate([f[:, None], tau, M3[:, None]], axis=1)
