@@ -3,9 +3,6 @@ and the actor needs differences of a few hundredths (docs/benchmarks.md, "Mixed 
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -88,7 +85,7 @@ def _fit_slope(mixed_precision: bool, slope: float, steps: int = 300) -> float:
 
 
 def test_mixed_precision_fits_a_near_goal_slope_as_well_as_fp32():
-    slope = 0.03  # |dQ/da| near the goal (docs/results.md, steady_state.py)
+    slope = 0.03  # |dQ/da| near the goal (docs/results.md)
     fp32 = _fit_slope(False, slope)
     mixed = _fit_slope(True, slope)
     assert abs(fp32 - slope) < 0.3 * slope, fp32  # the fit itself works
@@ -98,14 +95,31 @@ def test_mixed_precision_fits_a_near_goal_slope_as_well_as_fp32():
 # ---- q_offset: the critics fit Q - q_offset ------------------------------------------------------
 
 
-def _fit_rmse(q_offset: float, steps: int = 3000) -> float:
-    """rms error of a 64-wide ReLU net (AdamW defaults, lr 3e-4) fitted to a value function at the
-    near-goal scale, Q = 92 + O(1) structure + a 0.03 action slope: benchmarks/value_offset_fit.py's
-    fit, smaller."""
-    spec = importlib.util.spec_from_file_location("value_offset_fit", Path(__file__).resolve().parents[1] / "benchmarks" / "value_offset_fit.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.fit(0.01, q_offset, steps, dim=8, width=64, batch=128)["rms"]
+def _fit_rmse(q_offset: float, steps: int = 3000, dim: int = 8, width: int = 64, batch: int = 128) -> float:
+    """rms error of a 64-wide ReLU net (AdamW defaults, lr 3e-4) fitted from fresh batches to a value
+    function at the near-goal scale, Q = 92 + O(1) structure + a 0.03 action slope (the last column
+    the action), measured on 4096 fresh points."""
+    from torch import nn
+
+    from sb3_quadmarl.common.precision import with_fp32_output
+
+    features = th.randn(dim, 8, generator=th.Generator().manual_seed(0))
+
+    def value(x: th.Tensor) -> th.Tensor:
+        return 92.0 + 0.5 * th.tanh(x @ features).sum(1, keepdim=True) - 0.03 * x[:, -1:] * (1 + x[:, :1])
+
+    th.manual_seed(0)
+    net = with_fp32_output(nn.Sequential(nn.Linear(dim, width), nn.ReLU(), nn.Linear(width, width), nn.ReLU(), nn.Linear(width, 1)), q_offset)
+    optimizer = th.optim.AdamW(net.parameters(), lr=3e-4, weight_decay=0.01)
+    for _ in range(steps):
+        x = th.rand(batch, dim) * 2 - 1
+        loss = (net(x) - value(x)).pow(2).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    x = th.rand(4096, dim) * 2 - 1
+    with th.no_grad():
+        return (net(x) - value(x)).pow(2).mean().sqrt().item()
 
 
 def test_an_offset_near_the_value_lets_the_same_critic_fit_it_far_more_closely():
