@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ctde", type=Path, default=None, help="a trained MATD3 CTDE .zip (default: freshly initialized)")
     parser.add_argument("--sarl", type=Path, default=None, help="a trained CAPS-TD3 SARL .zip (default: freshly initialized)")
     args = parser.parse_args(argv)
-    th.set_num_threads(1)  # model.predict and TorchScript; ONNX Runtime sessions get 1 thread each
+    th.set_num_threads(1)  # model.predict and TorchScript; ONNX Runtime is given 1 thread per model too
     import onnxruntime
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,83 +1,127 @@
 #!/usr/bin/env python
-"""What a recipe's network and update choices cost: CTDE env steps/s on one torch thread (as the
-reproduction's runs train) for critic widths, fp32 or bf16 autocast, and updates per env step,
-interleaved in one process so the ratios are fair on a shared machine.
+"""What a recipe's network and update choices cost: env steps/s while training, on one torch thread
+(as the reproduction's runs train), of the shipped recipes and of variants of them, interleaved in
+one process so the ratios are fair on a shared machine.
+
+Each case is a shipped zoo config (zoo_configs/), built as train.py builds it (rl_zoo3's experiment
+manager, seed 0), with a few hyperparameters laid over it; every case updates from env step 500 on,
+so the time measured is training time, whatever the config's ``learning_starts``.
 
     python benchmarks/recipe_speed.py --out docs/benchmarks/recipe_speed.json
 
-The paper's recipe is the first case (critics [512, 512], fp32, one update per env step); ``--cases``
-times a subset, with its ratios to the first one named:
+The paper's CTDE recipe (zoo_configs/matd3.yml: critics [512, 512], fp32, one update per env step)
+is the first case; ``--cases`` times a subset, with its ratios to the first one named:
 
-    python benchmarks/recipe_speed.py --cases "critics 128, fp32" "critics 128, fp32, lambda_sym"
+    python benchmarks/recipe_speed.py --cases "CTDE paper" "CTDE recommended"
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
+import os
 import platform
+import re
+import tempfile
 import time
 from datetime import date
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 
-import sb3_quadmarl  # noqa: F401
-from sb3_quadmarl import MATD3
-
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "zoo_configs"
 WARMUP = 500
-# name -> (critic width, mixed precision, train_freq, other MATD3 keywords)
+# name -> (algorithm, env id, zoo config in zoo_configs/, hyperparameters laid over it); "critic_width"
+# sets the width of both hidden layers in the config's critic_net_arch
 CASES = {
-    "critics 512, fp32 (paper)": (512, False, 1, {}),
-    "critics 512, bf16": (512, True, 1, {}),
-    "critics 256, fp32": (256, False, 1, {}),
-    "critics 256, bf16": (256, True, 1, {}),
-    "critics 128, fp32": (128, False, 1, {}),
-    "critics 256, fp32, update every 2nd step": (256, False, 2, {}),
-    "critics 128, fp32, lambda_sym": (128, False, 1, {"lambda_sym": [1.0, 0.067]}),
-    "critics 128, fp32, lambda_sym, mirror_batch 0.5": (128, False, 1, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5}),
-    "critics 128, fp32, lambda_sym, mirror_batch 0.5, actor_q_mean": (
-        128, False, 1, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5, "actor_q_mean": True}),
-    "critics 128, fp32, lambda_sym, mirror_batch 0.5, critic_zoom": (
-        128, False, 1, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5, "critic_zoom": {"e_x": 10, "e_b1": 18}}),
-    "critics 128, fp32, lambda_sym, mirror_batch 0.5, critic_zoom, update every 2nd step": (
-        128, False, 2, {"lambda_sym": [1.0, 0.067], "mirror_batch": 0.5, "critic_zoom": {"e_x": 10, "e_b1": 18}}),
+    "CTDE paper": ("matd3", "QuadrotorMARL-v0", "matd3.yml", {}),
+    "CTDE paper, bf16": ("matd3", "QuadrotorMARL-v0", "matd3.yml", {"mixed_precision": True}),
+    "CTDE paper, critics 256": ("matd3", "QuadrotorMARL-v0", "matd3.yml", {"critic_width": 256}),
+    "CTDE paper, critics 128": ("matd3", "QuadrotorMARL-v0", "matd3.yml", {"critic_width": 128}),
+    "CTDE paper, update every 2nd step": ("matd3", "QuadrotorMARL-v0", "matd3.yml", {"train_freq": 2}),
+    "CTDE recommended": ("matd3", "QuadrotorMARL-v0", "matd3_recommended.yml", {}),
+    "CTDE recommended, bf16": ("matd3", "QuadrotorMARL-v0", "matd3_recommended.yml", {"mixed_precision": True}),
+    "CTDE recommended, update every 2nd step": ("matd3", "QuadrotorMARL-v0", "matd3_recommended.yml", {"train_freq": 2}),
+    "DTDE recommended": ("matd3", "QuadrotorMARL-v0", "matd3_recommended.yml", {"mode": "dtde"}),
+    "SARL paper": ("caps_td3", "QuadrotorSARL-v0", "caps_td3.yml", {}),
+    "SARL recommended": ("caps_td3", "QuadrotorSARL-v0", "caps_td3_recommended.yml", {}),
 }
 
 
-def make(width: int, mixed: bool, train_freq: int, extra: dict) -> MATD3:
-    env = gym.make("QuadrotorMARL-v0")
-    return MATD3("MlpPolicy", env, learning_starts=WARMUP, batch_size=256, policy_delay=3, max_grad_norm=100.0, mixed_precision=mixed,
-                 train_freq=train_freq, policy_kwargs=dict(critic_net_arch=[width, width]), seed=0, **extra)
+def hyperparams_of(case: str) -> dict:
+    """The hyperparameters laid over ``case``'s zoo config: its own, and updates from env step
+    :data:`WARMUP`."""
+    algo, env_id, conf, extra = CASES[case]
+    extra = dict(extra)
+    width = extra.pop("critic_width", None)
+    if width is not None:
+        from sb3_quadmarl import zoo
+
+        policy_kwargs = zoo.load_config(CONFIGS / conf, env_id).get("policy_kwargs", "")
+        policy_kwargs, n = re.subn(r"critic_net_arch=\[\d+, \d+\]", f"critic_net_arch=[{width}, {width}]", policy_kwargs)
+        if n != 1:
+            raise ValueError(f"{case}: {conf} names no critic_net_arch=[w, w] in its policy_kwargs to widen")
+        extra["policy_kwargs"] = policy_kwargs
+    return {**extra, "learning_starts": WARMUP}
+
+
+def make(case: str, folder: Path):
+    """``case``'s model as train.py would build it (the zoo's experiment manager, seed 0), its run
+    files written under ``folder``; trained up to the first updates."""
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    from sb3_quadmarl import zoo
+
+    zoo.register()
+    algo, env_id, conf, _ = CASES[case]
+    hyperparams = hyperparams_of(case)
+    args = argparse.Namespace(algo=algo, env=env_id, seed=0, conf_file=str(CONFIGS / conf), hyperparams=hyperparams)
+    exp = ExperimentManager(args, algo, env_id, str(folder), eval_freq=-1, hyperparams=hyperparams, seed=0, verbose=0,
+                            config=str(CONFIGS / conf))
+    with contextlib.redirect_stdout(io.StringIO()):  # the zoo prints the env options
+        model, _ = exp.setup_experiment()
+    return model.learn(WARMUP + 10)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=600, help="env steps per measurement")
     parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats; the median is reported")
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (the reproduction's runs: 1)")
     parser.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES), metavar="CASE",
                         help=f"the cases to time (default: all); ratios are to the first one. Available: {list(CASES)}")
-    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--out", type=Path, default=None, help="write the table (and the machine it ran on) here as JSON")
     args = parser.parse_args()
+    for flag in ("steps", "repeats", "threads"):
+        if getattr(args, flag) < 1:
+            parser.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")
+    missing = sorted({CASES[name][2] for name in args.cases if not (CONFIGS / CASES[name][2]).exists()})
+    if missing:
+        parser.error(f"zoo_configs/ has no {', '.join(missing)}")
     th.set_num_threads(args.threads)
-    models = {name: make(*CASES[name]).learn(WARMUP + 10) for name in args.cases}
-    speed: dict[str, list[float]] = {name: [] for name in models}
-    for _ in range(args.repeats):
-        for name, model in models.items():
-            t0 = time.perf_counter()
-            model.learn(args.steps, reset_num_timesteps=False)
-            speed[name].append(args.steps / (time.perf_counter() - t0))
+    with tempfile.TemporaryDirectory() as tmp:
+        models = {name: make(name, Path(tmp) / str(i)) for i, name in enumerate(args.cases)}
+        speed: dict[str, list[float]] = {name: [] for name in models}
+        for _ in range(args.repeats):
+            for name, model in models.items():
+                t0 = time.perf_counter()
+                model.learn(args.steps, reset_num_timesteps=False)
+                speed[name].append(args.steps / (time.perf_counter() - t0))
+        for model in models.values():
+            model.env.close()
     base = float(np.median(speed[args.cases[0]]))
-    table = {name: {"env_steps_per_s": float(np.median(v)), "ratio_to_first": float(np.median(v)) / base,
-                    "h_per_300k_steps": 300_000 / float(np.median(v)) / 3600} for name, v in speed.items()}
-    print(f"{'case':50s} {'steps/s':>8s} {'x first':>8s} {'h / 300k':>9s}")
+    table = {name: {"config": CASES[name][2], "overrides": hyperparams_of(name), "env_steps_per_s": float(np.median(v)),
+                    "ratio_to_first": float(np.median(v)) / base, "h_per_300k_steps": 300_000 / float(np.median(v)) / 3600}
+             for name, v in speed.items()}
+    print(f"{'case':42s} {'steps/s':>8s} {'x first':>8s} {'h / 300k':>9s}")
     for name, row in table.items():
-        print(f"{name:50s} {row['env_steps_per_s']:8.1f} {row['ratio_to_first']:8.2f} {row['h_per_300k_steps']:9.2f}")
+        print(f"{name:42s} {row['env_steps_per_s']:8.1f} {row['ratio_to_first']:8.2f} {row['h_per_300k_steps']:9.2f}")
     if args.out:
-        meta = {"date": date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
+        meta = {"date": date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
                 "torch": th.__version__, "torch_threads": th.get_num_threads(), "first_case": args.cases[0]}
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"meta": meta, "args": {k: str(v) for k, v in vars(args).items()}, "results": table}, indent=2))
