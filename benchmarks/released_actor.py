@@ -1,30 +1,39 @@
-"""The authors' released CTDE actors (gym-rotor, branch ACC24, ``models/``) flown through this project's protocol.
+#!/usr/bin/env python
+"""The authors' released CTDE actors flown through this project's protocol, as the reproduction's runs are.
 
-The issue that asks for precise learned flight quotes these actors, flown in this env, as proof
-that the env allows about 1 cm. This reproduces that claim, and measures what the same actors do
-at 150 deg and in PyBullet, where our recipe misses the paper's heading. The actors see their own
-observation layout (gym-rotor ``utils/trajectory_generation.py``, ``get_error_state``) built
-from this env's observation: o1 = (e_x / 1 m, e_v / 2 m/s, b3, (W1 b1 + W2 b2) / pi, e_Ix),
-o2 = (b1, W3 / pi, e_b1 / pi, e_Ib1), with integrals of their own (leak 0.1 /s, over 10, as
-their evaluation keeps them). Their commands are in N and N m (thrust through their affine map,
-tau and M3 as they are); this env's mixer then enforces the per-motor limits their training env
-did not have (../shared/reference/gym-rotor.md), so M3 is capped at 0.258 N m here.
+Yu & Lee published their code and trained actors in the gym-rotor repository,
+https://github.com/fdcl-gwu/gym-rotor. The ACC 2024 paper's code is its branch ``ACC24`` (its
+``main`` is a later code base); that branch's ``models/`` folder holds the CTDE pair flown here,
+actor weights only (PyTorch state dicts), seed 789:
+``CTDE_2180.0k_steps_agent_0_solved_789.pth`` (the translation agent) and
+``CTDE_1440.0k_steps_agent_1_solved_789.pth`` (the yaw agent). Get them and fly them:
 
-    python benchmarks/released_actor.py --gym-rotor /work/.mirror/fdcl-gwu+gym-rotor/repo --presets realistic matched --json docs/results/released_actor/protocol.json
-    python benchmarks/released_actor.py --models DIR       # a folder holding the two .pth files
-    python benchmarks/error_budget.py geometric released R/arm/ctde_seed0 --yaw0 150   # window by window
+    git clone --branch ACC24 https://github.com/fdcl-gwu/gym-rotor
+    python benchmarks/released_actor.py gym-rotor/models --presets realistic matched --json released.json
 
-``--gym-rotor`` is a clone (or the bare mirror that the workplace's ``fetch`` makes) of
-github.com/fdcl-gwu/gym-rotor; the weights are read at ``--ref`` (ACC24) without a checkout.
+The record holds one row per physics, PyBullet preset and psi0 (the protocol's
+:class:`~sb3_quadmarl.evaluation.protocol.ProtocolRow`), as in
+``docs/results/released_actor/protocol.json``, which this command writes with
+``--json docs/results/released_actor/protocol.json``, and each file's sha256, which tells the
+released files (``348c26ca...`` and ``e7233c3c...``, in the order above) from others of the same
+layout. ``--presets`` with no preset flies the ODE env alone; ``--n-starts`` flies fewer starts.
+
+The actors see their own observation layout (gym-rotor ``utils/trajectory_generation.py``,
+``get_error_state``) built from this env's observation: o1 = (e_x / 1 m, e_v / 2 m/s, b3,
+(W1 b1 + W2 b2) / pi, e_Ix), o2 = (b1, W3 / pi, e_b1 / pi, e_Ib1), with integrals of their own
+(leak 0.1 /s, over 10, as their evaluation keeps them). Their commands are in N and N m (thrust
+through their affine map, tau and M3 as they are); this env's mixer then enforces the per-motor
+limits that their training env does not (it clips only the total thrust), so M3 is capped at
+0.258 N m here.
 """
 
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import math
-import subprocess
+import hashlib
+import pickle
 import sys
 import time
 from pathlib import Path
@@ -37,29 +46,53 @@ from sb3_quadmarl.envs.observations import decode_physical
 from sb3_quadmarl.envs.tasks import MARLTask
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 
-CTDE_FILES = ("models/CTDE_2180.0k_steps_agent_0_solved_789.pth", "models/CTDE_1440.0k_steps_agent_1_solved_789.pth")
-DEFAULT_MIRROR = Path("/work/.mirror/fdcl-gwu+gym-rotor/repo")
+CTDE_FILES = ("CTDE_2180.0k_steps_agent_0_solved_789.pth", "CTDE_1440.0k_steps_agent_1_solved_789.pth")  # translation, yaw
+ACTOR_SHAPES = ((15, 4), (6, 1))  # (observation, action) sizes of the translation and yaw actors
 # gym-rotor's observation scales and integrals (args_parse.py, trajectory_generation.py)
 X_LIM, V_LIM, W_LIM, I_LIM, LEAK = 1.0, 2.0, math.pi, 10.0, 0.1
 
 
-def read_weights(gym_rotor: Path | None, models: Path | None, ref: str = "ACC24") -> list[dict[str, th.Tensor]]:
-    """The two CTDE actors' state dicts (translation, yaw), from a folder of .pth files or a git repository at ``ref``."""
+def models_folder(path: Path) -> Path:
+    """The folder holding :data:`CTDE_FILES`: ``path`` itself, or ``path/models`` (a gym-rotor clone)."""
+    if not path.exists():
+        raise ValueError(f"{path} does not exist; give the models/ folder of a gym-rotor clone at branch ACC24")
+    if not path.is_dir():
+        raise ValueError(f"{path} is not a folder; give the models/ folder of a gym-rotor clone at branch ACC24")
+    if not (path / CTDE_FILES[0]).exists() and (path / "models" / CTDE_FILES[0]).exists():
+        return path / "models"
+    return path
+
+
+def read_weights(models: Path) -> list[dict[str, th.Tensor]]:
+    """The two CTDE actors' state dicts (translation, yaw) from the folder ``models`` (or a clone
+    holding ``models/``), each checked to be gym-rotor's fc1-fc2-fc3 actor of its agent's sizes;
+    ``ValueError`` naming the file and what is wrong otherwise."""
+    folder = models_folder(Path(models))
     out = []
-    for name in CTDE_FILES:
-        if models is not None:
-            path = models / Path(name).name
-            if not path.is_file():
-                raise SystemExit(f"released_actor.py: error: {path} does not exist")
-            blob = path.read_bytes()
-        else:
-            git_dir = gym_rotor / ".git" if (gym_rotor / ".git").exists() else gym_rotor
-            res = subprocess.run(["git", f"--git-dir={git_dir}", "show", f"{ref}:{name}"], capture_output=True)
-            if res.returncode != 0:
-                raise SystemExit(f"released_actor.py: error: cannot read {ref}:{name} from {git_dir}: {res.stderr.decode().strip()}")
-            blob = res.stdout
-        out.append(th.load(io.BytesIO(blob), map_location="cpu", weights_only=True))
+    for name, (n_obs, n_act) in zip(CTDE_FILES, ACTOR_SHAPES):
+        path = folder / name
+        if not path.is_file():
+            raise ValueError(f"{path} does not exist: {folder} is not the models/ folder of gym-rotor's branch ACC24 "
+                             "(git clone --branch ACC24 https://github.com/fdcl-gwu/gym-rotor)")
+        try:
+            state = th.load(path, map_location="cpu", weights_only=True)
+        except (RuntimeError, pickle.UnpicklingError, EOFError, OSError) as exc:
+            raise ValueError(f"{path} is not a PyTorch state dict: {exc}") from exc
+        shapes = {k: tuple(v.shape) for k, v in state.items()} if isinstance(state, dict) else {}
+        try:
+            (h1, i1), (h2, i2), (o3, i3) = (shapes[f"fc{i}.weight"] for i in (1, 2, 3))
+            fits = (i1, o3, i2, i3) == (n_obs, n_act, h1, h2) and all(shapes[f"fc{i}.bias"] == (n,) for i, n in ((1, h1), (2, h2), (3, o3)))
+        except (KeyError, ValueError):
+            fits = False
+        if not fits:
+            raise ValueError(f"{path} is not a gym-rotor actor (fc1, fc2, fc3) with {n_obs} inputs and {n_act} outputs; its tensors: {shapes}")
+        out.append(state)
     return out
+
+
+def sha256(path: Path) -> str:
+    """The hex sha256 of the file at ``path``."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def actor_net(state_dict: dict[str, th.Tensor]) -> th.nn.Sequential:
@@ -127,19 +160,24 @@ class ReleasedCTDE:
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    src = p.add_mutually_exclusive_group()
-    src.add_argument("--gym-rotor", type=Path, default=None, help=f"a gym-rotor git repository (default: {DEFAULT_MIRROR})")
-    src.add_argument("--models", type=Path, default=None, help="a folder holding the two CTDE .pth files instead")
-    p.add_argument("--ref", default="ACC24", help="the branch or commit whose models/ to read")
-    p.add_argument("--n-starts", type=int, default=100)
-    p.add_argument("--presets", nargs="+", choices=["realistic", "matched"], default=["realistic"],
-                   help="PyBullet gap presets to fly (the reproduction's condition is realistic)")
-    p.add_argument("--json", type=Path, default=None, help="write the rows here (refused if it exists)")
+    p.add_argument("models", type=Path,
+                   help="the folder holding the two CTDE .pth files: models/ of a gym-rotor clone at branch ACC24 (or the clone itself)")
+    p.add_argument("--n-starts", type=int, default=100, help="protocol starts per psi0 (the protocol's: 100)")
+    p.add_argument("--presets", nargs="*", choices=["realistic", "matched"], default=["realistic"],
+                   help="PyBullet gap presets flown after the ODE env (the reproduction's condition is realistic); none: the ODE env alone")
+    p.add_argument("--json", type=Path, default=None, help="write the record (command, files, rows) here; refused if it exists")
     args = p.parse_args(argv)
+    if args.n_starts < 1:
+        p.error(f"--n-starts must be >= 1, got {args.n_starts}")
     if args.json is not None and args.json.exists():
-        raise SystemExit(f"released_actor.py: error: {args.json} exists; remove it first")
+        p.error(f"{args.json} exists; remove it first")
+    try:
+        weights = read_weights(args.models)
+    except ValueError as exc:
+        p.error(str(exc))
+    folder = models_folder(args.models)
     th.set_num_threads(1)
-    policy = ReleasedCTDE(read_weights(args.gym_rotor or DEFAULT_MIRROR, args.models, args.ref))
+    policy = ReleasedCTDE(weights)
     config = ProtocolConfig(n_starts=args.n_starts)
     rows = []
     for physics, preset in [("ode", None)] + [("pybullet", preset) for preset in args.presets]:
@@ -155,7 +193,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         meta = {"command": "python " + " ".join([Path(sys.argv[0]).as_posix(), *(argv if argv is not None else sys.argv[1:])]),
-                "actors": list(CTDE_FILES), "ref": args.ref, "date": time.strftime("%Y-%m-%d")}
+                "actors": [f"models/{name}" for name in CTDE_FILES], "sha256": {name: sha256(folder / name) for name in CTDE_FILES}, "date": time.strftime("%Y-%m-%d")}
         args.json.write_text(json.dumps({**meta, "rows": rows}, indent=1) + "\n")
 
 
