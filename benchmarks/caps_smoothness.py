@@ -35,7 +35,7 @@ CONFIGS = {"td3 (all lambda 0)": dict(lambda_t=0.0, lambda_s=0.0, lambda_m=0.0),
 def pendulum_model(weights: dict, seed: int) -> CAPSTD3:
     return CAPSTD3(
         "MlpPolicy", gym.make("Pendulum-v1"), learning_rate=1e-3, gamma=0.98, learning_starts=1000, seed=seed,
-        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)), nominal_action=[0.0], policy_kwargs=dict(net_arch=[64, 64]), **weights,
+        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)), policy_kwargs=dict(net_arch=[64, 64]), **weights,
     )
 
 
