@@ -4,12 +4,12 @@
 For each run folder it prints the eval return (noiseless episodes, ``evaluations.npz``) and the
 short protocol that training logs to TensorBoard (``eval/ex_cm_30deg``, ``eval/eb1_deg_30deg``,
 ``eval/crashes_30deg`` and the 150 deg start's ``eval/eb1_deg_150deg``; ProtocolEvalCallback, every
-50k steps in the zoo configs, 10k in the precision budgets) at the steps
+50k steps in the paper's zoo configs, 10k in the recommended recipe's) at the steps
 where both exist, and the full protocol of ``result.json`` where the run is done. Eval returns
 of runs trained on different rewards are not comparable; the protocol's errors are.
 
-    python benchmarks/compare_runs.py logs/reproduce/quick/ctde_seed0 logs/remedy/kx_abs3/ctde_seed0 \
-        --json docs/results/remedies/compare.json
+    python benchmarks/compare_runs.py logs/reproduce/quick/ctde_seed0 logs/reproduce/recommended/ctde_seed0 \
+        --json compare.json
 """
 
 from __future__ import annotations
