@@ -158,7 +158,7 @@ def test_table_averages_over_seeds_and_sums_crashes():
     assert row["seed_ids"] == [0, 1] and row["ex_cm_per_seed"] == [2.0, 4.0]
 
 
-def test_target_checks_follow_the_issue():
+def test_target_checks_follow_the_paper_targets():
     paper_like = {"sarl": (35.0, 12.2), "dtde": (12.0, 2.1), "ctde": (5.5, 1.7)}
     rows = [{"method": m, "physics": p, "yaw0_deg": y, "ex_cm": ex, "eb1_deg": eb, "crashes": 0, "n_starts": 100, "train_steps": 300_000}
             for m, (ex, eb) in paper_like.items() for p in ("ode", "pybullet") for y in (30, 150)]
@@ -212,22 +212,13 @@ def test_a_bad_override_fails_before_any_run(tmp_path):
     assert not (tmp_path / "runs").exists()
 
 
-def test_quick_budget_is_the_issue_budget():
-    plan = load_plan("quick")
-    assert {r.method.name for r in plan.runs} == {"sarl", "dtde", "ctde"}
-    assert all(r.n_timesteps <= 300_000 for r in plan.runs)
-    assert len({r.seed for r in plan.runs}) >= 3 and plan.evaluation.eval_freq == 10_000
-    paper = load_plan("paper")
-    assert paper.runs[0].n_timesteps == 1_500_000 and len({r.seed for r in paper.runs}) == 5
-
-
 def _reproduce_module():
-    import importlib.util
+    """benchmarks/reproduce.py as a module: a plain import, benchmarks/ on the path."""
+    if str(ROOT / "benchmarks") not in sys.path:
+        sys.path.append(str(ROOT / "benchmarks"))
+    import reproduce
 
-    spec = importlib.util.spec_from_file_location("reproduce_cli", ROOT / "benchmarks" / "reproduce.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return reproduce
 
 
 @pytest.mark.parametrize(

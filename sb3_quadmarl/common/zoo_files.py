@@ -34,14 +34,3 @@ def read_zoo_yaml(path: Path) -> dict[str, Any]:
         raise ValueError(f"{path} is not a mapping of zoo settings")
     return dict(data)
 
-
-def saved_zoo_file(run_dir: Path, name: str) -> Path:
-    """The run's one ``<env>/<name>`` (``args.yml`` or ``config.yml``); ``FileNotFoundError``
-    naming what was found when there is not exactly one.
-
-    :param run_dir: the run folder. :param name: the file name.
-    """
-    found = sorted(Path(run_dir).glob(f"*/{name}"))
-    if len(found) != 1:
-        raise FileNotFoundError(f"expected one {name} under {run_dir}/<env>/, found {len(found)}")
-    return found[0]
