@@ -19,7 +19,7 @@ from sb3_quadmarl.dynamics import allocate_thrusts, rotation_from_euler, rotatio
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import leaky_integral_step
 from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward, yaw_reward
-from sb3_quadmarl.matd3.buffers import MultiAgentReplayBufferSamples
+from sb3_quadmarl.common.buffers import MultiAgentReplayBufferSamples
 
 # the paper's numbers, typed in here on purpose (not read from the package)
 K = dict(x=7.0, Ix=0.04, b1=2.0, Ib1=0.06, b3=3.5, v=0.25, W=0.25, W3=0.25, w12=0.25)

@@ -10,7 +10,7 @@ from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 
 from sb3_quadmarl import CAPSTD3, MATD3
-from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer
+from sb3_quadmarl.common.buffers import MultiAgentReplayBuffer
 
 OBS, ACT = spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,))
 

@@ -11,6 +11,7 @@ from stable_baselines3.common.buffers import NStepReplayBuffer
 from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNoise
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 
+from sb3_quadmarl.common.buffers import MultiAgentReplayBuffer
 from sb3_quadmarl.common.hooked_td3 import HookedTD3, base_noises
 from sb3_quadmarl.common.noise import shape_noise
 from sb3_quadmarl.common.regularizers import CAPSGroup, MirrorMap, caps_penalty
@@ -74,7 +75,7 @@ class RegularizedTD3(HookedTD3):
     The defaults of ``lambda_*``/``caps_sigma`` are the authors' released ones.
 
     ``n_steps`` > 1 (TD3's argument: n-step returns) samples from a
-    :class:`~sb3_quadmarl.matd3.buffers.MultiAgentReplayBuffer` with n-step returns (one agent's
+    :class:`~sb3_quadmarl.common.buffers.MultiAgentReplayBuffer` with n-step returns (one agent's
     for CAPS-TD3), which also returns s_{t+1} for L_T while the critics bootstrap from s_{t+n}.
     L_T needs that true next observation, so SB3's own ``NStepReplayBuffer`` and
     ``optimize_memory_usage`` are refused while lambda_t > 0.
@@ -186,8 +187,6 @@ class RegularizedTD3(HookedTD3):
     def _own_buffer(self) -> bool:
         """With ``n_steps`` > 1 or a ``replay_focus``, make the replay buffer ours (a
         ``MultiAgentReplayBuffer``, one agent for CAPS-TD3); True when it is."""
-        from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer  # here: sb3_quadmarl.matd3 imports this module
-
         if self.n_steps <= 1 and not self.replay_focus:
             return False
         if self.replay_buffer_class is None:

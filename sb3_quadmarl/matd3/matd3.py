@@ -17,7 +17,7 @@ from sb3_quadmarl.common.equivariance import AVERAGES
 from sb3_quadmarl.common.hooked_td3 import Logs, action_gradient_penalty, twin_target
 from sb3_quadmarl.common.optim import clip_grad_norm
 from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
-from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
+from sb3_quadmarl.common.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from sb3_quadmarl.matd3.policies import MATD3Policy, MlpPolicy
 
 
