@@ -11,6 +11,7 @@ import zlib
 from pathlib import Path
 from typing import Any
 
+from stable_baselines3 import TD3
 from stable_baselines3.common.save_util import json_to_data
 
 
@@ -70,6 +71,19 @@ def saved_algorithm(policy: type, algorithms: dict[str, Any]) -> str | None:
     return min(ranks, key=ranks.get, default=None)
 
 
+def td3_family() -> dict[str, type]:
+    """SB3's TD3 and every class below it that names its own policies (CAPSTD3, MATD3, any
+    user subclass), by class name, parents first: the algorithms a saved TD3-family policy can
+    come from, found without importing them (they import this module)."""
+    family, queue = {}, [TD3]
+    while queue:
+        cls = queue.pop(0)
+        if cls is TD3 or "policy_aliases" in vars(cls):
+            family.setdefault(cls.__name__, cls)
+        queue.extend(cls.__subclasses__())
+    return family
+
+
 def check_loads_as(cls: type, path: str | Path) -> None:
     """Raise a one-line ``ValueError`` when the model at ``path`` was not saved by ``cls`` (its
     policy is none of ``cls.policy_aliases``' nor a subclass of one), naming the class that did.
@@ -79,15 +93,9 @@ def check_loads_as(cls: type, path: str | Path) -> None:
     policy = saved_policy_class(path)
     if any(issubclass(policy, own) for own in cls.policy_aliases.values()):
         return
-    from stable_baselines3 import TD3
-
-    from sb3_quadmarl.caps_td3 import CAPSTD3
-    from sb3_quadmarl.matd3 import MATD3
-
-    known = {c.__name__: c for c in (CAPSTD3, MATD3, TD3)}
-    saved_by = saved_algorithm(policy, known)
+    saved_by = saved_algorithm(policy, td3_family())
     raise ValueError(f"model {model_zip(path)} is a {saved_by or 'model of another algorithm'} model (policy {policy.__name__}), "
                      f"not {cls.__name__}; load it with {saved_by or 'the class that saved it'}")
 
 
-__all__ = ["check_loads_as", "model_zip", "saved_algorithm", "saved_policy_class"]
+__all__ = ["check_loads_as", "model_zip", "saved_algorithm", "saved_policy_class", "td3_family"]
