@@ -38,6 +38,8 @@ from sb3_quadmarl.evaluation import ProtocolConfig, format_table, run_protocol
 from sb3_quadmarl.evaluation.protocol import protocol_steps
 from sb3_quadmarl.plots import run_dirs, trajectory_figure
 
+zoo.register()  # rl_zoo3.ALGOS with matd3 and caps_td3
+
 TASK_OF_ENV = zoo.TASK_OF_ENV
 BASELINES = {"geometric": GeometricController}
 

@@ -31,6 +31,8 @@ from sb3_quadmarl import validation, zoo
 from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.resume import checkpoint_info
 
+zoo.register()  # our algorithms, config names and experiment hooks in rl_zoo3
+
 # what a run without --algo gets for each flag it leaves out (the quickstart); -P/--progress is
 # added too when a terminal shows it
 QUICKSTART_FLAGS = {"tensorboard_log": ("-tb", "runs"), "eval_freq": ("--eval-freq", "2000"),

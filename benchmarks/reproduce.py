@@ -37,10 +37,13 @@ from pathlib import Path
 import numpy as np
 from rl_zoo3.utils import StoreDict
 
+from sb3_quadmarl import zoo
 from sb3_quadmarl.experiments.plan import PLAN_FILE, Plan, RunSpec, load_plan
 from sb3_quadmarl.experiments.runs import ADOPTED, RESTORED, RESULT, adopt_run, eval_curve, json_plain, run_hyperparams, run_job
 from sb3_quadmarl.resume import checkpoint_info
 from sb3_quadmarl.zoo import ConfigError
+
+zoo.register()  # the runs go through rl_zoo3's experiment manager, with our algorithms and hooks
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:

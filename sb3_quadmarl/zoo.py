@@ -231,7 +231,10 @@ for _name, _patch in _PATCHES.items():
 
 
 def register() -> None:
-    """Make the zoo know our algorithms, config names and samplers (idempotent)."""
+    """Make rl_zoo3 know our algorithms, config names and samplers, and run its experiments with
+    our callbacks, checkpoints and saved command (idempotent). Importing ``sb3_quadmarl`` or this
+    module does none of it: train.py, evaluate.py, the enjoy/record_video entry points and
+    benchmarks/reproduce.py call it before they hand anything to the zoo."""
     rl_zoo3.ALGOS.update(OUR_ALGOS)
     for name, patch in _PATCHES.items():
         setattr(rl_zoo3.exp_manager.ExperimentManager, name, patch)
@@ -241,6 +244,14 @@ def register() -> None:
     for name in OUR_ALGOS:
         rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER[name] = sample_regularized_td3_params
         rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER[name] = convert_regularized_td3_params
+
+
+def algorithm_class(algo: str) -> type:
+    """The algorithm class of a zoo name (ours, or the zoo's own such as ``td3``), registered or not.
+
+    :param algo: a zoo algorithm name; ``KeyError`` for one neither knows.
+    """
+    return OUR_ALGOS[algo] if algo in OUR_ALGOS else rl_zoo3.ALGOS[algo]
 
 
 NO_DEFAULT = inspect.Parameter.empty
@@ -253,7 +264,7 @@ def hyperparam_default(algo: str, key: str) -> Any:
 
     :param algo: a zoo algorithm name. :param key: a hyperparameter.
     """
-    return next((p.default for p in _init_parameters(rl_zoo3.ALGOS[algo]) if p.name == key), NO_DEFAULT)
+    return next((p.default for p in _init_parameters(algorithm_class(algo)) if p.name == key), NO_DEFAULT)
 
 
 def _init_parameters(cls: type) -> Iterator[inspect.Parameter]:
@@ -323,7 +334,7 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
     :param algo: a zoo algorithm name. :param hyperparams: the merged config entry and overrides.
     :param where: what the error names as the source (file and env id).
     """
-    cls = rl_zoo3.ALGOS[algo]
+    cls = algorithm_class(algo)
     accepted = _accepted_kwargs(cls) - {"env", "policy", "_init_setup_model"}
     unknown = sorted(set(hyperparams) - accepted - ZOO_KEYS)
     if unknown:
@@ -341,7 +352,7 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
     kwargs = hyperparams.get("policy_kwargs")
     if isinstance(kwargs, str):
         try:
-            kwargs = eval(kwargs, vars(rl_zoo3.exp_manager))  # the zoo evaluates it in this namespace
+            kwargs = eval(kwargs, {**vars(rl_zoo3.exp_manager), **CONFIG_NAMESPACE})  # the zoo's namespace once registered
         except Exception as exc:  # noqa: BLE001 - report whatever the expression raised
             raise ConfigError(f"{where}: policy_kwargs {hyperparams['policy_kwargs']!r} does not evaluate: {exc}") from exc
     if kwargs is not None:
@@ -356,4 +367,4 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
                 raise ConfigError(f"{where}: unknown policy_kwargs {bad} for {policy_cls.__name__}; accepted: {sorted(allowed)}")
 
 
-__all__ = ["CLI_ALGOS", "CONFIG_DIR", "DEFAULT_ALGO", "DEFAULT_ENV", "ConfigError", "TD3", "check_env_kwargs", "check_hyperparams", "load_config", "register"]
+__all__ = ["CLI_ALGOS", "CONFIG_DIR", "DEFAULT_ALGO", "DEFAULT_ENV", "ConfigError", "TD3", "check_env_kwargs", "check_hyperparams", "algorithm_class", "load_config", "register"]

@@ -1,9 +1,9 @@
 """Run one of rl_zoo3's command-line scripts with our algorithms and envs registered.
 
 ``python -m rl_zoo3.enjoy --algo matd3 ...`` refuses ``matd3`` before it imports
-``--gym-packages``: the zoo checks ``--algo`` against its registry first. Importing this module
-imports ``sb3_quadmarl`` (which registers everything), then hands the command line to the zoo's
-script unchanged but for the defaults of :func:`with_defaults`.
+``--gym-packages``: the zoo checks ``--algo`` against its registry first. :func:`run_zoo_script`
+registers our algorithms with the zoo (:func:`sb3_quadmarl.zoo.register`), then hands the command
+line to the zoo's script unchanged but for the defaults of :func:`with_defaults`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import runpy
 import sys
 from collections.abc import Sequence
 
-import sb3_quadmarl  # noqa: F401  (registers the envs and, with rl_zoo3, the algorithms)
+from sb3_quadmarl import zoo
 from sb3_quadmarl.envs.rendering import has_display
 from sb3_quadmarl.zoo import DEFAULT_ALGO, DEFAULT_ENV
 
@@ -71,6 +71,7 @@ def run_zoo_script(script: str, argv: Sequence[str] | None = None) -> None:
     :param argv: the command line, without the program name (default: ``sys.argv[1:]``).
     """
     argv = with_defaults(sys.argv[1:] if argv is None else argv, script)
+    zoo.register()
     module = f"rl_zoo3.{script}"
     sys.argv = [module, *argv]
     runpy.run_module(module, run_name="__main__", alter_sys=True)
