@@ -11,14 +11,16 @@ from __future__ import annotations
 import argparse
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from sb3_quadmarl import EPISODE_STEPS  # the envs' time limit; the reward of a step is at most 1
 CRASH_RETURN = -1.0  # the lowest return: a crash at the first step (reward -crash_penalty)
 CRASH_COLOR = "#c00000"
+
+if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn, not with this module
+    from matplotlib.figure import Figure
 
 
 def ema(values: np.ndarray, weight: float = 0.8) -> np.ndarray:
@@ -53,6 +55,9 @@ def _new_figure(width: float, height: float, rows: int = 1, cols: int = 1, **kwa
     :param width: figure width [in]. :param height: figure height [in].
     :param rows: rows of axes. :param cols: columns of axes. :param kwargs: for ``Figure.subplots``.
     """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(width, height))
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, cols, squeeze=False, **kwargs)

@@ -47,7 +47,7 @@ def test_every_option_has_exactly_one_row(section, cls):
 def test_every_hyperparameter_row_is_a_key_something_accepts():
     accepted = set(zoo.ZOO_KEYS)
     for algo in zoo.CLI_ALGOS:
-        accepted |= zoo._accepted_kwargs(zoo.rl_zoo3.ALGOS[algo])
+        accepted |= zoo._accepted_kwargs(zoo.algorithm_class(algo))
     assert set(validation.RANGES["hyperparameter"]) <= accepted
 
 

@@ -46,11 +46,6 @@ def test_train_fills_in_the_quickstart_around_the_given_flags(quickstart):
     assert (quickstart / "runs" / "QuadrotorMARL-v0").is_dir()
 
 
-def test_importing_the_package_registers_our_algorithms_with_the_zoo(tmp_path):
-    proc = run("-c", "import sb3_quadmarl, rl_zoo3; print(rl_zoo3.ALGOS['matd3'].__name__, rl_zoo3.ALGOS['caps_td3'].__name__)", cwd=tmp_path)
-    assert proc.stdout.split() == ["MATD3", "CAPSTD3"]
-
-
 def test_enjoy_flies_the_model_and_skips_the_window_without_a_display(quickstart):
     headless = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     proc = run("-m", "sb3_quadmarl.enjoy", "--algo", "matd3", "--env", "QuadrotorMARL-v0", "--exp-id", "1", "-n", "400", cwd=quickstart, env=headless)
