@@ -1,20 +1,17 @@
 """sb3_quadmarl: Stable-Baselines3 extension for multi-agent RL low-level quadrotor control.
 
 Importing the package registers ``QuadrotorSARL-v0`` and ``QuadrotorMARL-v0`` with gymnasium and
-exports the classes below (each imported on first use, so that building an env or flying an
-exported actor never loads torch). It imports neither rl_zoo3 nor optuna, matplotlib or
-tensorboard, and patches nothing: :func:`sb3_quadmarl.zoo.register` wires ``caps_td3`` and
-``matd3`` into rl_zoo3 (train.py, evaluate.py and the enjoy/record_video entry points call it).
+exports MATD3, CAPSTD3, their policies and the env classes, each imported on first use (building
+an env loads no torch). It imports neither rl_zoo3 nor optuna, matplotlib or tensorboard and
+patches nothing: :func:`sb3_quadmarl.zoo.register` wires ``matd3`` and ``caps_td3`` into rl_zoo3
+(train.py, evaluate.py, benchmarks/reproduce.py and the enjoy/record_video entry points call it).
 
-Imports run one way, from a layer to those below it, never up (tests/test_imports.py checks it):
-
-1. ``jit`` (numba's cache, imported first), ``dynamics``, ``physics``;
-2. ``validation`` (the option ranges; it reads the physics registry), then ``envs``;
-3. ``controllers`` and ``evaluation`` (they fly envs), then ``common`` (the shared TD3 pieces),
-   then the algorithms ``caps_td3`` and ``matd3``, then this package's exports;
-4. ``callbacks``, ``resume``, ``plots``, ``deploy`` (the library on top of the algorithms);
-5. ``zoo`` (rl_zoo3), then ``zoo_scripts`` and ``experiments``, then the entry points ``enjoy``,
-   ``record_video``, ``export`` and the scripts train.py, evaluate.py, benchmarks/.
+Imports run one way: a module imports its own layer and those to its left, never one to its
+right, at module or function level (tests/test_imports.py checks it, and that there is no circle):
+jit <- dynamics <- physics <- validation (option ranges) <- envs <- controllers, evaluation <-
+common <- caps_td3, matd3 <- this package <- callbacks, resume, plots, deploy <- zoo (rl_zoo3) <-
+zoo_scripts, experiments <- the entry points enjoy, record_video, export, and train.py,
+evaluate.py, benchmarks/.
 """
 
 from sb3_quadmarl import jit as _jit  # noqa: F401  (first: numba caches keyed on every inlined source)
