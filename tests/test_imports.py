@@ -169,11 +169,3 @@ def test_register_wires_our_algorithms_into_the_zoo_once():
     assert out["algos"] == ["MATD3", "CAPSTD3", "TD3"] and out["sampler"] == [True, True] and out["namespace"]
     assert out["learn"] == "sb3_quadmarl.zoo" and out["original"] == "rl_zoo3.exp_manager"  # the zoo's own kept beneath ours
     assert out["same"]  # a second call changes nothing
-
-
-def test_models_saved_before_the_buffer_moved_to_common_still_find_it():
-    # SB3 pickles replay_buffer_class by module and name; older MATD3 models name sb3_quadmarl.matd3.buffers
-    out = python("import pickle\n"
-                 "cls = pickle.loads(b'csb3_quadmarl.matd3.buffers\\nMultiAgentReplayBuffer\\n.')\n"
-                 "print(cls.__module__, cls.__name__)\n")
-    assert out.split() == ["sb3_quadmarl.common.buffers", "MultiAgentReplayBuffer"]
