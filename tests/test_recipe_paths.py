@@ -8,7 +8,7 @@ import torch as th
 from gymnasium import spaces
 
 from sb3_quadmarl import CAPSTD3, MATD3
-from sb3_quadmarl.matd3.buffers import MultiAgentReplayBuffer
+from sb3_quadmarl.common.buffers import MultiAgentReplayBuffer
 
 SMALL = dict(learning_starts=100, batch_size=32, seed=0)
 
