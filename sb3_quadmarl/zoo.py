@@ -133,18 +133,15 @@ def _off_policy(exp: rl_zoo3.exp_manager.ExperimentManager) -> bool:
 
 
 def _create_callbacks(self: rl_zoo3.exp_manager.ExperimentManager) -> None:
-    """The zoo's callbacks; then the run folder for every ProtocolEvalCallback and
-    ActorAveragingCallback that has no path of its own (their models land beside the zoo's
-    ``best_model.zip``), and, for off-policy algorithms, a
+    """The zoo's callbacks; then the run folder for every ProtocolEvalCallback that has no path
+    of its own (its model lands beside the zoo's ``best_model.zip``), and, for off-policy algorithms, a
     :class:`~sb3_quadmarl.resume.TrainingCheckpoint` last."""
-    from sb3_quadmarl.callbacks import ActorAveragingCallback, ProtocolEvalCallback
+    from sb3_quadmarl.callbacks import ProtocolEvalCallback
 
     _zoo["create_callbacks"](self)
     for cb in self.callbacks:
         if isinstance(cb, ProtocolEvalCallback) and cb.best_model_save_path is None:
             cb.best_model_save_path = self.save_path
-        if isinstance(cb, ActorAveragingCallback) and cb.raw_model_save_path is None:
-            cb.raw_model_save_path = self.save_path
     if _off_policy(self) and not self.optimize_hyperparameters:
         options = getattr(self, "checkpoint_options", CONTROL.checkpoint)
         self.callbacks.append(TrainingCheckpoint(self.save_path, options, self.callbacks))

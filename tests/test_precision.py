@@ -4,7 +4,6 @@ and the actor needs differences of a few hundredths (docs/benchmarks.md, "Mixed 
 from __future__ import annotations
 
 import gymnasium as gym
-import numpy as np
 import pytest
 import torch as th
 

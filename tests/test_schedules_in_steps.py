@@ -7,7 +7,6 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch as th
 from stable_baselines3.common.noise import NormalActionNoise
 
 import sb3_quadmarl  # noqa: F401

@@ -31,7 +31,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_quadmarl import zoo
 from sb3_quadmarl.common.zoo_files import read_zoo_yaml
-from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL, RAW_FINAL_MODEL
+from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL
 from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
@@ -161,8 +161,7 @@ def code_version() -> str | None:
 
 def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None] | None = None,
                  cpu_s: float | None = None) -> dict:
-    """Protocol of the final, best-return and best-protocol models (and the raw final one of a run
-    whose final actor is an average, ``final_raw``) in every physics; writes
+    """Protocol of the final, best-return and best-protocol models in every physics; writes
     ``result.json`` with ``code`` (this checkout), ``trained_by`` (the code of each training
     invocation), ``wall_s`` and ``cpu_s`` (the training process's CPU time, which a paused or
     crowded machine does not inflate; None when an invocation predates its record)."""
@@ -171,7 +170,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
     cls = rl_zoo3.ALGOS[spec.method.algo]
     protocol, trajectories = {}, {}
-    for which, fname in (("final", f"{spec.method.env}.zip"), ("best", "best_model.zip"), ("best_protocol", BEST_PROTOCOL_MODEL), ("final_raw", RAW_FINAL_MODEL)):
+    for which, fname in (("final", f"{spec.method.env}.zip"), ("best", "best_model.zip"), ("best_protocol", BEST_PROTOCOL_MODEL)):
         path = run_dir / fname
         if not path.exists():
             continue
