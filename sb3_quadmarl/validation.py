@@ -12,7 +12,7 @@ Everything is checked at the door, before anything runs, from this table only:
 - :class:`~sb3_quadmarl.evaluation.ProtocolConfig` and evaluate.py's flags check section ``"protocol"``.
 
 A refusal is one ``ValueError`` line naming the option, its range and the bad value, e.g.
-``env option k_x must be a finite number >= 0 (a reward weight), got nan``.
+``env option k_x_abs must be a finite number >= 0 (a reward weight), got nan``.
 
 Numbers are ints or floats (numpy's too), never bools and never strings: ``"7"`` is refused, not
 read as 7, so a YAML number written as ``1e-4`` (a string to PyYAML) cannot slip through.
@@ -50,8 +50,8 @@ class Range:
     :param with_unit: a ``(n, unit)`` pair is accepted too, the unit one of these (``train_freq``).
     :param schedule: a callable, or a string ``"lin_<value>"`` with the value in range, is
         accepted too (a learning-rate schedule, as rl_zoo3 reads it).
-    :param below: name of an env option the value must stay under (an init half-width against
-        the flight bound it starts in); QuadrotorEnvConfig checks it.
+    :param below: name of the flight bound the value must stay under (an init half-width against
+        the bound it starts in: ``x_lim``, ``v_lim`` or ``W_lim``); QuadrotorEnvConfig checks it.
     :param note: what the value is, quoted in the error.
     """
 
@@ -192,7 +192,6 @@ def _backend_names() -> list[str]:
 
 
 _POSITIVE = dict(low=0.0, low_open=True)
-_WEIGHT = Range(low=0.0, note="a reward weight")
 _HALF_WIDTH = dict(low=0.0)
 _COUNT = Range("int", low=1)
 
@@ -200,29 +199,16 @@ _COUNT = Range("int", low=1)
 RANGES: dict[str, dict[str, Range]] = {
     # QuadrotorEnvConfig (gym.make keywords); meanings and units in its docstring
     "env": {
-        "x_lim": Range(**_POSITIVE, note="position bound and scale [m]"),
-        "v_lim": Range(**_POSITIVE, note="velocity bound and scale [m/s]"),
-        "W_lim": Range(**_POSITIVE, note="body-rate bound and scale [rad/s]"),
-        "I_lim": Range(**_POSITIVE, note="integral scale [m s, rad s]"),
         "alpha": Range(low=0.0, note="leak of the integrals [1/s]"),
-        "alpha_b1": Range(low=0.0, none_ok=True, note="leak of the heading integral [1/s]"),
-        **{k: _WEIGHT for k in ("k_x", "k_x_abs", "k_Ix", "k_v", "k_b1", "k_Ib1", "k_b3", "k_W", "k_W3", "k_w12")},
-        # the crash step's reward is -crash_penalty, so a penalty is >= 0
-        "crash_penalty": Range(low=0.0, note="a penalty: the crash step's reward is -crash_penalty"),
-        "tau_max": Range(**_POSITIVE, note="action scale of tau [N m]"),
-        "M3_max": Range(**_POSITIVE, none_ok=True, note="action scale of M3 [N m]; None: the vehicle's capacity"),
-        "heading_error_obs": Range("bool"),
+        "k_x_abs": Range(low=0.0, note="a reward weight"),
         "domain_randomization": Range("bool"),
         # m (1 - spread) must stay positive
         "randomization_spread": Range(low=0.0, high=1.0, high_open=True, note="relative half-width of domain randomization"),
         "nominal": Range("nested", note="QuadrotorParams or a dict of its fields, which it checks"),
         "init": Range("nested", note="the init options, section 'init'"),
-        "heading_step_rate": Range(low=0.0, note="commanded-heading steps per second of training"),
-        "motor_time_constant": Range(low=0.0, note="motor lag in training [s]"),
         "physics": Range("choice", choices=_backend_names, note="physics backend"),
         "physics_kwargs": Range("dict", note="keywords of the physics backend, which it checks"),
         "dt": Range(**_POSITIVE, note="control period [s]"),
-        "training_dt": Range(**_POSITIVE, none_ok=True, note="control period of training episodes [s]"),
         # gym.make's keyword, not a config field: the training episodes' length (evaluation keeps its own)
         "max_episode_steps": Range("int", low=1, note="training episode length [steps]"),
     },
@@ -234,8 +220,6 @@ RANGES: dict[str, dict[str, Range]] = {
         "tilt_deg": Range(**_HALF_WIDTH, high=180.0, note="a half-width [deg]"),
         "body_rate": Range(**_HALF_WIDTH, below="W_lim", note="a half-width [rad/s]"),
         "yaw_error_deg": Range(**_HALF_WIDTH, high=180.0, note="a half-width [deg]; 180 is a uniform heading"),
-        "integral_position": Range(**_HALF_WIDTH, note="a half-width [m s]"),
-        "integral_heading": Range(**_HALF_WIDTH, note="a half-width [rad s]"),
     },
     # the evaluation protocol (ProtocolConfig; evaluate.py's flags)
     "protocol": {
@@ -318,16 +302,16 @@ def check_fields(section: str, obj: Any) -> None:
         check(section, f.name, getattr(obj, f.name))
 
 
-def check_below(section: str, obj: Any, bounds: Any) -> None:
-    """Check the rows of ``section`` with a ``below`` bound: ``obj``'s value < ``bounds``' value.
+def check_below(section: str, obj: Any, bounds: Mapping[str, float]) -> None:
+    """Check the rows of ``section`` with a ``below`` bound: ``obj``'s value < the bound's value.
 
     :param section: a key of :data:`RANGES`. :param obj: the instance holding the values (the init options).
-    :param bounds: the instance holding the bounds (the env configuration).
+    :param bounds: the bounds by name (the env's flight bounds, ``envs.config.FLIGHT_BOUNDS``).
     """
     for name, row in RANGES[section].items():
-        if row.below is not None and not getattr(obj, name) < getattr(bounds, row.below):
-            raise ValueError(f"{LABELS[section]} {name} must be < env option {row.below} = {getattr(bounds, row.below)!r} "
-                             f"(a start at or past the flight bound crashes on its first step), got {getattr(obj, name)!r}")
+        if row.below is not None and not getattr(obj, name) < bounds[row.below]:
+            raise ValueError(f"{LABELS[section]} {name} must be < the flight bound {row.below} = {bounds[row.below]!r} "
+                             f"(a start at or past it crashes on its first step), got {getattr(obj, name)!r}")
 
 
 __all__ = ["LABELS", "RANGES", "Range", "check", "check_below", "check_fields"]

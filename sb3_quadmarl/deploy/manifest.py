@@ -171,12 +171,14 @@ def build_manifest(source: ExportSource, task: QuadrotorTask, cfg: QuadrotorEnvC
         "agents": agents,
         "observation": {
             **obs_cfg.to_dict(),
+            "x_lim": observation_builder.X_LIM, "v_lim": observation_builder.V_LIM,  # the builder's fixed scales
+            "W_lim": observation_builder.W_LIM, "I_lim": observation_builder.I_LIM,
             "builder": {"file": BUILDER_FILE, "class": "ObservationBuilder"},
             "frame": "errors in the goal frame G = rotation about e3 taking e1 to the horizontal b1d; paper frame, e3 down, SI units",
             "clip": [-1.0, 1.0],
             "integrals": {
-                "rule": "e_I_dot = -alpha e_I + e, trapezoidal over each control period dt (e_Ib1 with alpha_b1 where it is set)",
-                "alpha": obs_cfg.alpha, "alpha_b1": obs_cfg.alpha_b1, "dt": obs_cfg.dt, "scale_and_clip": obs_cfg.I_lim,
+                "rule": "e_I_dot = -alpha e_I + e, trapezoidal over each control period dt",
+                "alpha": obs_cfg.alpha, "dt": obs_cfg.dt, "scale_and_clip": observation_builder.I_LIM,
                 "start": "zero at reset unless given; carried over (turned into the new goal frame) on a goal shift",
             },
             "fields": {name: observation_builder.FIELD_MEANINGS[name] for name in fields},

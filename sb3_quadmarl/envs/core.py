@@ -9,11 +9,11 @@ from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState, advance_integrals, compute_errors
 from sb3_quadmarl.envs.initial_states import (
-    OPTION_KEYS, Goal, check_start_in_bounds, parse_goal, parse_state, sample_integrals, sample_state,
+    OPTION_KEYS, Goal, check_start_in_bounds, parse_goal, parse_state, sample_state,
 )
 from sb3_quadmarl.envs.observation_builder import carry_integral
 from sb3_quadmarl.envs.observations import FeatureMatrix
-from sb3_quadmarl.envs.rewards import RewardMatrix
+from sb3_quadmarl.envs.rewards import CRASH_PENALTY, RewardMatrix
 from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask
 from sb3_quadmarl.physics.base import QuadrotorState, make_backend
 
@@ -23,7 +23,7 @@ ROTATION_TOL = 1e-6  # max |R^T R - I|: RK4 and one Newton-Schulz step keep it n
 
 def invalid_states(state: QuadrotorState) -> np.ndarray:
     """Per env: a non-finite x, v, R or W, or an R that is no longer a rotation (a body rate so
-    large that the integrator's step leaves SO(3), e.g. with a relaxed ``W_lim``)."""
+    large that the integrator's step leaves SO(3))."""
     finite = np.isfinite(state.x).all(axis=-1) & np.isfinite(state.v).all(axis=-1) & np.isfinite(state.W).all(axis=-1)
     finite &= np.isfinite(state.R).all(axis=(-2, -1))
     RtR = np.einsum("nji,njk->nik", state.R, state.R)
@@ -68,7 +68,6 @@ class QuadrotorCore:
         self.true_err = ErrorState(n) if self.backend.has_sensor_model else self.err  # for metrics
         self._e_x_prev, self._e_b1_prev = np.zeros((n, 3)), np.zeros(n)
         self.thrusts = np.zeros((n, 4))  # the motors' clipped commands
-        self._motor_output = np.full((n, 4), cfg.nominal.hover_thrust)  # what lagging motors make of them (motor_time_constant)
         self.features = FeatureMatrix(self.task.field_names, n)
         self._obs_columns = self.features.columns_of(self.task.layouts)
         self._rewards = RewardMatrix(self.task.reward_weights, self.features.columns, self.features.values.shape[1])
@@ -95,18 +94,16 @@ class QuadrotorCore:
             params = c.nominal.randomized(rng, c.randomization_spread) if c.domain_randomization else c.nominal
         elif not isinstance(params, QuadrotorParams):
             raise ValueError(f"reset option params must be a QuadrotorParams, got {type(params).__name__}")
-        if options.get("state") is not None:  # an exact start (evaluation): zero integrals
-            state, (I_x, I_b1) = parse_state(options["state"], goal), (0.0, 0.0)
-            check_start_in_bounds(state, goal, self.cfg)  # else it crashes on its first step
+        if options.get("state") is not None:  # an exact start (evaluation)
+            state = parse_state(options["state"], goal)
+            check_start_in_bounds(state, goal)  # else it crashes on its first step
         else:
             state = sample_state(self.cfg.init, goal, rng)
-            I_x, I_b1 = sample_integrals(self.cfg.init, rng)
         self.params[k] = params
         self.T_min[k], self.T_max[k] = params.T_min, params.T_max
         self.backend.reset(k, state, params)
-        self._motor_output[k] = params.hover_thrust  # spun up to hover, as the PyBullet backend's motors
         self._set_goal_arrays(k, goal)
-        self.err.I_x[k], self.err.I_b1[k] = I_x, I_b1
+        self.err.I_x[k], self.err.I_b1[k] = 0.0, 0.0  # every episode starts with zero integrals (the paper)
 
     def set_goal(self, k: int, **goal) -> None:
         """Shift env ``k``'s goal mid-episode (any of x, v, b1, W); integrals carry over."""
@@ -114,18 +111,6 @@ class QuadrotorCore:
         self.err.I_x[k] = carry_integral(self.err.I_x[k], self.R_goal[k], new.frame)  # integrals are kept in the goal frame
         self._set_goal_arrays(k, new)
         self.refresh()
-
-    def maybe_step_heading(self, k: int, rng: np.random.Generator) -> bool:
-        """With probability ``heading_step_rate`` dt, command env ``k`` a new heading: the heading
-        error drawn as a start's, uniform in +-``init.yaw_error_deg`` about the vehicle's heading
-        (training only; ``rng`` is drawn from only when the rate is positive). True if it stepped."""
-        rate = self.cfg.heading_step_rate
-        if rate <= 0.0 or rng.random() >= rate * self.cfg.dt:
-            return False
-        R = self.backend.state.R[k]
-        heading = np.arctan2(R[1, 0], R[0, 0]) + rng.uniform(-1.0, 1.0) * np.deg2rad(self.cfg.init.yaw_error_deg)
-        self.set_goal(k, b1=(np.cos(heading), np.sin(heading), 0.0))
-        return True
 
     def _set_goal_arrays(self, k: int, goal: Goal) -> None:
         self.goals[k] = goal
@@ -144,10 +129,10 @@ class QuadrotorCore:
         err, cfg = self.err, self.cfg
         commanded = self.task.commanded_thrusts(actions, err, self.backend.sensed_state.W)
         np.minimum(np.maximum(commanded, self.T_min), self.T_max, out=self.thrusts)  # the motors' true limits
-        self.backend.step(self._lagged_thrusts() if cfg.motor_time_constant > 0 else self.thrusts)
+        self.backend.step(self.thrusts)
         self.invalid = invalid_states(self.backend.state)
         self._compute_errors()
-        advance_integrals(err, self._e_x_prev, self._e_b1_prev, cfg.alpha, cfg.dt, cfg.alpha_b1)
+        advance_integrals(err, self._e_x_prev, self._e_b1_prev, cfg.alpha, cfg.dt)
         obs = self._observe()
         agent_rewards = self._rewards(self.features.values)
         reward = agent_rewards.mean(axis=1)
@@ -155,19 +140,9 @@ class QuadrotorCore:
         if self.invalid.any():  # NaN would poison the replay buffer, even times a done of 1
             obs[self.invalid] = 0.0
         if crashed.any():
-            reward[crashed] = -cfg.crash_penalty
-            agent_rewards[crashed] = -cfg.crash_penalty
+            reward[crashed] = -CRASH_PENALTY
+            agent_rewards[crashed] = -CRASH_PENALTY
         return obs, reward, agent_rewards, crashed
-
-    def _lagged_thrusts(self) -> np.ndarray:
-        """The mean thrust over this period of motors that follow the held command with a first-order
-        lag T dT/dt = u - T (exact); the motors end the period at the lag's end value."""
-        tau, dt, u = self.cfg.motor_time_constant, self.cfg.dt, self.thrusts
-        decay = np.exp(-dt / tau)
-        gap = self._motor_output - u
-        mean = u + gap * (tau / dt) * (1.0 - decay)
-        self._motor_output[:] = u + gap * decay
-        return mean
 
     def _compute_errors(self) -> None:
         pairs = [(self.backend.sensed_state, self.err)]
@@ -177,7 +152,7 @@ class QuadrotorCore:
             compute_errors(s.x, s.v, s.R, s.W, self.x_d, self.v_d, self.W_d, self.R_goal, e.e_x, e.e_v, e.e_W, e.R_rel, e.e_w12, e.e_b1, e.e_b3)
 
     def _observe(self) -> np.ndarray:
-        features = self.features.update(self.err, self.cfg)
+        features = self.features.update(self.err)
         self.obs = features[:, self._obs_columns]
         return self.obs
 

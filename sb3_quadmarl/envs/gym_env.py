@@ -10,6 +10,7 @@ import numpy as np
 from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.core import QuadrotorCore, check_action
+from sb3_quadmarl.envs.observation_builder import X_LIM
 from sb3_quadmarl.envs.rendering import FrameRenderer, HumanWindow, RealTimeClock, Scene, has_display
 from sb3_quadmarl.envs.symmetry import Symmetry
 from sb3_quadmarl.envs.tasks import AgentSpec
@@ -36,7 +37,7 @@ class QuadrotorEnv(gym.Env):
     """A quadrotor flying to a goal (x_d, v_d, b1d, Omega_d) at 200 Hz.
 
     Keyword arguments are the fields of :class:`~sb3_quadmarl.envs.config.QuadrotorEnvConfig`
-    (``domain_randomization``, ``physics``, ``heading_error_obs``, reward weights, ...).
+    (``domain_randomization``, ``physics``, ``k_x_abs``, ``init``, ...).
 
     ``reset(options={"state": {...}, "goal": {...}, "params": QuadrotorParams})`` sets an exact
     start (keys x, v, R, W; paper frame, SI units) and goal (keys x, v, b1, W); any may be left
@@ -155,8 +156,6 @@ class QuadrotorEnv(gym.Env):
         a = check_action(action, self.action_space.shape)
         obs, reward, agent_rewards, crashed = self._core.step(a[None])
         terminated = bool(crashed[0])
-        if not terminated and self._core.maybe_step_heading(0, self.np_random):
-            obs = self._core.obs
         self._needs_reset = terminated
         self._steps, self._crashed = self._steps + 1, terminated
         info = step_info(self._core, 0, agent_rewards, terminated)
@@ -171,7 +170,7 @@ class QuadrotorEnv(gym.Env):
         core, state = self._core, self._core.backend.state
         return Scene(
             x=state.x[0].copy(), R=state.R[0].copy(), x_goal=core.x_d[0].copy(), R_goal=core.R_goal[0].copy(),
-            arm=self.params.d, bounds=self.config.x_lim, t=self._steps * self.config.dt,
+            arm=self.params.d, bounds=X_LIM, t=self._steps * self.config.dt,
             e_x=core.true_err.e_x[0].copy(), e_b1=float(core.true_err.e_b1[0]), crashed=self._crashed,
         )
 
@@ -201,7 +200,7 @@ class QuadrotorEnv(gym.Env):
 
 
 class QuadrotorSARLEnv(QuadrotorEnv):
-    """SARL: one agent, action = 4 motor thrusts, observation (e_x, e_Ix, e_v, R, e_W[, e_b1, e_Ib1])."""
+    """SARL: one agent, action = 4 motor thrusts, observation (e_x, e_Ix, e_v, R, e_W, e_b1, e_Ib1)."""
 
     task_name = "sarl"
 

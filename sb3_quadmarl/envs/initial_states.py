@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sb3_quadmarl.dynamics.so3 import is_rotation, project_to_so3, rotation_from_euler
-from sb3_quadmarl.envs.config import InitialStateDistribution, QuadrotorEnvConfig, as_vector
+from sb3_quadmarl.envs.config import FLIGHT_BOUNDS, InitialStateDistribution, as_vector
 from sb3_quadmarl.envs.observation_builder import heading_frame, horizontal_heading
 from sb3_quadmarl.physics.base import QuadrotorState
 
@@ -71,17 +71,17 @@ def parse_state(spec: dict, goal: Goal) -> QuadrotorState:
     )
 
 
-def check_start_in_bounds(state: QuadrotorState, goal: Goal, cfg: QuadrotorEnvConfig) -> None:
-    """Refuse an exact start outside the flight bounds, naming the reset option: the env would
-    call it a crash on the first step (a goal-frame error component at or past its bound).
+def check_start_in_bounds(state: QuadrotorState, goal: Goal) -> None:
+    """Refuse an exact start outside the flight bounds (``X_LIM``, ``V_LIM``, ``W_LIM``), naming the
+    reset option: the env would call it a crash on the first step (a goal-frame error component
+    at or past its bound).
 
     :param state: the start (reset option ``state``). :param goal: the goal it is flown to.
-    :param cfg: the env configuration (its ``x_lim``, ``v_lim``, ``W_lim``).
     """
     G = goal.frame
     errors = (("x", G.T @ (state.x - goal.x), "x_lim"), ("v", G.T @ (state.v - goal.v), "v_lim"), ("W", state.W - goal.W, "W_lim"))
     for key, error, bound in errors:  # e_x, e_v in the goal frame and e_W as the env computes them
-        limit = getattr(cfg, bound)
+        limit = FLIGHT_BOUNDS[bound]
         if np.abs(error).max() >= limit:
             raise ValueError(f"reset option state {key} = {getattr(state, key).tolist()} is outside the flight bounds: its error "
                              f"from the goal, {np.round(error, 6).tolist()} (goal frame), must stay under {bound} = {limit} per axis")
@@ -102,12 +102,3 @@ def sample_state(dist: InitialStateDistribution, goal: Goal, rng: np.random.Gene
         W=rng.uniform(-dist.body_rate, dist.body_rate, 3),
     )
 
-
-def sample_integrals(dist: InitialStateDistribution, rng: np.random.Generator) -> tuple[np.ndarray, float]:
-    """Initial (e_Ix [m s], goal frame; e_Ib1 [rad s]): zero unless the distribution widens them.
-
-    Nothing is drawn at zero width, so seeded starts are unchanged by the option's existence.
-    """
-    I_x = rng.uniform(-dist.integral_position, dist.integral_position, 3) if dist.integral_position else np.zeros(3)
-    I_b1 = float(rng.uniform(-dist.integral_heading, dist.integral_heading)) if dist.integral_heading else 0.0
-    return I_x, I_b1

@@ -15,12 +15,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 TASKS = ("sarl", "marl")
 AGENT_NAMES = {"sarl": ("sarl",), "marl": ("translation", "yaw")}
+
+# The flight bounds double as observation scales (the paper's), so each observed error lies in
+# [-1, 1] until the vehicle leaves the bounds (a crash). The envs read them from here.
+X_LIM = 1.0  # position-error bound and scale [m]
+V_LIM = 2.0  # velocity-error bound and scale [m/s]
+W_LIM = 2.0 * math.pi  # body-rate bound and scale [rad/s]; 2 pi leaves room for a fast 150 deg yaw
+I_LIM = 10.0  # scale of the integrals [m s, rad s]; the normalized integrals are clipped to [-1, 1]
 
 
 # ---- layouts: which normalized fields make up each agent's observation, in order ------------
@@ -53,16 +60,10 @@ class ObservationLayout:
         return {name: obs[..., sl] for name, sl in self.slices().items()}
 
 
-def _heading_fields(heading_error_obs: bool) -> tuple[tuple[str, int], ...]:
-    return (("e_b1", 1), ("e_Ib1", 1)) if heading_error_obs else ()
-
-
-def sarl_layout(heading_error_obs: bool) -> ObservationLayout:
-    """o = (e_x, e_Ix, e_v, R, e_W) in R^12 x SO(3) (paper, SARL framework) [+ (e_b1, e_Ib1)].
-
-    :param heading_error_obs: append the heading error and its integral.
-    """
-    return ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("R", 9), ("e_W", 3)) + _heading_fields(heading_error_obs))
+def sarl_layout() -> ObservationLayout:
+    """o = (e_x, e_Ix, e_v, R, e_W) in R^12 x SO(3) (paper, SARL framework) + (e_b1, e_Ib1), as the
+    released code appends them: the yaw integral cannot be recovered from the paper's observation."""
+    return ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("R", 9), ("e_W", 3), ("e_b1", 1), ("e_Ib1", 1)))
 
 
 def translation_layout() -> ObservationLayout:
@@ -70,24 +71,20 @@ def translation_layout() -> ObservationLayout:
     return ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("b3", 3), ("e_w12", 3)))
 
 
-def yaw_layout(heading_error_obs: bool) -> ObservationLayout:
-    """o2 = (b1, e_W3) in R^4 (paper, DTDE structure) [+ (e_b1, e_Ib1)].
-
-    :param heading_error_obs: append the heading error and its integral.
-    """
-    return ObservationLayout((("b1", 3), ("e_W3", 1)) + _heading_fields(heading_error_obs))
+def yaw_layout() -> ObservationLayout:
+    """o2 = (b1, e_W3) in R^4 (paper, DTDE structure) + (e_b1, e_Ib1), as the released code."""
+    return ObservationLayout((("b1", 3), ("e_W3", 1), ("e_b1", 1), ("e_Ib1", 1)))
 
 
-def agent_layouts(task: str, heading_error_obs: bool) -> dict[str, ObservationLayout]:
+def agent_layouts(task: str) -> dict[str, ObservationLayout]:
     """Each agent's layout by name, in joint-observation order (o1 then o2 for MARL).
 
     :param task: ``"sarl"`` or ``"marl"``.
-    :param heading_error_obs: append (e_b1, e_Ib1) to the SARL observation and to o2.
     """
     if task == "sarl":
-        return {"sarl": sarl_layout(heading_error_obs)}
+        return {"sarl": sarl_layout()}
     if task == "marl":
-        return {"translation": translation_layout(), "yaw": yaw_layout(heading_error_obs)}
+        return {"translation": translation_layout(), "yaw": yaw_layout()}
     raise ValueError(f"unknown task {task!r}; available: {list(TASKS)}")
 
 
@@ -197,8 +194,7 @@ def leaky_integral_step(I: np.ndarray, e_prev: np.ndarray, e: np.ndarray, alpha:
     I += (0.5 * dt / (1.0 + a)) * (e_prev + e)
 
 
-def advance_integrals(err: ErrorState, e_x_prev: np.ndarray, e_b1_prev: np.ndarray, alpha: float, dt: float,
-                      alpha_b1: float | None = None) -> None:
+def advance_integrals(err: ErrorState, e_x_prev: np.ndarray, e_b1_prev: np.ndarray, alpha: float, dt: float) -> None:
     """Integrate e_x and e_b1 over the control period that ended at ``err``'s errors, in place,
     and keep those errors as the next period's start.
 
@@ -206,23 +202,13 @@ def advance_integrals(err: ErrorState, e_x_prev: np.ndarray, e_b1_prev: np.ndarr
     :param e_x_prev: (N, 3) e_x at the start of the period (overwritten).
     :param e_b1_prev: (N,) e_b1 at the start of the period (overwritten).
     :param alpha: the integrals' leak [1/s]. :param dt: the control period [s].
-    :param alpha_b1: the heading integral's own leak [1/s]; ``None``: ``alpha``.
     """
     leaky_integral_step(err.I_x, e_x_prev, err.e_x, alpha, dt)
-    leaky_integral_step(err.I_b1, e_b1_prev, err.e_b1, alpha if alpha_b1 is None else alpha_b1, dt)
+    leaky_integral_step(err.I_b1, e_b1_prev, err.e_b1, alpha, dt)
     e_x_prev[:], e_b1_prev[:] = err.e_x, err.e_b1
 
 
 # ---- normalization: every field in [-1, 1] inside the flight bounds --------------------------
-
-
-class Scales(Protocol):
-    """What the normalization reads (an :class:`ObservationConfig` or the env's config)."""
-
-    x_lim: float
-    v_lim: float
-    W_lim: float
-    I_lim: float
 
 
 def clip_unit(a: np.ndarray) -> np.ndarray:
@@ -230,20 +216,20 @@ def clip_unit(a: np.ndarray) -> np.ndarray:
     return np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip costs 3x more on tiny arrays
 
 
-# errors over their bounds, angles over pi, integrals over I_lim
+# errors over their bounds, angles over pi, integrals over I_LIM
 FIELDS = {
-    "e_x": lambda err, s: err.e_x / s.x_lim,
-    "e_Ix": lambda err, s: clip_unit(err.I_x / s.I_lim),
-    "e_v": lambda err, s: err.e_v / s.v_lim,
-    "R": lambda err, s: err.R_rel.transpose(0, 2, 1).reshape(err.R_rel.shape[0], 9),  # columns b1, b2, b3
-    "e_W": lambda err, s: err.e_W / s.W_lim,
-    "e_W3": lambda err, s: err.e_W[:, 2:3] / s.W_lim,
-    "b1": lambda err, s: err.R_rel[:, :, 0],
-    "b3": lambda err, s: err.R_rel[:, :, 2],
-    "e_w12": lambda err, s: err.e_w12 / s.W_lim,
-    "e_b1": lambda err, s: err.e_b1[:, None] / math.pi,
-    "e_Ib1": lambda err, s: clip_unit(err.I_b1[:, None] / s.I_lim),
-    "e_b3": lambda err, s: err.e_b3[:, None] / math.pi,
+    "e_x": lambda err: err.e_x / X_LIM,
+    "e_Ix": lambda err: clip_unit(err.I_x / I_LIM),
+    "e_v": lambda err: err.e_v / V_LIM,
+    "R": lambda err: err.R_rel.transpose(0, 2, 1).reshape(err.R_rel.shape[0], 9),  # columns b1, b2, b3
+    "e_W": lambda err: err.e_W / W_LIM,
+    "e_W3": lambda err: err.e_W[:, 2:3] / W_LIM,
+    "b1": lambda err: err.R_rel[:, :, 0],
+    "b3": lambda err: err.R_rel[:, :, 2],
+    "e_w12": lambda err: err.e_w12 / W_LIM,
+    "e_b1": lambda err: err.e_b1[:, None] / math.pi,
+    "e_Ib1": lambda err: clip_unit(err.I_b1[:, None] / I_LIM),
+    "e_b3": lambda err: err.e_b3[:, None] / math.pi,
 }
 FIELD_SIZES = {"e_x": 3, "e_Ix": 3, "e_v": 3, "R": 9, "e_W": 3, "e_W3": 1, "b1": 3, "b3": 3, "e_w12": 3, "e_b1": 1, "e_Ib1": 1, "e_b3": 1}
 BOUNDED_FIELDS = ("e_x", "e_v", "e_W")  # leaving [-1, 1] in any of these is a crash
@@ -286,11 +272,11 @@ class FeatureMatrix:
         idx = np.arange(self.values.shape[1])
         return np.concatenate([idx[self.columns[name]] for layout in layouts for name, _ in layout.fields])
 
-    def update(self, err: ErrorState, scales: Scales) -> np.ndarray:
+    def update(self, err: ErrorState) -> np.ndarray:
         """Recompute every field from ``err``; returns the (N, K) values (kept in place)."""
         out = self.values
         for name in self.names:
-            out[:, self.columns[name]] = FIELDS[name](err, scales)
+            out[:, self.columns[name]] = FIELDS[name](err)
         return np.minimum(np.maximum(out, -1.0, out=out), 1.0, out=out)
 
     def out_of_bounds(self) -> np.ndarray:
@@ -305,37 +291,24 @@ class FeatureMatrix:
 class ObservationConfig:
     """Everything the observation of a trained model depends on (the manifest's ``observation``).
 
+    The scales are this file's fixed ``X_LIM``, ``V_LIM``, ``W_LIM`` and ``I_LIM``.
+
     :param task: ``"sarl"`` (one observation) or ``"marl"`` (o1 for translation, o2 for yaw).
-    :param heading_error_obs: (e_b1, e_Ib1) appended to the SARL observation and to o2.
-    :param x_lim: position-error scale [m]. :param v_lim: velocity-error scale [m/s].
-    :param W_lim: body-rate scale [rad/s]. :param I_lim: integral scale [m s, rad s]; the
-        normalized integrals are clipped to [-1, 1].
     :param alpha: leak of the integrals, e_I_dot = -alpha e_I + e [1/s].
     :param dt: control period [s]; :meth:`ObservationBuilder.step` integrates over it.
-    :param alpha_b1: the heading integral e_Ib1's own leak [1/s] (beyond the paper); ``None``:
-        ``alpha``, the paper's one leak for both.
     """
 
     task: str
-    heading_error_obs: bool = True
-    x_lim: float = 1.0
-    v_lim: float = 2.0
-    W_lim: float = 2.0 * math.pi
-    I_lim: float = 10.0
     alpha: float = 0.01
     dt: float = 0.005
-    alpha_b1: float | None = None
 
     def __post_init__(self) -> None:
         if self.task not in TASKS:
             raise ValueError(f"unknown task {self.task!r}; available: {list(TASKS)}")
-        for name in ("x_lim", "v_lim", "W_lim", "I_lim", "dt"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"observation option {name} must be positive, got {getattr(self, name)!r}")
+        if not self.dt > 0:
+            raise ValueError(f"observation option dt must be positive, got {self.dt!r}")
         if not self.alpha >= 0:
             raise ValueError(f"observation option alpha must be >= 0, got {self.alpha!r}")
-        if self.alpha_b1 is not None and not self.alpha_b1 >= 0:
-            raise ValueError(f"observation option alpha_b1 must be >= 0 or None, got {self.alpha_b1!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -386,7 +359,7 @@ class ObservationBuilder:
 
     def __init__(self, config: ObservationConfig) -> None:
         self.config = config
-        self.layouts = agent_layouts(config.task, config.heading_error_obs)
+        self.layouts = agent_layouts(config.task)
         names = {name for layout in self.layouts.values() for name, _ in layout.fields} | set(BOUNDED_FIELDS)
         self._features = FeatureMatrix(tuple(sorted(names)), 1)
         self._columns = {agent: self._features.columns_of((layout,)) for agent, layout in self.layouts.items()}
@@ -425,7 +398,7 @@ class ObservationBuilder:
         """
         self._check_ready()
         self._errors(x, v, R, W)
-        advance_integrals(self._err, self._e_x_prev, self._e_b1_prev, self.config.alpha, self.config.dt, self.config.alpha_b1)
+        advance_integrals(self._err, self._e_x_prev, self._e_b1_prev, self.config.alpha, self.config.dt)
         return self._observe()
 
     def set_goal(self, x, v, R, W, x_d=None, b1d=None, v_d=None, W_d=None) -> dict[str, np.ndarray]:
@@ -492,7 +465,7 @@ class ObservationBuilder:
         compute_errors(x, v, R, W, g[0:1], g[1:2], g[2:3], self._frame, e.e_x, e.e_v, e.e_W, e.R_rel, e.e_w12, e.e_b1, e.e_b3)
 
     def _observe(self) -> dict[str, np.ndarray]:
-        self._features.update(self._err, self.config)
+        self._features.update(self._err)
         return {agent: self._agent_obs(agent) for agent in self.layouts}
 
     def _agent_obs(self, agent: str) -> np.ndarray:

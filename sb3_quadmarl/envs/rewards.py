@@ -12,6 +12,18 @@ import numpy as np
 
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 
+# The paper's weights (sec. "Hyperparameters"), on the normalized errors (angles over pi).
+K_X = 7.0  # ||e_x||^2, SARL and translation agent
+K_IX = 0.04  # ||e_Ix||^2, SARL and translation agent
+K_V = 0.25  # ||e_v||^2, SARL and translation agent
+K_B1 = 2.0  # |e_b1|, SARL and yaw agent
+K_IB1 = 0.06  # |e_Ib1|, SARL and yaw agent
+K_B3 = 3.5  # |e_b3|, SARL and translation agent
+K_W = 0.25  # ||e_W||^2, SARL
+K_W3 = 0.25  # e_W3^2, yaw agent
+K_W12 = 0.25  # ||e_w12||^2, translation agent
+CRASH_PENALTY = 1.0  # the step that leaves the flight bounds earns -CRASH_PENALTY and ends the episode
+
 
 @dataclass(frozen=True)
 class RewardWeights:
@@ -31,24 +43,25 @@ def _position_l1(cfg: QuadrotorEnvConfig) -> dict[str, float]:
 
 
 def sarl_reward(cfg: QuadrotorEnvConfig) -> RewardWeights:
-    """r = -k_x|e_x|^2 - k_Ix|e_Ix|^2 - k_b1|e_b1| - k_Ib1|e_Ib1| - k_b3|e_b3| - k_v|e_v|^2 - k_W|e_W|^2 (paper, SARL)."""
+    """r = -k_x|e_x|^2 - k_Ix|e_Ix|^2 - k_b1|e_b1| - k_Ib1|e_Ib1| - k_b3|e_b3| - k_v|e_v|^2 - k_W|e_W|^2 (paper, SARL)
+    [- k_x_abs |e_x|_1]."""
     return RewardWeights(
-        quadratic={"e_x": cfg.k_x, "e_Ix": cfg.k_Ix, "e_v": cfg.k_v, "e_W": cfg.k_W},
-        linear={"e_b1": cfg.k_b1, "e_Ib1": cfg.k_Ib1, "e_b3": cfg.k_b3, **_position_l1(cfg)},
+        quadratic={"e_x": K_X, "e_Ix": K_IX, "e_v": K_V, "e_W": K_W},
+        linear={"e_b1": K_B1, "e_Ib1": K_IB1, "e_b3": K_B3, **_position_l1(cfg)},
     )
 
 
 def translation_reward(cfg: QuadrotorEnvConfig) -> RewardWeights:
-    """r1 = -k_x|e_x|^2 - k_Ix|e_Ix|^2 - k_v|e_v|^2 - k_b3|e_b3| - k_w12|e_w12|^2 (paper, DTDE)."""
+    """r1 = -k_x|e_x|^2 - k_Ix|e_Ix|^2 - k_v|e_v|^2 - k_b3|e_b3| - k_w12|e_w12|^2 (paper, DTDE) [- k_x_abs |e_x|_1]."""
     return RewardWeights(
-        quadratic={"e_x": cfg.k_x, "e_Ix": cfg.k_Ix, "e_v": cfg.k_v, "e_w12": cfg.k_w12},
-        linear={"e_b3": cfg.k_b3, **_position_l1(cfg)},
+        quadratic={"e_x": K_X, "e_Ix": K_IX, "e_v": K_V, "e_w12": K_W12},
+        linear={"e_b3": K_B3, **_position_l1(cfg)},
     )
 
 
-def yaw_reward(cfg: QuadrotorEnvConfig) -> RewardWeights:
+def yaw_reward() -> RewardWeights:
     """r2 = -k_b1|e_b1| - k_Ib1|e_Ib1| - k_W3 e_W3^2 (paper, DTDE)."""
-    return RewardWeights(quadratic={"e_W3": cfg.k_W3}, linear={"e_b1": cfg.k_b1, "e_Ib1": cfg.k_Ib1})
+    return RewardWeights(quadratic={"e_W3": K_W3}, linear={"e_b1": K_B1, "e_Ib1": K_IB1})
 
 
 class RewardMatrix:

@@ -9,11 +9,23 @@ import numpy as np
 from numba import njit
 
 from sb3_quadmarl.dynamics.mixer import allocate_thrusts
+from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState
 from sb3_quadmarl.envs.observations import BOUNDED_FIELDS, ObservationLayout, agent_layouts
 from sb3_quadmarl.envs.rewards import RewardWeights, sarl_reward, translation_reward, yaw_reward
 from sb3_quadmarl.envs.symmetry import PSEUDOSCALAR, PSEUDOVECTOR, SCALAR, Symmetry, mirror_symmetries
+
+TAU_MAX = 1.0  # MARL action scale of each component of tau [N m]: tau = TAU_MAX a_tau
+
+
+def yaw_moment_scale(nominal: QuadrotorParams) -> float:
+    """M3_max, the MARL action scale of M3 [N m] (M3 = M3_max a_M3): the nominal vehicle's yaw
+    moment capacity at hover, 4 c_tf (m g / 4 - T_min).
+
+    :param nominal: the parameters the controller side assumes (the env option ``nominal``).
+    """
+    return 4.0 * nominal.c_tf * (nominal.hover_thrust - nominal.T_min)
 
 
 @dataclass(frozen=True)
@@ -135,7 +147,7 @@ class SARLTask(QuadrotorTask):
 
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         super().__init__(cfg)
-        (name, layout), = agent_layouts(self.name, cfg).items()
+        (name, layout), = agent_layouts(self.name).items()
         self.layouts = (layout,)
         self.reward_weights = (sarl_reward(cfg),)
         hover = _thrust_to_action(np.full(4, cfg.nominal.hover_thrust), self._T_lo, self._T_hi)
@@ -155,9 +167,9 @@ class SARLTask(QuadrotorTask):
 class MARLTask(QuadrotorTask):
     """Joint action (a1 = (f, tau), a2 = M3): agent 1 translation, agent 2 yaw (decoupled yaw).
 
-    a_f in [-1, 1] -> f in [4 T_min, 4 T_max] (affine), tau = tau_max a_tau in the goal frame,
-    M3 = M3_max a_M3. The joint action goes through :meth:`decoupled_moments` and the mixer
-    with the per-motor limits enforced, translation first.
+    a_f in [-1, 1] -> f in [4 T_min, 4 T_max] (affine), tau = TAU_MAX a_tau in the goal frame,
+    M3 = M3_max a_M3 (:func:`yaw_moment_scale`). The joint action goes through
+    :meth:`decoupled_moments` and the mixer with the per-motor limits enforced, translation first.
     """
 
     name = "marl"
@@ -172,15 +184,15 @@ class MARLTask(QuadrotorTask):
 
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         super().__init__(cfg)
-        (translation, o1), (yaw, o2) = agent_layouts(self.name, cfg).items()
+        (translation, o1), (yaw, o2) = agent_layouts(self.name).items()
         self.layouts = (o1, o2)
-        self.reward_weights = (translation_reward(cfg), yaw_reward(cfg))
+        self.reward_weights = (translation_reward(cfg), yaw_reward())
         a_f = _thrust_to_action(cfg.nominal.hover_thrust, self._T_lo, self._T_hi)
         self.agents = (
             AgentSpec(translation, slice(0, o1.size), slice(0, 4), np.array([a_f, 0.0, 0.0, 0.0])),
             AgentSpec(yaw, slice(o1.size, o1.size + o2.size), slice(4, 5), np.zeros(1)),
         )
-        self._scale = np.array([1.0, cfg.tau_max, cfg.tau_max, cfg.tau_max, cfg.yaw_moment_scale])
+        self._scale = np.array([1.0, TAU_MAX, TAU_MAX, TAU_MAX, yaw_moment_scale(cfg.nominal)])
         action_kinds = ([(SCALAR, 1), (PSEUDOVECTOR, 3)], [(PSEUDOSCALAR, 1)])  # (f, tau), M3
         self.symmetries = mirror_symmetries([(a.name, o, k) for a, o, k in zip(self.agents, self.layouts, action_kinds)])
 

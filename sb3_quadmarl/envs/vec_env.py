@@ -100,9 +100,6 @@ class QuadrotorVecEnv(VecEnv):
         truncated = self._steps >= self.max_episode_steps
         dones = crashed | truncated
         infos = [step_info(self._core, k, agent_rewards, crashed[k]) for k in range(self.num_envs)]
-        # a list, not a generator: every running env draws its chance, not only those before the first step
-        if self.config.heading_step_rate > 0 and any([self._core.maybe_step_heading(k, self._rngs[k]) for k in np.flatnonzero(~dones)]):
-            obs = self._core.obs
         obs = obs.astype(np.float32)
         if dones.any():
             for k in np.flatnonzero(dones):

@@ -119,15 +119,15 @@ def run_protocol(
         rewards)`` with the step index, the actions (n_starts, action_dim), ||e_x|| [m] and |e_b1|
         [rad] of every start (what the row's means are taken over, step by step) and each agent's
         reward (n_starts, n_agents), the crash penalty where a start crashed.
-    :param overrides: env options laid over the evaluation env's after the training-only ones are
-        dropped: an analysis flying the same starts in a changed env (lagging motors, say).
+    :param overrides: env options laid over the evaluation env's after ``max_episode_steps`` is
+        dropped: an analysis flying the same starts in a changed env (another physics, say).
     """
     kwargs = {**evaluation_env_kwargs(env_kwargs), **(overrides or {})}  # its own window, a fixed goal, the nominal vehicle
     if kwargs.get("physics") == "pybullet":  # seeded noise: the same numbers on every run
         kwargs["physics_kwargs"] = {"seed": config.seed, **kwargs.get("physics_kwargs", {})}
     n = config.n_starts
     env = QuadrotorVecEnv(task, n, **kwargs)
-    dt = env.config.dt  # the env's own period: an override may change it (training_dt)
+    dt = env.config.dt  # the env's own period: an override may change it (dt)
     steps = protocol_steps(config, dt)
     env.max_episode_steps = steps + 1  # one step of slack: no episode is truncated (and auto-reset) inside the window
     core = env.core
