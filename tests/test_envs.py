@@ -53,14 +53,16 @@ def test_spaces_and_episode_length():
     sarl, marl = gym.make("QuadrotorSARL-v0"), gym.make("QuadrotorMARL-v0")
     assert sarl.observation_space.shape == (23,) and sarl.action_space.shape == (4,)
     assert marl.observation_space.shape == (21,) and marl.action_space.shape == (5,)
-    assert gym.make("QuadrotorSARL-v0", heading_error_obs=False).observation_space.shape == (21,)  # paper's R^12 x SO(3)
-    assert gym.make("QuadrotorMARL-v0", heading_error_obs=False).observation_space.shape == (19,)  # o1 R^15, o2 R^4
     assert sarl.spec.max_episode_steps == marl.spec.max_episode_steps == 2000  # 10 s at 200 Hz
 
 
 def test_unknown_env_option_is_named():
     with pytest.raises(TypeError, match="k_typo"):
         gym.make("QuadrotorSARL-v0", k_typo=1.0)
+    # the paper's fixed numbers are no options: refused with the list of those there are
+    for fixed in ("k_v", "x_lim", "crash_penalty", "tau_max", "heading_error_obs", "training_dt"):
+        with pytest.raises(TypeError, match=rf"unknown env option\(s\) \['{fixed}'\]; valid options: \['alpha', 'domain_randomization', 'dt'"):
+            gym.make("QuadrotorSARL-v0", **{fixed: 1})
     with pytest.raises(TypeError, match="unknown init option"):
         gym.make("QuadrotorSARL-v0", init={"positon": 1.0})
     with pytest.raises(ValueError, match="unknown physics backend 'warp'"):
@@ -173,33 +175,6 @@ def test_goal_shift_during_episode_moves_the_observed_error():
     np.testing.assert_allclose(obs[0:3], [0.0, 0.5, 0.0], atol=1e-7)
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_heading_steps_redraw_the_heading_error_mid_episode_and_keep_the_rest(env_id):
-    rate, steps, half_width = 10.0, 400, 60.0
-    env = gym.make(env_id, domain_randomization=False, heading_step_rate=rate, init={"yaw_error_deg": half_width})
-    u = env.unwrapped
-    obs, _ = env.reset(seed=3, options={"state": {"x": [0.1, 0.0, 0.0]}})
-    hover = u.nominal_action.astype(np.float32)
-    headings = [u.goal.b1.copy()]
-    for _ in range(steps):
-        obs, _, terminated, _, info = env.step(hover)
-        assert not terminated
-        if not np.allclose(u.goal.b1, headings[-1]):  # a step: the error is a start's, the rest is kept
-            assert abs(np.rad2deg(info["e_b1"])) <= half_width + 1.0
-            np.testing.assert_array_equal(u.goal.x, 0.0)
-        headings.append(u.goal.b1.copy())
-        np.testing.assert_array_equal(obs, u._core.refresh()[0].astype(np.float32))  # what the agent sees next
-    n_steps = sum(not np.allclose(a, b) for a, b in zip(headings, headings[1:]))
-    expected = rate * u.config.dt * steps  # 20
-    assert 0.5 * expected <= n_steps <= 1.5 * expected
-    # off (the default), stepping draws nothing from the env's random stream: seeded runs fly as before
-    flown, fresh = gym.make(env_id), gym.make(env_id)
-    flown.reset(seed=3), fresh.reset(seed=3)
-    for _ in range(50):
-        flown.step(hover)
-    assert flown.unwrapped.np_random.random() == fresh.unwrapped.np_random.random()
-
-
 def test_leaky_integral_matches_its_ode():
     """e_I_dot = -alpha e_I + e with constant e: e_I(t) = e (1 - exp(-alpha t)) / alpha."""
     I, e, alpha, dt = np.zeros(3), np.array([0.1, -0.2, 0.05]), 0.5, 0.005
@@ -209,7 +184,7 @@ def test_leaky_integral_matches_its_ode():
 
 
 def test_env_integral_observation_accumulates_position_error():
-    env = gym.make("QuadrotorSARL-v0", domain_randomization=False, heading_error_obs=True)
+    env = gym.make("QuadrotorSARL-v0", domain_randomization=False)
     env.reset(options={"state": {"x": [0.2, 0.0, 0.0]}})
     hover = env.unwrapped.nominal_action.astype(np.float32)
     for _ in range(200):
@@ -219,33 +194,11 @@ def test_env_integral_observation_accumulates_position_error():
     assert obs[3] == pytest.approx(0.2 * (1 - np.exp(-0.01)) / 0.01 / 10.0, rel=1e-6)
 
 
-def test_training_starts_draw_the_integrals_when_widened_and_exact_starts_do_not():
-    init = {"integral_position": 4.0, "integral_heading": 1.5}
-    env = gym.make("QuadrotorSARL-v0", init=init)
-    core = env.unwrapped._core
-    I_x, I_b1 = [], []
-    for seed in range(200):
-        env.reset(seed=seed)
-        I_x.append(core.err.I_x[0].copy())
-        I_b1.append(core.err.I_b1[0])
-    I_x, I_b1 = np.array(I_x), np.array(I_b1)
-    assert np.abs(I_x).max() <= 4.0 and np.abs(I_x).max(axis=0).min() > 3.5
-    assert np.abs(I_b1).max() <= 1.5 and np.abs(I_b1).max() > 1.3
-    obs, _ = env.reset(seed=0)
-    np.testing.assert_allclose(obs[3:6], core.err.I_x[0] / 10.0)  # observed over I_lim
-    env.reset(options={"state": {"x": [0.1, 0.0, 0.0]}})
-    assert not core.err.I_x.any() and not core.err.I_b1.any()
-    # zero width draws nothing: the same seed gives the same start as with the option absent
-    plain = gym.make("QuadrotorSARL-v0", init={"integral_position": 0.0})
-    np.testing.assert_array_equal(plain.reset(seed=3)[0], gym.make("QuadrotorSARL-v0").reset(seed=3)[0])
-
-
 @pytest.mark.parametrize(
     "kwargs, name",
-    [({"k_x_abs": -1.0}, "k_x_abs"), ({"k_x_abs": float("nan")}, "k_x_abs"),
-     ({"init": {"integral_position": -0.5}}, "integral_position"), ({"init": {"integral_heading": float("nan")}}, "integral_heading")],
+    [({"k_x_abs": -1.0}, "k_x_abs"), ({"k_x_abs": float("nan")}, "k_x_abs"), ({"init": {"velocity": -0.5}}, "velocity")],
 )
-def test_negative_or_nan_reward_weight_and_integral_widths_are_refused(kwargs, name):
+def test_negative_or_nan_reward_weight_and_init_widths_are_refused(kwargs, name):
     with pytest.raises(ValueError, match=name):
         gym.make("QuadrotorSARL-v0", **kwargs)
 
@@ -268,14 +221,16 @@ def test_linear_position_term_adds_k_x_abs_times_the_l1_error(env_id):
 
 
 def test_leaving_the_flight_bounds_terminates_with_the_crash_penalty():
-    env = gym.make("QuadrotorSARL-v0", domain_randomization=False, crash_penalty=2.0)
+    """x_lim = 1 m: 0.95 m out at 1.5 m/s outward leaves the bounds within 10 steps (50 ms, 7.5 cm)."""
+    env = gym.make("QuadrotorSARL-v0", domain_randomization=False)
     env.reset(options={"state": {"x": [0.95, 0.0, 0.0], "v": [1.5, 0.0, 0.0]}})
     hover = env.unwrapped.nominal_action.astype(np.float32)
     for t in range(100):
         obs, reward, terminated, truncated, info = env.step(hover)
         if terminated:
             break
-    assert terminated and info["crashed"] and reward == -2.0 and t < 10
+    assert terminated and info["crashed"] and reward == -1.0 and 5 <= t < 10
+    assert abs(env.unwrapped.state.x[0]) >= 1.0 > abs(env.unwrapped.state.x[0]) - 1.5 * 0.005 * 1.01
 
 
 def test_rewards_are_normalized_to_unit_interval():
@@ -301,11 +256,11 @@ def test_perfect_hover_at_the_goal_earns_full_reward():
 
 
 def test_agent_specs_partition_the_joint_spaces():
-    env = gym.make("QuadrotorMARL-v0", heading_error_obs=False)
+    env = gym.make("QuadrotorMARL-v0")
     translation, yaw = env.unwrapped.agents
     assert (translation.name, yaw.name) == ("translation", "yaw")
-    assert (translation.obs_dim, yaw.obs_dim, translation.action_dim, yaw.action_dim) == (15, 4, 4, 1)
-    assert translation.obs_slice.stop == yaw.obs_slice.start and yaw.obs_slice.stop == 19
+    assert (translation.obs_dim, yaw.obs_dim, translation.action_dim, yaw.action_dim) == (15, 6, 4, 1)  # o2 with (e_b1, e_Ib1)
+    assert translation.obs_slice.stop == yaw.obs_slice.start and yaw.obs_slice.stop == 21
     assert translation.action_slice.stop == yaw.action_slice.start and yaw.action_slice.stop == 5
     # nominal actions: f = m g, tau = 0; M3 = 0
     f, *tau = env.unwrapped.action_to_physical(np.concatenate([translation.nominal_action, yaw.nominal_action]))[:4]
@@ -334,16 +289,18 @@ def test_marl_action_becomes_the_decoupled_moments_through_the_mixer():
 
 
 def test_marl_saturates_each_motor_and_gives_up_yaw_first():
-    env = gym.make("QuadrotorMARL-v0", domain_randomization=False, M3_max=2.0)
+    env = gym.make("QuadrotorMARL-v0", domain_randomization=False)
     env.reset(options={"state": {}})
-    _, _, _, _, info = env.step(np.array([-0.14, 0.0, 0.0, 0.0, 1.0], np.float32))  # 2 N m of yaw at hover
+    # the full yaw action commands the capacity at hover, more than the motors give at a lower f
+    _, _, _, _, info = env.step(np.array([-0.3, 0.0, 0.0, 0.0, 1.0], np.float32))
     p = QuadrotorParams()
     T = info["motor_thrusts"]
     assert T.min() >= p.T_min and T.max() <= p.T_max
     f, M1, M2, M3 = wrench_matrix(p.d, p.c_tf) @ T
-    assert f == pytest.approx(env.unwrapped.action_to_physical(np.array([-0.14, 0, 0, 0, 0]))[0])
+    assert f == pytest.approx(env.unwrapped.action_to_physical(np.array([-0.3, 0, 0, 0, 0]))[0])
     # clipped to the motors' yaw capacity at this f with M1 = M2 = 0: pairs a = f/4 - M3/4c >= T_min
-    assert M3 == pytest.approx(4 * p.c_tf * (f / 4 - p.T_min), rel=1e-10) and 0.25 < M3 < 0.26
+    assert M3 == pytest.approx(4 * p.c_tf * (f / 4 - p.T_min), rel=1e-10)
+    assert M3 < 0.9 * env.unwrapped.action_to_physical(np.array([0, 0, 0, 0, 1.0]))[4]  # under the commanded M3
 
 
 def _random_actions(n_envs, dim, steps, seed=0):
@@ -423,35 +380,10 @@ def test_vec_env_options_apply_to_explicit_resets_only():
     np.testing.assert_allclose(env.core.state(1).x, [0.5, 0.0, 0.0])
 
 
-def test_the_heading_integral_can_leak_on_its_own_while_the_position_integral_keeps_alpha():
-    """alpha_b1 sets e_Ib1's leak alone: with e_x and e_b1 held constant for 1 s, each integral is
-    its closed form e (1 - exp(-a t)) / a under its own leak; unset, both use alpha, bit for bit."""
-    yaw = np.deg2rad(20.0)
-    R = [[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]]
-    observed = {}
-    for alpha_b1 in (None, 0.01, 2.0):
-        env = gym.make("QuadrotorMARL-v0", domain_randomization=False, alpha_b1=alpha_b1)
-        env.reset(options={"state": {"x": [0.2, 0.0, 0.0], "R": R}})
-        hover = env.unwrapped.nominal_action.astype(np.float32)
-        for _ in range(200):  # hover thrust, no moment: e_x and e_b1 stay where they start
-            obs, *_ = env.step(hover)
-        cols = env.unwrapped.observation_columns
-        e_b1 = abs(obs[cols["e_b1"][0]]) * np.pi  # observed over pi
-        assert e_b1 == pytest.approx(yaw, rel=1e-5)
-        leak = 0.01 if alpha_b1 is None else alpha_b1
-        assert abs(obs[cols["e_Ib1"][0]]) == pytest.approx(e_b1 * (1 - np.exp(-leak)) / leak / 10.0, rel=1e-5)
-        assert obs[cols["e_Ix"][0]] == pytest.approx(0.2 * (1 - np.exp(-0.01)) / 0.01 / 10.0, rel=1e-6)
-        observed[alpha_b1] = obs
-    np.testing.assert_array_equal(observed[None], observed[0.01])
-    with pytest.raises(ValueError, match="alpha_b1"):
-        gym.make("QuadrotorMARL-v0", alpha_b1=-1.0)
-
-
-@pytest.mark.parametrize("tau", [0.0, 0.03])
-def test_motor_lag_climbs_as_the_first_order_lag_integrates(tau):
-    """Level at rest at hover, every motor commanded dT more: the vertical speed is the lag's
-    integral, v_z(t) = -(4 dT / m) (t - tau (1 - exp(-t / tau))) (e3 down; tau 0: instant)."""
-    env = gym.make("QuadrotorSARL-v0", domain_randomization=False, motor_time_constant=tau)
+def test_a_held_thrust_step_climbs_at_once_on_the_instant_motors():
+    """Level at rest at hover, every motor commanded dT more: the paper's motors make the command
+    at once, so the vertical speed is v_z(t) = -(4 dT / m) t (e3 down)."""
+    env = gym.make("QuadrotorSARL-v0", domain_randomization=False)
     u = env.unwrapped
     env.reset(seed=0, options={"state": {"x": [0.0, 0.0, 0.0]}})
     action = (u.nominal_action + 0.1).astype(np.float32)
@@ -461,49 +393,12 @@ def test_motor_lag_climbs_as_the_first_order_lag_integrates(tau):
         assert not terminated
         dT = info["motor_thrusts"] - u.config.nominal.hover_thrust
         assert np.all(dT > 0.1) and np.ptp(dT) < 1e-9  # the same step on every motor
-        t = n * dt
-        lagged = t - tau * (1.0 - np.exp(-t / tau)) if tau > 0 else t
-        np.testing.assert_allclose(u._core.backend.state.v[0], [0.0, 0.0, -4.0 * dT[0] / m * lagged], atol=1e-9)
-        if tau > 0:  # the motors end each period on the lag's curve, from hover toward the command
-            rise = 1.0 - np.exp(-t / tau)
-            np.testing.assert_allclose(u._core._motor_output[0], u.config.nominal.hover_thrust + dT * rise, atol=1e-9)
+        np.testing.assert_allclose(u._core.backend.state.v[0], [0.0, 0.0, -4.0 * dT[0] / m * n * dt], atol=1e-9)
 
 
-def test_a_training_control_period_steps_the_env_at_it_and_leaves_evaluation_at_dt():
-    """training_dt = 10 ms: one step is 10 ms of flight (a held climb's vertical speed is
-    -(4 dT / m) t at t = n 10 ms, as at 200 Hz at t = n 5 ms), the time limit counts its steps,
-    evaluation envs fly at dt, and a bad period is named."""
+def test_evaluation_env_kwargs_drop_the_time_limit_and_the_randomization_only():
     from sb3_quadmarl.envs.config import evaluation_env_kwargs
 
-    env = gym.make("QuadrotorSARL-v0", domain_randomization=False, training_dt=0.01, max_episode_steps=1000)
-    u = env.unwrapped
-    assert u.config.dt == 0.01 and u.metadata["render_fps"] == 100
-    env.reset(seed=0, options={"state": {"x": [0.0, 0.0, 0.0]}})
-    action = (u.nominal_action + 0.1).astype(np.float32)
-    for n in range(1, 21):
-        _, _, terminated, _, info = env.step(action)
-        dT = info["motor_thrusts"][0] - u.config.nominal.hover_thrust
-        np.testing.assert_allclose(u._core.backend.state.v[0], [0.0, 0.0, -4.0 * dT / u.config.nominal.m * n * 0.01], atol=1e-9)
-    env.reset(seed=0, options={"state": {"x": [0.0, 0.0, 0.0]}})
-    steps, truncated = 0, False
-    while not truncated:
-        _, _, terminated, truncated, _ = env.step(u.nominal_action.astype(np.float32))
-        assert not terminated
-        steps += 1
-    assert steps == 1000  # 10 s at 100 Hz
-    kept = evaluation_env_kwargs({"training_dt": 0.01, "k_x_abs": 3.0})
-    assert kept == {"k_x_abs": 3.0, "domain_randomization": False}
-    assert gym.make("QuadrotorSARL-v0", **kept).unwrapped.config.dt == 0.005
-    with pytest.raises(ValueError, match="training_dt must be a finite number > 0"):
-        gym.make("QuadrotorMARL-v0", training_dt=0.0)
-
-
-def test_motor_lag_is_a_training_option_and_is_range_checked():
-    from sb3_quadmarl.envs.config import evaluation_env_kwargs
-
-    kept = evaluation_env_kwargs({"motor_time_constant": 0.03, "k_x_abs": 3.0})
-    assert kept == {"k_x_abs": 3.0, "domain_randomization": False}  # the protocol flies the paper's motors
-    with pytest.raises(ValueError, match="motor_time_constant"):
-        gym.make("QuadrotorMARL-v0", motor_time_constant=-0.01)
-    with pytest.raises(ValueError, match="motor_time_constant lags the ODE env's motors; the 'pybullet' backend"):
-        gym.make("QuadrotorMARL-v0", physics="pybullet", motor_time_constant=0.03)
+    recipe = {"domain_randomization": True, "k_x_abs": 3.0, "alpha": 1.0, "max_episode_steps": 1000}
+    assert evaluation_env_kwargs(recipe) == {"k_x_abs": 3.0, "alpha": 1.0, "domain_randomization": False}
+    assert evaluation_env_kwargs(None) == {"domain_randomization": False}

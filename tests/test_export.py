@@ -22,6 +22,7 @@ from stable_baselines3 import TD3
 import sb3_quadmarl  # noqa: F401  (registers the envs)
 from sb3_quadmarl import CAPSTD3, MATD3
 from sb3_quadmarl.deploy import load_export, onnx_available
+from sb3_quadmarl.envs.observation_builder import ObservationConfig
 from sb3_quadmarl.export import main as export_main
 
 FORMATS = ["torchscript"] + (["onnx"] if onnx_available() and importlib.util.find_spec("onnxruntime") else [])
@@ -171,7 +172,9 @@ def test_manifest_describes_the_observation_the_actions_and_the_files(trained):
     cfg = env.config
     assert manifest["task"] == "marl" and [a["name"] for a in manifest["agents"]] == ["translation", "yaw"]
     obs = manifest["observation"]
-    assert (obs["alpha"], obs["dt"], obs["I_lim"], obs["x_lim"], obs["v_lim"], obs["W_lim"]) == (cfg.alpha, cfg.dt, cfg.I_lim, cfg.x_lim, cfg.v_lim, cfg.W_lim)
+    assert (obs["alpha"], obs["dt"], obs["integrals"]["alpha"]) == (cfg.alpha, cfg.dt, cfg.alpha)
+    assert (obs["x_lim"], obs["v_lim"], obs["W_lim"], obs["I_lim"]) == (1.0, 2.0, 2.0 * np.pi, 10.0)  # the paper's scales
+    assert ObservationConfig.from_dict(obs) == ObservationConfig("marl", cfg.alpha, cfg.dt)  # what the builder reads back
     translation, yaw = manifest["agents"]
     assert [f[0] for f in translation["observation"]["fields"]] == ["e_x", "e_Ix", "e_v", "b3", "e_w12"]
     assert [f[0] for f in yaw["observation"]["fields"]] == ["b1", "e_W3", "e_b1", "e_Ib1"]
@@ -205,10 +208,12 @@ def test_a_zoo_run_folder_exports_with_its_saved_env_settings(trained, tmp_path,
     assert export_main([str(run), "-o", str(tmp_path / "out")]) == 0
     manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
     assert manifest["source"]["env_id"] == env_id and manifest["model_config"]["hyperparams"]["gamma"] == 0.99
-    # the run's env options are the ones checked: a model does not fit other options
-    _zoo_yaml(run / env_id / "config.yml", {"env_kwargs": {"heading_error_obs": False}})
-    assert export_main([str(run / f"{env_id}.zip"), "-o", str(tmp_path / "out2")]) == 2
-    assert "observation_space" in capsys.readouterr().err and not (tmp_path / "out2").exists()
+    assert manifest["observation"]["alpha"] == 0.01
+    # the run's env options are the ones exported: its integrals' leak reaches the builder's settings
+    _zoo_yaml(run / env_id / "config.yml", {"env_kwargs": {"alpha": 1.0}})
+    assert export_main([str(run / f"{env_id}.zip"), "-o", str(tmp_path / "out2")]) == 0
+    manifest = json.loads((tmp_path / "out2" / "manifest.json").read_text())
+    assert manifest["observation"]["alpha"] == 1.0 and manifest["env_config"]["resolved"]["alpha"] == 1.0
 
 
 def test_export_refuses_an_env_without_agent_spec(tmp_path, capsys):

@@ -6,6 +6,7 @@ import pytest
 
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs import QuadrotorVecEnv
+from sb3_quadmarl.envs.rewards import CRASH_PENALTY
 from sb3_quadmarl.evaluation import ProtocolConfig, caps_smoothness, protocol_starts, run_protocol
 
 
@@ -38,31 +39,20 @@ def test_geometric_controller_flies_the_marl_env_too():
     assert rows[0].eb1_deg <= 2.5 and rows[1].eb1_deg <= 16.0
 
 
-def test_geometric_controller_without_heading_observation():
-    env = gym.make("QuadrotorSARL-v0", heading_error_obs=False)
-    rows = run_protocol(GeometricController(env), "sarl", ProtocolConfig(n_starts=10), env_kwargs={"heading_error_obs": False})
-    assert all(r.crashes == 0 for r in rows) and rows[0].eb1_deg <= 2.5
-
-
-def test_training_only_options_do_not_reach_the_protocol():
-    """A run's env_kwargs may carry gym.make's max_episode_steps and heading steps; the protocol
-    flies its own 7 s to a fixed goal."""
+def test_the_time_limit_and_randomization_of_training_do_not_reach_the_protocol():
+    """A run's env_kwargs may carry gym.make's max_episode_steps and domain randomization; the
+    protocol flies its own 7 s on the nominal vehicle to a fixed goal."""
     env = QuadrotorVecEnv("marl", 1)
     config = ProtocolConfig(n_starts=3, yaw0_deg=[30.0])
     (plain,) = run_protocol(GeometricController(env), "marl", config)
     (short,) = run_protocol(GeometricController(env), "marl", config,
-                            env_kwargs={"max_episode_steps": 50, "heading_step_rate": 50.0, "motor_time_constant": 0.03,
-                                        "training_dt": 0.01})
+                            env_kwargs={"max_episode_steps": 50, "domain_randomization": True})
     assert short.to_dict() == plain.to_dict()
-    # an analysis lays them over the protocol's env on purpose: lagging motors turn the vehicle later
-    (lagged,) = run_protocol(GeometricController(env), "marl", config, overrides={"motor_time_constant": 0.03})
-    assert lagged.crashes == 0 and lagged.eb1_deg > plain.eb1_deg
-    (slow,) = run_protocol(GeometricController(env), "marl", config, overrides={"training_dt": 0.01})
-    assert slow.to_dict() != plain.to_dict()  # the override does reach the env: it flies at 100 Hz
+    # an analysis lays env options over the protocol's env on purpose: here a 10 ms control period
     seen = []
-    run_protocol(GeometricController(env), "marl", config, overrides={"training_dt": 0.01},
-                 on_step=lambda yaw0, t, *rest: seen.append(t))
-    assert len(seen) == 700  # the protocol's 7 s, at 10 ms a step
+    (slow,) = run_protocol(GeometricController(env), "marl", config, overrides={"dt": 0.01},
+                           on_step=lambda yaw0, t, *rest: seen.append(t))
+    assert slow.to_dict() != plain.to_dict() and len(seen) == 700  # the protocol's 7 s, at 10 ms a step
 
 
 def test_protocol_starts_are_seeded_and_shared_by_every_yaw():
@@ -107,7 +97,7 @@ def test_decode_physical_recovers_the_state_from_the_observation(task):
     state = {"x": np.array([0.1, -0.2, 0.15]), "v": np.array([0.3, 0.0, -0.4]), "R": R, "W": W}
     env.set_options([{"state": state}])
     obs = env.reset()
-    s = decode_physical(obs.astype(np.float64), env.core.task.layouts, env.config)
+    s = decode_physical(obs.astype(np.float64), env.core.task.layouts)
     tol = {"atol": 2e-6, "rtol": 0.0}  # the observation is float32
     np.testing.assert_allclose(s["e_x"][0], state["x"], **tol)
     np.testing.assert_allclose(s["e_v"][0], state["v"], **tol)
@@ -133,7 +123,7 @@ def test_protocol_passes_episode_start_to_the_predictor():
 
     policy, crashed = Recorder(), []
     config = ProtocolConfig(n_starts=4, yaw0_deg=(30.0, 150.0), duration_s=1.5)
-    rows = run_protocol(policy, "marl", config, on_step=lambda yaw0, t, a, ex, eb1, r: crashed.append(r[:, 0] == -env.config.crash_penalty))
+    rows = run_protocol(policy, "marl", config, on_step=lambda yaw0, t, a, ex, eb1, r: crashed.append(r[:, 0] == -CRASH_PENALTY))
     flags, crashed = np.array(policy.flags), np.array(crashed)
     steps = len(flags) // 2
     assert all(r.crashes == 4 for r in rows)
@@ -158,7 +148,7 @@ def test_yaw_brake_caps_the_commanded_yaw_rate_at_the_stopping_rate():
     for psi_deg in (-150.0, -40.0, -2.0, 1.0, 10.0, 90.0, 170.0):
         env.set_options([{"state": {"x": np.zeros(3), "v": np.zeros(3), "R": rotation_z(np.deg2rad(psi_deg)), "W": np.zeros(3)}}])
         obs = env.reset().astype(np.float64)
-        e = decode_physical(obs, env.core.task.layouts, env.config)["e_b1"][0]
+        e = decode_physical(obs, env.core.task.layouts)["e_b1"][0]
         rate = min(k.k_y / k.k_wy * abs(e), np.sqrt(2 * brake * abs(e)), k.max_yaw_rate)
         M3, M3_linear = braked._control(obs)[0, -1], linear._control(obs)[0, -1]
         assert M3 == pytest.approx(-k.k_wy * np.sign(e) * rate, rel=1e-9, abs=1e-12)
@@ -173,16 +163,18 @@ def test_yaw_brake_caps_the_commanded_yaw_rate_at_the_stopping_rate():
 
 
 def test_yaw_brake_stops_the_turn_on_lagging_motors_where_the_linear_law_overshoots():
-    """From 150 deg on 30 ms motors the linear heading law swings past the heading by several degrees;
-    braking at 0.7 of the motors' yaw acceleration stops on it."""
+    """From 150 deg on 30 ms motors (PyBullet's, with nothing else of its gap model) the linear heading
+    law swings past the heading by several degrees; braking at 0.7 of the motors' yaw acceleration stops on it."""
     from sb3_quadmarl.controllers import GeometricGains
+    from sb3_quadmarl.envs.tasks import yaw_moment_scale
 
     env = QuadrotorVecEnv("marl", 1)
-    accel = env.config.yaw_moment_scale / env.config.nominal.J[2, 2]
+    accel = yaw_moment_scale(env.config.nominal) / env.config.nominal.J[2, 2]
+    lagging = {"physics": "pybullet", "physics_kwargs": {"preset": "matched", "motor_time_constant": 0.03}}
     overshoot = {}
     for name, gains in (("linear", GeometricGains()), ("brake", GeometricGains(yaw_brake=0.7 * accel))):
         (row,) = run_protocol(GeometricController(env, gains), "marl", ProtocolConfig(n_starts=3, yaw0_deg=(150.0,)),
-                              record_start=0, overrides={"motor_time_constant": 0.03})
+                              record_start=0, overrides=lagging)
         e = np.rad2deg(np.array(row.trajectory["e_b1"]))
         assert row.crashes == 0 and abs(e[-1]) < 0.5
         overshoot[name] = max(0.0, -(np.sign(e[0]) * e).min())

@@ -23,10 +23,14 @@ def test_the_check_flags_nan_and_non_rotations_only():
 
 
 def test_a_body_rate_that_breaks_the_integrator_ends_the_episode_flagged():
-    """With W_lim relaxed, 900 rad/s (4.5 rad per 5 ms step) throws R off SO(3): the step ends the
-    episode as a crash, says why, and hands back finite numbers for the replay buffer."""
-    env = gym.make("QuadrotorMARL-v0", W_lim=1e4)
-    env.reset(seed=0, options={"state": {"W": [0.0, 0.0, 900.0]}})
+    """900 rad/s (4.5 rad per 5 ms step), put into the physics past the flight bounds' check, throws
+    R off SO(3): the step ends the episode as a crash, says why, and hands back finite numbers for
+    the replay buffer."""
+    env = gym.make("QuadrotorMARL-v0")
+    env.reset(seed=0, options={"state": {}})
+    u = env.unwrapped
+    spinning = QuadrotorState(np.zeros(3), np.zeros(3), np.eye(3), np.array([0.0, 0.0, 900.0]))
+    u._core.backend.reset(0, spinning, u.params)
     obs, reward, terminated, _, info = env.step(np.zeros(5, np.float32))
     assert terminated and info["crashed"] and info["invalid_state"]
     assert np.isfinite(obs).all() and np.isfinite(reward) and np.isfinite(info["agent_rewards"]).all()

@@ -16,6 +16,7 @@ import torch as th
 from sb3_quadmarl import CAPSTD3, MATD3
 from sb3_quadmarl.common.regularizers import CAPSGroup, caps_penalty
 from sb3_quadmarl.dynamics import allocate_thrusts, rotation_from_euler, rotation_z, thrusts_to_wrench, wrench_matrix
+from sb3_quadmarl.envs import observation_builder as builder
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import leaky_integral_step
 from sb3_quadmarl.envs.rewards import sarl_reward, translation_reward, yaw_reward
@@ -39,13 +40,13 @@ def paper_mixer(d, c):
 def test_reward_weight_tables_are_the_papers():
     """Every term of r (SARL), r1 and r2 with the paper's coefficient, and nothing else."""
     cfg = QuadrotorEnvConfig()
-    sarl, r1, r2 = sarl_reward(cfg), translation_reward(cfg), yaw_reward(cfg)
+    sarl, r1, r2 = sarl_reward(cfg), translation_reward(cfg), yaw_reward()
     assert sarl.quadratic == {"e_x": 7.0, "e_Ix": 0.04, "e_v": 0.25, "e_W": 0.25}
     assert sarl.linear == {"e_b1": 2.0, "e_Ib1": 0.06, "e_b3": 3.5}
     assert r1.quadratic == {"e_x": 7.0, "e_Ix": 0.04, "e_v": 0.25, "e_w12": 0.25} and r1.linear == {"e_b3": 3.5}
     assert r2.quadratic == {"e_W3": 0.25} and r2.linear == {"e_b1": 2.0, "e_Ib1": 0.06}
     assert (sarl.worst, r1.worst, r2.worst) == pytest.approx((13.1, 11.04, 2.31), abs=1e-12)
-    assert cfg.alpha == 0.01 and (cfg.x_lim, cfg.v_lim, cfg.W_lim, cfg.I_lim) == (X_LIM, V_LIM, W_LIM, I_LIM)
+    assert cfg.alpha == 0.01 and (builder.X_LIM, builder.V_LIM, builder.W_LIM, builder.I_LIM) == (X_LIM, V_LIM, W_LIM, I_LIM)
 
 
 def paper_errors(x, v, R, W, x_d):

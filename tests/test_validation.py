@@ -81,18 +81,17 @@ def test_a_row_names_its_range_and_the_value():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"k_x": float("nan")}, "env option k_x must be a finite number >= 0 (a reward weight), got nan"),
-        ({"k_x": -1.0}, "env option k_x must be a finite number >= 0"),
-        ({"k_x": "7"}, "env option k_x must be a finite number >= 0 (a reward weight), got '7'"),
-        ({"k_W3": True}, "env option k_W3 must be a finite number"),
-        ({"crash_penalty": -1.0}, "env option crash_penalty must be a finite number >= 0 (a penalty: the crash step's reward is -crash_penalty), got -1.0"),
+        ({"k_x_abs": float("nan")}, "env option k_x_abs must be a finite number >= 0 (a reward weight), got nan"),
+        ({"k_x_abs": -1.0}, "env option k_x_abs must be a finite number >= 0"),
+        ({"k_x_abs": "3"}, "env option k_x_abs must be a finite number >= 0 (a reward weight), got '3'"),
+        ({"alpha": True}, "env option alpha must be a finite number"),
         ({"randomization_spread": -0.1}, "env option randomization_spread must be a finite number in [0, 1)"),
         ({"dt": 0.0}, "env option dt must be a finite number > 0"),
         ({"domain_randomization": "yes"}, "env option domain_randomization must be true or false"),
         ({"init": {"velocity": -1}}, "init option velocity must be a finite number >= 0 (a half-width [m/s]), got -1"),
         ({"init": {"hover_probability": 1.5}}, "init option hover_probability must be a finite number in [0, 1]"),
-        ({"init": {"position": 1.2}}, "init option position must be < env option x_lim = 1.0"),
-        ({"init": {"body_rate": 7.0}}, "init option body_rate must be < env option W_lim"),
+        ({"init": {"position": 1.2}}, "init option position must be < the flight bound x_lim = 1.0"),
+        ({"init": {"body_rate": 7.0}}, "init option body_rate must be < the flight bound W_lim = 6.28"),
         ({"init": [0.1]}, "env option init must be a dict of options"),
     ],
 )
@@ -108,17 +107,17 @@ def test_the_pre_check_refuses_a_bad_env_option_from_the_flags_and_from_the_file
     with pytest.raises(zoo.ConfigError, match=r"env option randomization_spread .* got -0.1$"):
         train.prepare(["--algo", "caps_td3", "--env-kwargs", "randomization_spread:-0.1"])
     conf = tmp_path / "c.yml"
-    conf.write_text("QuadrotorSARL-v0:\n  n_timesteps: 100\n  env_kwargs: {k_x: .nan}\n")
-    with pytest.raises(zoo.ConfigError, match=r"c.yml \[QuadrotorSARL-v0\]: env_kwargs: env option k_x .* got nan$"):
+    conf.write_text("QuadrotorSARL-v0:\n  n_timesteps: 100\n  env_kwargs: {k_x_abs: .nan}\n")
+    with pytest.raises(zoo.ConfigError, match=r"c.yml \[QuadrotorSARL-v0\]: env_kwargs: env option k_x_abs .* got nan$"):
         train.prepare(["--algo", "caps_td3", "--conf-file", str(conf)])
 
 
-def test_training_only_options_are_checked_and_kept_out_of_the_eval_env():
+def test_the_time_limit_is_checked_and_kept_out_of_the_eval_env():
     with pytest.raises(zoo.ConfigError, match=r"env option max_episode_steps must be an integer >= 1 .* got 0$"):
         zoo.check_env_kwargs("QuadrotorMARL-v0", {"max_episode_steps": 0}, "here")
-    with pytest.raises(zoo.ConfigError, match=r"env option heading_step_rate must be a finite number >= 0 .* got -1"):
-        zoo.check_env_kwargs("QuadrotorMARL-v0", {"heading_step_rate": -1}, "here")
-    argv = train.prepare(["--algo", "matd3", "--env", "QuadrotorMARL-v0", "--env-kwargs", "max_episode_steps:500", "heading_step_rate:0.2", "k_x_abs:3.0"])
+    with pytest.raises(zoo.ConfigError, match=r"unknown env option\(s\) \['k_W3'\]"):  # a fixed weight of the paper's
+        zoo.check_env_kwargs("QuadrotorMARL-v0", {"k_W3": 0.1}, "here")
+    argv = train.prepare(["--algo", "matd3", "--env", "QuadrotorMARL-v0", "--env-kwargs", "max_episode_steps:500", "k_x_abs:3.0"])
     eval_kwargs = argv[argv.index("--eval-env-kwargs") + 1:]
     assert sorted(eval_kwargs) == ["domain_randomization:False", "k_x_abs:3.0"]  # evaluated over the registered 10 s
 
