@@ -133,7 +133,7 @@ class ReleasedCTDE:
         """Their o1 (15) and o2 (6) for a batch of this env's observations (N, obs_dim), after one step of
         their integrals (zeroed first where ``episode_start``)."""
         n = len(obs)
-        s = decode_physical(obs, self.task.layouts, self.config)
+        s = decode_physical(obs, self.task.layouts)
         b1, b2, b3, W = s["b1"], s["b2"], s["b3"], s["W"]
         b1c = np.array([1.0, 0.0, 0.0]) - b3[:, :1] * b3  # -hat(b3)^2 b1d, b1d = e1 in the goal frame
         b1c /= np.linalg.norm(b1c, axis=1, keepdims=True)

@@ -248,9 +248,11 @@ def test_nominal_action_is_the_same_on_the_batched_vec_env(algo, task, env_id):
 def test_protocol_callback_evaluates_with_the_training_env_configuration(tmp_path):
     from sb3_quadmarl.callbacks import ProtocolEvalCallback
 
-    env = gym.make("QuadrotorSARL-v0", heading_error_obs=False)  # 21-dim observations
+    env = gym.make("QuadrotorSARL-v0", alpha=1.0, k_x_abs=3.0)
     model = CAPSTD3("MlpPolicy", env, learning_starts=20, seed=0, tensorboard_log=str(tmp_path))
-    model.learn(40, callback=ProtocolEvalCallback(eval_freq=30, n_starts=2, duration_s=0.1))
+    callback = ProtocolEvalCallback(eval_freq=30, n_starts=2, duration_s=0.1)
+    model.learn(40, callback=callback)
+    assert callback._env_kwargs["alpha"] == 1.0 and callback._env_kwargs["k_x_abs"] == 3.0  # the training env's, not the defaults
     acc = EventAccumulator(str(next(tmp_path.iterdir())))
     acc.Reload()
     assert {"eval/ex_cm_30deg", "eval/eb1_deg_150deg"} <= set(acc.Tags()["scalars"])

@@ -99,11 +99,11 @@ def test_evaluate_refuses_a_model_for_another_env(ctde_run):
 
 
 def test_evaluate_with_the_env_options_the_model_was_trained_with(tmp_path):
-    run("train.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", "--env-kwargs", "heading_error_obs:False", *TINY, cwd=tmp_path)
-    refused = run("evaluate.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", "--n-starts", "2", cwd=tmp_path, check=False)
-    assert refused.returncode == 2 and "observation_space" in refused.stderr
-    ok = run("evaluate.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", "--n-starts", "2", "--env-kwargs", "heading_error_obs:False", cwd=tmp_path)
+    run("train.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", "--env-kwargs", "alpha:1.0", "k_x_abs:3.0", *TINY, cwd=tmp_path)
+    ok = run("evaluate.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", "--n-starts", "2", "--env-kwargs", "alpha:1.0", "k_x_abs:3.0", cwd=tmp_path)
     assert "| 150 |" in ok.stdout
+    refused = run("evaluate.py", "--algo", "caps_td3", "--env", "QuadrotorSARL-v0", "--n-starts", "2", "--env-kwargs", "k_v:1.0", cwd=tmp_path, check=False)
+    assert refused.returncode == 2 and "k_v" in refused.stderr  # a weight that is the paper's constant, not an option
 
 
 def test_max_episode_steps_shortens_the_training_episodes(tmp_path):

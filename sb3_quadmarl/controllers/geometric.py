@@ -32,7 +32,7 @@ class GeometricGains:
     :param k_i: gain on the leaky position integral e_Ix [N/(m s)].
     :param k_b: thrust-direction gain [N m]. :param k_w: its rate gain [N m s].
     :param k_y: heading gain [N m/rad]. :param k_wy: yaw-rate gain [N m s/rad].
-    :param k_yi: gain on the heading integral e_Ib1 [N m/(rad s)] (needs ``heading_error_obs``).
+    :param k_yi: gain on the heading integral e_Ib1 [N m/(rad s)].
     :param max_tilt_rate: cap on the commanded rate of b3 [rad/s].
     :param max_yaw_rate: cap on the commanded yaw rate [rad/s].
 
@@ -110,7 +110,7 @@ class GeometricController:
 
     def _control(self, obs: np.ndarray) -> np.ndarray:
         """Physical command: (f, tau, M3) for MARL, motor thrusts for SARL."""
-        k, p, s = self.gains, self.config.nominal, decode_physical(obs, self.task.layouts, self.config)
+        k, p, s = self.gains, self.config.nominal, decode_physical(obs, self.task.layouts)
         e3 = np.array([0.0, 0.0, 1.0])
         # translation: the force the thrust must supply, A = -f b3c (e3 down, thrust along -b3)
         A = -k.k_x * s["e_x"] - k.k_v * s["e_v"] - k.k_i * s["e_Ix"] - p.m * p.g * e3

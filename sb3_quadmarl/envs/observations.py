@@ -25,13 +25,12 @@ def observation_config(task: str, cfg: QuadrotorEnvConfig) -> ObservationConfig:
     return ObservationConfig(task, cfg.alpha, cfg.dt)
 
 
-def decode_physical(obs: np.ndarray, layouts: tuple[ObservationLayout, ...], cfg: QuadrotorEnvConfig | None = None) -> dict[str, np.ndarray]:
+def decode_physical(obs: np.ndarray, layouts: tuple[ObservationLayout, ...]) -> dict[str, np.ndarray]:
     """The physical errors a batch of observations (N, obs_dim) encodes, in the goal frame (b1d = e1, x_d = 0).
 
     Returns e_x [m], e_v [m/s], e_Ix [m s], the body axes b1, b2, b3, the body rates W [rad/s] and
     e_b1 [rad], e_Ib1 [rad s].
     :param layouts: the agents' layouts in joint-observation order.
-    :param cfg: the env's configuration; the decoding reads nothing from it (the scales are fixed).
     """
     parts, start = {}, 0
     for layout in layouts:
