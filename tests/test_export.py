@@ -169,12 +169,11 @@ def test_manifest_describes_the_observation_the_actions_and_the_files(trained):
     folder = folders["torchscript"]
     manifest = json.loads((folder / "manifest.json").read_text())
     env = gym.make(env_id).unwrapped
-    cfg = env.config
     assert manifest["task"] == "marl" and [a["name"] for a in manifest["agents"]] == ["translation", "yaw"]
     obs = manifest["observation"]
-    assert (obs["alpha"], obs["dt"], obs["integrals"]["alpha"]) == (cfg.alpha, cfg.dt, cfg.alpha)
+    assert (obs["alpha"], obs["dt"], obs["integrals"]["alpha"]) == (0.01, 0.005, 0.01)  # the paper's leak [1/s] and 200 Hz
     assert (obs["x_lim"], obs["v_lim"], obs["W_lim"], obs["I_lim"]) == (1.0, 2.0, 2.0 * np.pi, 10.0)  # the paper's scales
-    assert ObservationConfig.from_dict(obs) == ObservationConfig("marl", cfg.alpha, cfg.dt)  # what the builder reads back
+    assert ObservationConfig.from_dict(obs) == ObservationConfig("marl", 0.01, 0.005)  # what the builder reads back
     translation, yaw = manifest["agents"]
     assert [f[0] for f in translation["observation"]["fields"]] == ["e_x", "e_Ix", "e_v", "b3", "e_w12"]
     assert [f[0] for f in yaw["observation"]["fields"]] == ["b1", "e_W3", "e_b1", "e_Ib1"]

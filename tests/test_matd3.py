@@ -101,8 +101,6 @@ def test_critic_inputs_are_centralized_only_in_ctde(mode, ctde, dtde):
 def test_batched_critics_equal_unbatched(mode):
     fast, slow = _model(mode, batched=True), _model(mode, batched=False)
     batch = fast.replay_buffer.sample(64)
-    for model in (fast, slow):
-        model._sample = batch
     q_fast = fast.critic(batch.observations, batch.actions)
     q_slow = slow.critic(batch.observations, batch.actions)
     th.testing.assert_close(q_fast, q_slow, rtol=1e-5, atol=1e-5)
