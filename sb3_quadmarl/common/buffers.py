@@ -13,11 +13,9 @@ from sb3_quadmarl.common.n_step import n_step_return, n_step_window
 
 
 class MultiAgentReplayBufferSamples(NamedTuple):
-    """SB3's ``ReplayBufferSamples`` plus ``agent_rewards`` (batch, n_agents) and, with n-step
-    returns, ``step_next_observations``: s_{t+1}, where ``next_observations`` is the bootstrap's
-    s_{t+k} (CAPS's L_T needs the former), and with one discount per agent ``agent_discounts``
-    (batch, n_agents): each agent's gamma_i^k for its bootstrap (``agent_rewards`` are then
-    discounted with each agent's own gamma_i)."""
+    """SB3's ``ReplayBufferSamples`` plus ``agent_rewards`` (batch, n_agents); with n-step returns
+    ``step_next_observations`` (s_{t+1}, while ``next_observations`` is the bootstrap's s_{t+k}),
+    and with ``agent_gamma`` ``agent_discounts`` (batch, n_agents): each agent's gamma_i^k."""
 
     observations: th.Tensor
     actions: th.Tensor
@@ -35,14 +33,11 @@ class MultiAgentReplayBuffer(ReplayBuffer):
 
     :param n_agents: number of agents; with one agent and no ``agent_rewards`` in the infos
         the scalar reward is used.
-    :param n_steps: sample n-step returns, of the joint and of each agent's reward
-        (:mod:`sb3_quadmarl.common.n_step`), with ``discounts`` gamma^k for the bootstrap and
-        ``step_next_observations`` s_{t+1}; 1 (the default) samples one-step transitions
-        exactly as ``ReplayBuffer`` does.
+    :param n_steps: sample n-step returns (:mod:`sb3_quadmarl.common.n_step`) of the joint and of
+        each agent's reward; 1 samples one-step transitions exactly as ``ReplayBuffer`` does.
     :param gamma: the discount of the n-step returns (the algorithm's).
-    :param agent_gamma: one discount per agent for the agents' returns and bootstraps
-        (``agent_discounts``; MATD3's ``agent_gamma``); ``None`` (the default): ``gamma`` for all.
-        The joint reward keeps ``gamma``.
+    :param agent_gamma: one discount per agent for the agents' returns and bootstraps; ``None``:
+        ``gamma`` for all. The joint reward keeps ``gamma``.
     All other arguments are ``ReplayBuffer``'s.
     """
 
@@ -63,15 +58,14 @@ class MultiAgentReplayBuffer(ReplayBuffer):
             self.agent_gamma = tuple(float(g) for g in agent_gamma)
 
     def add(self, obs, next_obs, action, reward, done, infos: list[dict[str, Any]]) -> None:
-        pos = self.pos
         for k, info in enumerate(infos):
             if "agent_rewards" in info:
                 r = np.asarray(info["agent_rewards"], dtype=np.float32)
                 if r.shape != (self.n_agents,):
                     raise ValueError(f"info['agent_rewards'] must have shape ({self.n_agents},), got {r.shape}")
-                self.agent_rewards[pos, k] = r
+                self.agent_rewards[self.pos, k] = r
             elif self.n_agents == 1:
-                self.agent_rewards[pos, k] = reward[k]
+                self.agent_rewards[self.pos, k] = reward[k]
             else:
                 raise ValueError(f"a {self.n_agents}-agent buffer needs info['agent_rewards'] from the env")
         super().add(obs, next_obs, action, reward, done, infos)
@@ -79,8 +73,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> MultiAgentReplayBufferSamples:
         if self.n_steps > 1 or self.agent_gamma is not None:
             return self._window_samples(batch_inds, np.random.randint(0, self.n_envs, size=batch_inds.shape), env)  # as NStepReplayBuffer draws them
-        # SB3 draws the env column of each sample inside _get_samples: replay that draw so the
-        # agent rewards come from the same transitions (and the RNG stream stays TD3's)
+        # replay SB3's draw of each sample's env column, so the agent rewards match (and the RNG stream stays TD3's)
         before = np.random.get_state()
         samples = super()._get_samples(batch_inds, env)
         after = np.random.get_state()
@@ -91,8 +84,7 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         return MultiAgentReplayBufferSamples(*samples, agent_rewards=self.to_torch(agent_rewards))
 
     def _window_samples(self, batch_inds: np.ndarray, env_indices: np.ndarray, env: VecNormalize | None) -> MultiAgentReplayBufferSamples:
-        """The transitions (``batch_inds``, ``env_indices``) with their n-step returns (one-step
-        ones for ``n_steps`` 1, with ``discounts`` gamma)."""
+        """The transitions (``batch_inds``, ``env_indices``) with their n-step returns."""
         window = n_step_window(self, batch_inds, env_indices, self.n_steps, self.gamma)
         agent_window = window if self.agent_gamma is None else n_step_window(self, batch_inds, env_indices, self.n_steps, np.array(self.agent_gamma))
         column = env_indices[:, None]

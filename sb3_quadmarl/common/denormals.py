@@ -1,8 +1,7 @@
 """Flush-to-zero on every CPU thread torch computes on, not only the calling one, and put back.
 
-The flush-to-zero and denormals-are-zero bits live in each thread's own MXCSR register, and
-``torch.set_flush_denormal`` sets only the caller's. Everything here reaches torch's OpenMP
-workers too, by running a small function inside a parallel region of torch's size.
+``torch.set_flush_denormal`` sets only the caller's MXCSR register; the functions here also reach
+torch's OpenMP workers, by running inside a parallel region of torch's size.
 """
 
 from __future__ import annotations
@@ -26,10 +25,9 @@ def _libgomp() -> ctypes.CDLL | None:
     """The GNU OpenMP runtime torch loaded into this process (Linux wheels bundle one), if any."""
     try:
         with open("/proc/self/maps") as handle:
-            maps = handle.read()
+            paths = sorted(set(re.findall(r"/\S*libgomp[^/\s]*\.so[.\d]*", handle.read())))
     except OSError:
         return None
-    paths = sorted(set(re.findall(r"/\S*libgomp[^/\s]*\.so[.\d]*", maps)))
     if not paths:
         return None
     lib = ctypes.CDLL(paths[0])  # the already-loaded copy: dlopen returns the same handle
@@ -40,12 +38,9 @@ def _libgomp() -> ctypes.CDLL | None:
 
 
 def on_every_thread(fn: Callable[[int], T]) -> list[T]:
-    """``fn(n)`` on the calling thread (n = 0) and on each of torch's OpenMP workers (n = 1, ...);
-    the results in thread order. Only the caller where torch runs one thread or no GNU OpenMP.
-
-    GNU OpenMP (torch's Linux runtime) keeps its worker threads, so a register set once inside a
-    parallel region of the same size stays set; LLVM/Intel OpenMP copy the caller's bits into
-    every region anyway.
+    """``fn(n)`` on the calling thread (n = 0) and on each of torch's OpenMP workers, in thread
+    order; the caller only where torch runs one thread or no GNU OpenMP (whose workers persist,
+    so a register set in a region of the same size stays set).
 
     :param fn: what to run, given the thread's number in the team.
     """
@@ -74,12 +69,8 @@ def flush_denormal_states() -> list[bool]:
 
 
 def set_flush_denormal_all_threads(enabled: bool = True) -> int:
-    """``torch.set_flush_denormal(enabled)`` on the calling thread and on each of torch's OpenMP
-    worker threads; returns how many threads were set (0 where the CPU has no such mode).
-
-    With two or more intra-op threads, setting only the caller left the workers' share of every
-    parallel op on the slow denormal path (a CTDE critic's AdamW step with 2.1 % of its state
-    denormal: 1.75 ms with the main thread flushed, 0.61 ms with both; docs/benchmarks.md).
+    """``torch.set_flush_denormal(enabled)`` on every torch thread; returns how many threads were
+    set (0 where the CPU has no such mode).
 
     :param enabled: flush (True) or keep (False) denormal numbers.
     """
@@ -90,9 +81,8 @@ def set_flush_denormal_all_threads(enabled: bool = True) -> int:
 
 @contextmanager
 def flush_denormal_scope(enabled: bool = True) -> Iterator[None]:
-    """Flush-to-zero as ``enabled`` on every torch thread inside the block; on leaving it (an
-    exception included) each thread gets back the setting it had. A thread that joined torch's
-    pool inside the block gets the caller's earlier setting.
+    """Flush-to-zero as ``enabled`` on every torch thread inside the block; on leaving it each
+    thread gets back its setting (a thread that joined inside the block, the caller's).
 
     :param enabled: flush (True) or keep (False) denormals inside the block.
     """

@@ -1,8 +1,5 @@
-"""n-step returns over a replay buffer's storage (Sutton & Barto, ch. 7): for a sampled transition
-t, the rewards r_t .. r_{t+k-1} of up to n transitions of the same episode, discounted, and the
-bootstrap from s_{t+k} with gamma^k. The window is cut after the first transition that ends an
-episode (termination or time-out) and at the newest transition, whose successor is not written
-yet, as SB3's ``NStepReplayBuffer`` does (tested equal to it)."""
+"""n-step returns over a replay buffer's storage (Sutton & Barto, ch. 7), cut as SB3's
+``NStepReplayBuffer`` cuts them: after a transition that ends an episode and at the newest one."""
 
 from __future__ import annotations
 
@@ -13,10 +10,9 @@ from stable_baselines3.common.buffers import ReplayBuffer
 
 
 class NStepWindow(NamedTuple):
-    """:param indices: (B, n) storage rows of the window. :param weights: (B, n) gamma^j inside
-    the window and 0 after its end ((B, n, A) for one discount per agent). :param last: (B,) the
-    row of its last transition. :param discounts: (B, 1) gamma^k for the bootstrap, k the
-    window's length ((B, A) for one discount per agent)."""
+    """:param indices: (B, n) storage rows. :param weights: (B, n) gamma^j inside the window, 0
+    after it ((B, n, A) with one discount per agent). :param last: (B,) the row of its last
+    transition. :param discounts: (B, 1) gamma^k of the bootstrap ((B, A) per agent)."""
 
     indices: np.ndarray
     weights: np.ndarray
@@ -26,8 +22,7 @@ class NStepWindow(NamedTuple):
 
 def n_step_window(buffer: ReplayBuffer, batch_inds: np.ndarray, env_indices: np.ndarray, n_steps: int,
                   gamma: float | np.ndarray) -> NStepWindow:
-    """The n-step window of each sampled transition (``batch_inds``, ``env_indices``) of ``buffer``;
-    ``gamma`` one discount, or an array of one per agent (A,)."""
+    """The n-step window of each sampled transition; ``gamma`` one discount or one per agent (A,)."""
     steps = np.arange(n_steps).reshape(1, -1)
     indices = (batch_inds[:, None] + steps) % buffer.buffer_size
     column = env_indices[:, None]
@@ -45,8 +40,7 @@ def n_step_window(buffer: ReplayBuffer, batch_inds: np.ndarray, env_indices: np.
 
 
 def n_step_return(rewards: np.ndarray, window: NStepWindow) -> np.ndarray:
-    """sum_j gamma^j r_{t+j} over the window: ``rewards`` (B, n) gives (B, 1); (B, n, A), one
-    column per agent, gives (B, A) (each agent's own gamma where the window has one per agent)."""
+    """sum_j gamma^j r_{t+j} over the window: (B, n) rewards give (B, 1), (B, n, A) give (B, A)."""
     if rewards.ndim == 2:
         return (rewards * window.weights).sum(axis=1, keepdims=True)
     weights = window.weights if window.weights.ndim == 3 else window.weights[..., None]
