@@ -1,14 +1,12 @@
 """SB3's TD3 with its gradient step split into overridable hooks, shared by CAPS-TD3 and MATD3.
 
-``train()`` below is SB3 2.9's ``TD3.train`` with the critic and actor losses moved into
-:meth:`HookedTD3._critic_loss` and :meth:`HookedTD3._actor_loss`; with the defaults it gives
-bit-identical weights to ``stable_baselines3.TD3`` for the same seed (tested).
+``train()`` is SB3 2.9's ``TD3.train`` with the losses moved into :meth:`HookedTD3._critic_loss`
+and :meth:`HookedTD3._actor_loss`; with the defaults it trains the same weights as TD3.
 """
 
 from __future__ import annotations
 
 import io
-from collections.abc import Callable
 from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, TypeVar
@@ -16,9 +14,8 @@ from typing import Any, TypeVar
 import numpy as np
 import torch as th
 from stable_baselines3 import TD3
-from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, VectorizedActionNoise
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayBufferSamples, Schedule
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayBufferSamples
 from stable_baselines3.common.utils import polyak_update, update_learning_rate
 from torch.nn import functional as F
 
@@ -38,72 +35,31 @@ def base_noises(noise: ActionNoise | None) -> list[ActionNoise]:
     return list(noise.noises) if isinstance(noise, VectorizedActionNoise) else [noise]
 
 
-def per_agent_flags(value: Any, name: str, n_agents: int) -> list[bool]:
-    """``value`` of option ``name`` as one flag per agent: one flag for all, or a list of one per
-    agent; ``ValueError`` naming the option otherwise."""
-    flags = list(value) if isinstance(value, (list, tuple)) else [value] * n_agents
-    if len(flags) != n_agents or not all(isinstance(f, (bool, np.bool_)) for f in flags):
-        raise ValueError(f"{name} must be true, false or one of them per agent ({n_agents}), got {value!r}")
-    return [bool(f) for f in flags]
-
-
 class HookedTD3(TD3):
     """TD3 (Fujimoto et al. 2018) with loss hooks and the paper's training-recipe options.
 
-    Every argument of :class:`stable_baselines3.TD3` keeps its meaning; in addition:
-
+    :param policy: as ``TD3``. :param env: as ``TD3``. Every other ``TD3`` argument is accepted.
     :param max_grad_norm: clip the critic's and the actor's gradients to this global norm
-        before each optimizer step (paper: 100); ``None`` leaves them alone, as TD3 does.
-    :param final_action_noise: decay the exploration noise's standard deviation linearly from
-        its initial value to this one over the training progress (paper: 0.3 -> 0.05); needs a
-        ``NormalActionNoise``. ``None`` keeps it constant.
-    :param noise_decay_steps: decay the noise over this many env steps instead (from step 0,
-        then held at ``final_action_noise``), so that a run of any length follows one fixed
-        schedule. Released code: 0.3 -> 0.05 over 5M steps, i.e. 5e-8 per step.
-    :param sgdr_kwargs: follow SGDR from the initial learning rate instead of ``learning_rate``'s
-        own schedule; keys of :class:`~sb3_quadmarl.common.schedules.SGDRSchedule` other than
-        ``initial`` (``eta_min``, ``t0_fraction``, ``t_mult``, ``t0_updates``). With
-        ``t0_updates`` the critic's rate follows its own update count and the actor's its own
-        (one every ``policy_delay``), as the released code's two schedulers. Plain data, so it
-        fits a YAML file. A ``learning_rate`` of 0, as rl_zoo3's enjoy and record_video load a
-        model (``custom_objects={"learning_rate": 0.0}``), stays a constant 0.
+        (paper: 100); ``None`` leaves them alone, as TD3 does.
+    :param final_action_noise: decay the ``NormalActionNoise``'s standard deviation linearly to
+        this value over the training progress (paper: 0.3 -> 0.05); ``None`` keeps it constant.
+    :param noise_decay_steps: decay it over this many env steps instead (from step 0, then held;
+        released code: 5M steps).
+    :param sgdr_kwargs: follow SGDR from the initial learning rate: keys of
+        :class:`~sb3_quadmarl.common.schedules.SGDRSchedule` other than ``initial``. With
+        ``t0_updates`` the critic and the actor each follow their own update count. A
+        ``learning_rate`` of 0 (rl_zoo3's enjoy) stays 0.
     :param mixed_precision: run the networks' forward passes under bf16 autocast (weights,
-        gradients, losses and the optimizer stay fp32); for CPUs and GPUs with bf16 matrix units.
-    :param flush_denormal: make ``learn()`` switch on flush-to-zero while it runs, on every torch
-        thread (``torch.set_flush_denormal``, x86 CPUs), and put each thread's previous setting
-        back when it returns or raises: the host process's arithmetic is its own again. Over long
-        runs Adam's moment estimates of weights that stop receiving gradient decay into the
-        denormal range (below 1.2e-38), where every CPU operation on them is many times slower:
-        4 % of CTDE's critic optimizer state after 60k steps, which cost a third of the training
-        speed (docs/benchmarks.md). Inside ``learn()`` those values become 0; nothing else changes.
+        gradients, losses and the optimizer stay fp32).
+    :param flush_denormal: flush denormals to zero on every torch thread while ``learn()`` runs,
+        and put each thread's setting back after it.
     """
 
     def __init__(
         self,
         policy: str | type,
         env: GymEnv | str,
-        learning_rate: float | Schedule = 1e-3,
-        buffer_size: int = 1_000_000,
-        learning_starts: int = 100,
-        batch_size: int = 256,
-        tau: float = 0.005,
-        gamma: float = 0.99,
-        train_freq: int | tuple[int, str] = 1,
-        gradient_steps: int = 1,
-        action_noise: ActionNoise | None = None,
-        replay_buffer_class: type[ReplayBuffer] | None = None,
-        replay_buffer_kwargs: dict[str, Any] | None = None,
-        optimize_memory_usage: bool = False,
-        n_steps: int = 1,
-        policy_delay: int = 2,
-        target_policy_noise: float = 0.2,
-        target_noise_clip: float = 0.5,
-        stats_window_size: int = 100,
-        tensorboard_log: str | None = None,
-        policy_kwargs: dict[str, Any] | None = None,
-        verbose: int = 0,
-        seed: int | None = None,
-        device: th.device | str = "auto",
+        *args: Any,
         max_grad_norm: float | None = None,
         final_action_noise: float | None = None,
         noise_decay_steps: int | None = None,
@@ -111,6 +67,7 @@ class HookedTD3(TD3):
         mixed_precision: bool = False,
         flush_denormal: bool = True,
         _init_setup_model: bool = True,
+        **kwargs: Any,
     ) -> None:
         self.mixed_precision = mixed_precision
         self.flush_denormal = flush_denormal
@@ -119,53 +76,24 @@ class HookedTD3(TD3):
         self.noise_decay_steps = noise_decay_steps
         self.sgdr_kwargs = sgdr_kwargs
         self.initial_action_noise: np.ndarray | None = None
-        super().__init__(
-            policy,
-            env,
-            learning_rate=learning_rate,
-            buffer_size=buffer_size,
-            learning_starts=learning_starts,
-            batch_size=batch_size,
-            tau=tau,
-            gamma=gamma,
-            train_freq=train_freq,
-            gradient_steps=gradient_steps,
-            action_noise=action_noise,
-            replay_buffer_class=replay_buffer_class,
-            replay_buffer_kwargs=replay_buffer_kwargs,
-            optimize_memory_usage=optimize_memory_usage,
-            n_steps=n_steps,
-            policy_delay=policy_delay,
-            target_policy_noise=target_policy_noise,
-            target_noise_clip=target_noise_clip,
-            stats_window_size=stats_window_size,
-            tensorboard_log=tensorboard_log,
-            policy_kwargs=policy_kwargs,
-            verbose=verbose,
-            seed=seed,
-            device=device,
-            _init_setup_model=False,
-        )
+        super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:
             self._setup_model()
 
     @classmethod
     def load(cls, path: str | Path | io.BufferedIOBase, *args: Any, **kwargs: Any):
-        """SB3's ``load``, after checking that ``path`` holds a model this class saved: a
-        folder, a truncated zip or another algorithm's model (a CAPSTD3 zip given to MATD3)
-        raises one ``ValueError`` line naming the file and the class that saved it.
+        """SB3's ``load``, after checking that ``path`` holds a model this class saved (one-line
+        ``ValueError`` otherwise).
 
         :param path: the model .zip (with or without the suffix), or an open file (not checked).
-        :param args: SB3's positional arguments (``env``, ``device``, ...).
-        :param kwargs: SB3's keyword arguments (``custom_objects``, ...).
+        :param args: SB3's positional arguments. :param kwargs: SB3's keyword arguments.
         """
         if isinstance(path, (str, Path)):
             check_loads_as(cls, path)
         return super().load(path, *args, **kwargs)
 
     def _setup_model(self) -> None:
-        # a rate of 0 freezes the weights, as rl_zoo3's enjoy loads (custom_objects={"learning_rate": 0.0}):
-        # there is no cycle from 0 down to eta_min, so it stays a constant 0
+        # a rate of 0 (rl_zoo3's enjoy) has no cycle down to eta_min: it stays 0
         frozen_rate = isinstance(self.learning_rate, (int, float)) and self.learning_rate == 0
         if self.sgdr_kwargs and not isinstance(self.learning_rate, SGDRSchedule) and not frozen_rate:
             initial = self.learning_rate if isinstance(self.learning_rate, (int, float)) else self.learning_rate(1.0)
@@ -187,8 +115,6 @@ class HookedTD3(TD3):
                 raise ValueError("final_action_noise needs action_noise to be a NormalActionNoise")
             if self.initial_action_noise is None:  # not yet restored by load()
                 self.initial_action_noise = np.array(noises[0]._sigma, dtype=np.float64)
-
-    # ---- the hooks -----------------------------------------------------------------------------
 
     def _prepare_batch(self, replay_data: ReplayBufferSamples) -> ReplayBufferSamples:
         """The hook between sampling and both losses (none here: the batch as sampled)."""
@@ -215,24 +141,10 @@ class HookedTD3(TD3):
         """Deterministic policy gradient through the first critic: -Q1(s, pi(s))."""
         return -self._actor_q(replay_data.observations, self.actor(replay_data.observations)).mean(), {}
 
-    def _per_agent_flags(self, name: str, n_agents: int) -> list[bool]:
-        """Option ``name`` per agent: one flag for all, or a list of one per agent."""
-        return per_agent_flags(getattr(self, name), name, n_agents)
-
-    def _per_agent_numbers(self, name: str, n_agents: int, ok: Callable[[float], bool], what: str) -> list[float]:
-        """Option ``name`` as one number per agent; raises naming ``what`` it must be."""
-        value = getattr(self, name)
-        values = list(value) if isinstance(value, (list, tuple)) else [value] * n_agents
-        if len(values) != n_agents or not all(isinstance(v, (int, float, np.floating)) and not isinstance(v, bool) and ok(v) for v in values):
-            raise ValueError(f"{name} must be {what} or one per agent ({n_agents}), got {value!r}")
-        return [float(v) for v in values]
-
     def _actor_q(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Q1(s, a) for the actor loss, with the critic's own weight gradients skipped."""
         with frozen(self.critic):
             return self.critic.q1_forward(observations, actions)
-
-    # ---- the shared training step ------------------------------------------------------------
 
     def _autocast(self) -> th.autocast:
         return th.autocast(device_type=self.device.type, dtype=th.bfloat16, enabled=self.mixed_precision)
@@ -245,7 +157,6 @@ class HookedTD3(TD3):
         module.optimizer.step()
 
     def _clip_gradients(self, module: th.nn.Module) -> None:
-        """Scale the module's gradients to global norm ``max_grad_norm`` at most."""
         clip_grad_norm([p.grad for p in module.parameters() if p.grad is not None], self.max_grad_norm)
 
     def _update_targets(self) -> None:
@@ -306,21 +217,7 @@ class HookedTD3(TD3):
         if noises and isinstance(noises[0], NormalActionNoise):
             self.logger.record("train/noise_scale", float(np.mean(noises[0]._sigma)))
 
-    def learn(
-        self: SelfHookedTD3,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 4,
-        tb_log_name: str = "",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfHookedTD3:
+    def learn(self: SelfHookedTD3, total_timesteps: int, callback: MaybeCallback = None, log_interval: int = 4, tb_log_name: str = "",
+              reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfHookedTD3:
         with flush_denormal_scope(True) if self.flush_denormal else nullcontext():
-            return super().learn(
-                total_timesteps=total_timesteps,
-                callback=callback,
-                log_interval=log_interval,
-                tb_log_name=tb_log_name or type(self).__name__,
-                reset_num_timesteps=reset_num_timesteps,
-                progress_bar=progress_bar,
-            )
+            return super().learn(total_timesteps, callback, log_interval, tb_log_name or type(self).__name__, reset_num_timesteps, progress_bar)

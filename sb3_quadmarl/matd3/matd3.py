@@ -13,42 +13,30 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 from torch.nn import functional as F
 
+from sb3_quadmarl.common.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from sb3_quadmarl.common.hooked_td3 import Logs
 from sb3_quadmarl.common.optim import clip_grad_norm
 from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
-from sb3_quadmarl.common.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from sb3_quadmarl.matd3.policies import MATD3Policy, MlpPolicy
-
 
 
 class MATD3(RegularizedTD3):
     """Multi-agent TD3 for an env whose ``agents`` attribute lists each agent's observation and
-    action slice and nominal action (``QuadrotorMARL-v0``: translation (f, tau) and yaw M3).
+    action slice (``QuadrotorMARL-v0``: translation (f, tau) and yaw M3); without ``agents``, TD3.
 
-    Training: agent i's twin critics learn y_i = r_i + gamma (1 - d) min_k Q'_{i,k}(s', a'),
-    a' = (pi'_1(o'_1), ..., pi'_N(o'_N)) + clipped noise (target policy smoothing for every
-    agent); the actor of agent i follows grad_{a_i} Q_{i,1}(s, a) with the other agents'
-    actions from the batch, plus its CAPS terms. Execution is decentralized: a_i = pi_i(o_i).
+    Agent i's twin critics learn y_i = r_i + gamma_i (1 - d) min_k Q'_{i,k}(s', a'), a' the target
+    actors' joint action plus clipped noise; its actor follows grad_{a_i} Q_{i,1}(s, a) with the
+    other agents' actions from the batch, plus its CAPS terms. Execution: a_i = pi_i(o_i).
 
     All arguments of :class:`~sb3_quadmarl.common.regularized_td3.RegularizedTD3` (CAPS weights
-    shared or one per agent, ``caps_sigma``) and of
-    :class:`~sb3_quadmarl.common.hooked_td3.HookedTD3`, plus:
+    shared or one per agent), plus:
 
     :param mode: ``"ctde"`` (critics see all observations and actions) or ``"dtde"`` (each
         critic sees only its agent); overrides ``policy_kwargs["mode"]``.
-    :param equivariant_actor: one flag for every agent or one per agent (beyond the paper; False,
-        the default, is the paper's actor): the agent's actor is its MLP averaged over the group
-        its mirrors generate, pi_G(o) = 1/|G| sum_g rho(g)^-1 pi(g o)
-        (:mod:`sb3_quadmarl.common.equivariance`), equivariant by construction, so it commands
-        no moment where the state is its own mirror image. ``QuadrotorMARL-v0``: the yaw agent's
-        group has 2 maps (identity and the mirror through the heading), the translation agent's 8.
-        The deployed actor is that average (:meth:`agent_actor`, the export).
-    :param agent_gamma: one discount per agent (beyond the paper; ``None``, the default, is
-        ``gamma`` for every agent): agent i's critics learn y_i = r_i + gamma_i (1 - d) min_k Q'_{i,k}
-        (gamma_i^k and gamma_i^j inside an n-step window), a horizon of its own in seconds. Its
-        values then sit near r_i / (1 - gamma_i): give the critic a ``q_offset`` per agent to match.
-
-    An env without ``agents`` is one agent that sees and does everything: MATD3 is then TD3.
+    :param equivariant_actor: one flag or one per agent (beyond the paper): the agent's actor is
+        its MLP averaged over the group its mirrors generate
+        (:mod:`sb3_quadmarl.common.equivariance`), also when deployed.
+    :param agent_gamma: one discount per agent (beyond the paper); ``None``: ``gamma`` for all.
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy, "MATD3Policy": MATD3Policy}
@@ -64,8 +52,6 @@ class MATD3(RegularizedTD3):
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:
             self._setup_model()
-
-    # ---- set-up ------------------------------------------------------------------------------
 
     def _read_agents(self) -> None:
         """Agent names and slices from the env's agent spec (or one agent owning everything)."""
@@ -89,18 +75,17 @@ class MATD3(RegularizedTD3):
         return [tuple(k for k, s in enumerate(self.symmetries) if name in s.agents) for name in self.agent_names]
 
     def _symmetry_policy_kwargs(self) -> dict[str, Any]:
-        """``actor_mirrors`` for the policy: per agent with ``equivariant_actor``, its mirrors as
-        maps of its own observation and action; raises for an agent that has none."""
-        flags = self._per_agent_flags("equivariant_actor", len(self.agent_names))
+        """``actor_mirrors``: per agent with ``equivariant_actor``, its mirrors on its own slices."""
+        n, value = len(self.agent_names), self.equivariant_actor
+        flags = list(value) if isinstance(value, (list, tuple)) else [value] * n
+        if len(flags) != n or not all(isinstance(f, (bool, np.bool_)) for f in flags):
+            raise ValueError(f"equivariant_actor must be true, false or one of them per agent ({n}), got {value!r}")
         if not any(flags):
             return {"actor_mirrors": None}
         obs_slices, action_slices = self.policy_kwargs["obs_slices"], self.policy_kwargs["action_slices"]
         per_agent = []
         for i, (flag, mirrors) in enumerate(zip(flags, self._agent_mirrors())):
-            if not flag:
-                per_agent.append([])
-                continue
-            if not mirrors:
+            if flag and not mirrors:
                 raise ValueError(
                     f"equivariant_actor for agent {self.agent_names[i]}, but the env declares no mirror symmetry that holds for it "
                     "(QuadrotorMARL-v0 has them, unless frame stacking or observation normalization changes its observation): set it false")
@@ -108,7 +93,7 @@ class MATD3(RegularizedTD3):
             per_agent.append([
                 ((s.obs_index[o0:o1] - o0).tolist(), s.obs_sign[o0:o1].tolist(), (s.action_index[a0:a1] - a0).tolist(), s.action_sign[a0:a1].tolist())
                 for s in (self.symmetries[k] for k in mirrors)
-            ])
+            ] if flag else [])
         return {"actor_mirrors": per_agent}
 
     def _setup_model(self) -> None:
@@ -128,18 +113,16 @@ class MATD3(RegularizedTD3):
 
     def agent_gammas(self) -> list[float]:
         """Each agent's discount: ``agent_gamma``, or ``gamma`` for all; raises naming a bad value."""
-        if self.agent_gamma is None:
-            return [float(self.gamma)] * len(self.agent_names)
-        if not isinstance(self.agent_gamma, (list, tuple)):
-            raise ValueError(f"agent_gamma must be a list of one discount per agent ({len(self.agent_names)}) or None, got {self.agent_gamma!r}")
-        return self._per_agent_numbers("agent_gamma", len(self.agent_names), lambda g: bool(np.isfinite(g)) and 0.0 < g <= 1.0,
-                                       "a discount in (0, 1]")
-
-    # ---- the hooks -----------------------------------------------------------------------------
+        n, g = len(self.agent_names), self.agent_gamma
+        if g is None:
+            return [float(self.gamma)] * n
+        if not isinstance(g, (list, tuple)) or len(g) != n or not all(
+                isinstance(v, (int, float, np.floating)) and not isinstance(v, bool) and np.isfinite(v) and 0.0 < v <= 1.0 for v in g):
+            raise ValueError(f"agent_gamma must be a list of one discount in (0, 1] per agent ({n}) or None, got {g!r}")
+        return [float(v) for v in g]
 
     def _critic_loss(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[th.Tensor, Logs]:
-        """sum_i sum_k MSE(Q_{i,k}(s, a), y_i), y_i = r_i + gamma_i (1 - d) min_k Q'_{i,k}(s', a')
-        (gamma_i = gamma unless ``agent_gamma``)."""
+        """sum_i sum_k MSE(Q_{i,k}(s, a), y_i), y_i = r_i + gamma_i (1 - d) min_k Q'_{i,k}(s', a')."""
         discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
         if replay_data.agent_discounts is not None:  # (B, N) -> (N, B, 1), one per agent
             discounts = replay_data.agent_discounts.T.unsqueeze(-1)
@@ -154,9 +137,8 @@ class MATD3(RegularizedTD3):
         return sum(per_agent), logs
 
     def _agent_actor_losses(self, replay_data: MultiAgentReplayBufferSamples) -> tuple[list[th.Tensor], Logs]:
-        """Per agent i: -Q_{i,1}(s, a_1, .., pi_i(o_i), .., a_N) + CAPS_i. Agent i's own action
-        comes from its actor and the others' from the batch, so no agent's loss reaches another
-        agent's actor."""
+        """Per agent i: -Q_{i,1}(s, a_1, .., pi_i(o_i), .., a_N) + CAPS_i, the other agents'
+        actions from the batch (no agent's loss reaches another agent's actor)."""
         obs, groups = replay_data.observations, self._caps_groups()
         actions = self.actor(obs)
         joint = []
@@ -176,12 +158,9 @@ class MATD3(RegularizedTD3):
         return sum(losses), logs
 
     def _clip_gradients(self, module: th.nn.Module) -> None:
-        """Each agent's networks are clipped to ``max_grad_norm`` on their own (the paper trains
-        one network per agent), with ``clip_grad_norm_``'s formula."""
+        """Each agent's networks are clipped to ``max_grad_norm`` on their own."""
         for grads in module.agent_grads():
             clip_grad_norm(grads, self.max_grad_norm)
-
-    # ---- per-agent episode returns, deployment ---------------------------------------------------
 
     def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
         super()._update_info_buffer(infos, dones)
@@ -200,7 +179,10 @@ class MATD3(RegularizedTD3):
         super().dump_logs()
 
     def agent_actor(self, agent: int | str) -> th.nn.Module:
-        """A copy of one agent's actor, o_i -> a_i in [-1, 1], to deploy it alone."""
+        """A copy of one agent's actor, o_i -> a_i in [-1, 1], to deploy it alone.
+
+        :param agent: the agent's index or name.
+        """
         i = self.agent_names.index(agent) if isinstance(agent, str) else agent
         return copy.deepcopy(self.actor.agent_network(i)).eval()
 
