@@ -21,55 +21,26 @@ PerAgent = float | list[float]
 class RegularizedTD3(HookedTD3):
     """:class:`HookedTD3` plus the regularizer settings of every agent.
 
-    :param lambda_t: weight of the temporal smoothness L_T = D(pi(s_t), pi(s_{t+1})); one value
-        for every agent or one per agent (0 disables it). D is the mean squared difference
-        (``sb3_quadmarl.common.regularizers``).
+    :param lambda_t: weight of the temporal smoothness L_T = D(pi(s_t), pi(s_{t+1})), D the mean
+        squared difference; one value for every agent or one per agent (0 disables it).
     :param lambda_s: weight of the spatial smoothness L_S = D(pi(s), pi(s + N(0, caps_sigma))).
-    :param lambda_m: weight of the magnitude term L_M = D(pi(s), a_bar).
-    :param lambda_sym: weight of the mirror-symmetry term L_sym = D(pi(g s), rho(g) pi(s)),
-        averaged over the env's mirrors g that hold for the agent (beyond the paper; 0, the
-        default, leaves it out). It needs an env with ``symmetries``
-        (:mod:`sb3_quadmarl.envs.symmetry`: ``QuadrotorMARL-v0``'s translation agent has three
-        mirrors, its yaw agent one; SARL none).
-    :param mirror_batch: fraction of every sampled batch (critic and actor losses alike) replaced
-        by its mirror image, (g s, rho(g) a, r, g s'), under a mirror drawn per sample among those
-        that hold for every agent (for ``QuadrotorMARL-v0`` the one through the heading): a
-        transition of the same MDP, so the critics learn values with the env's symmetry at no
-        extra cost per step. 0 (the default) samples as SB3 does (no RNG drawn).
-    :param critic_zoom: observation fields the critics also read at a finer scale, as
-        ``{field: factor}`` (e.g. ``{"e_x": 10, "e_b1": 18}``: 10 cm and 10 deg span the unit
-        range): each column o_c of the field is fed again as clip(factor o_c, -1, 1), beside the
-        observation (:mod:`sb3_quadmarl.common.zoom`; beyond the paper). The actors keep the
-        paper's observation. It needs an env with ``observation_columns`` (the quadrotor envs);
-        ``None``, the default, gives the critics the observation alone.
-    :param caps_sigma: standard deviation of the observation perturbation of L_S, in the units
-        the buffer returns (normalized observations for the quadrotor envs).
+    :param lambda_m: weight of the magnitude term L_M = D(pi(s), a_bar), a_bar the env's
+        ``nominal_action`` (else the centre of the action space).
+    :param lambda_sym: weight of the mirror-symmetry term L_sym = D(pi(g s), rho(g) pi(s)) over the
+        env's mirrors g that hold for the agent (beyond the paper; needs an env with ``symmetries``).
+    :param mirror_batch: fraction of every sampled batch replaced by its mirror image
+        (g s, rho(g) a, r, g s') under a mirror that holds for every agent; 0 samples as SB3 does.
+    :param critic_zoom: observation fields the critics also read as clip(factor o_c, -1, 1), as
+        ``{field: factor}`` (:mod:`sb3_quadmarl.common.zoom`; beyond the paper); ``None``: none.
+    :param caps_sigma: standard deviation of the observation perturbation of L_S.
 
-    a_bar of L_M is the env's ``nominal_action`` (hover thrust; (mg, 0, 0, 0) and 0), else the
-    centre of the action space. The defaults of ``lambda_*``/``caps_sigma`` are the authors' released ones.
-
-    ``n_steps`` > 1 (TD3's argument: n-step returns) samples from a
-    :class:`~sb3_quadmarl.common.buffers.MultiAgentReplayBuffer` with n-step returns (one agent's
-    for CAPS-TD3), which also returns s_{t+1} for L_T while the critics bootstrap from s_{t+n}.
-    L_T needs that true next observation, so SB3's own ``NStepReplayBuffer`` and
-    ``optimize_memory_usage`` are refused while lambda_t > 0.
+    ``n_steps`` > 1 samples n-step returns from a
+    :class:`~sb3_quadmarl.common.buffers.MultiAgentReplayBuffer`, which keeps s_{t+1} for L_T.
     """
 
-    def __init__(
-        self,
-        policy: Any,
-        env: Any,
-        *args: Any,
-        lambda_t: PerAgent = 0.6,
-        lambda_s: PerAgent = 0.3,
-        lambda_m: PerAgent = 0.4,
-        lambda_sym: PerAgent = 0.0,
-        mirror_batch: float = 0.0,
-        critic_zoom: dict[str, float] | None = None,
-        caps_sigma: float = 0.05,
-        _init_setup_model: bool = True,
-        **kwargs: Any,
-    ) -> None:
+    def __init__(self, policy: Any, env: Any, *args: Any, lambda_t: PerAgent = 0.6, lambda_s: PerAgent = 0.3, lambda_m: PerAgent = 0.4,
+                 lambda_sym: PerAgent = 0.0, mirror_batch: float = 0.0, critic_zoom: dict[str, float] | None = None,
+                 caps_sigma: float = 0.05, _init_setup_model: bool = True, **kwargs: Any) -> None:
         self.lambda_t, self.lambda_s, self.lambda_m, self.lambda_sym = lambda_t, lambda_s, lambda_m, lambda_sym
         self.caps_sigma = caps_sigma
         self.mirror_batch = mirror_batch
@@ -86,13 +57,11 @@ class RegularizedTD3(HookedTD3):
         return [("", slice(None))]
 
     def _agent_mirrors(self) -> list[tuple[int, ...]]:
-        """Per agent of :meth:`_agent_slices`, the indices of the mirrors that hold for it: here
-        those that hold for every agent of the env."""
+        """Per agent of :meth:`_agent_slices`, the indices of the mirrors that hold for it."""
         return [self._mirrors_for_every_agent()]
 
     def _caps_groups(self) -> list[CAPSGroup]:
-        """Each agent's regularizer weights, from the current ``lambda_*`` (so a callback may
-        schedule them); raises on a bad value."""
+        """Each agent's regularizer weights, from the current ``lambda_*``; raises on a bad value."""
         agents = self._agent_slices()
         weights = {}
         for name in ("lambda_t", "lambda_s", "lambda_m", "lambda_sym"):
@@ -108,14 +77,11 @@ class RegularizedTD3(HookedTD3):
                     f"lambda_sym > 0 for {'agent ' + prefix.rstrip('/') if prefix else 'the single agent'}, but the env declares no mirror symmetry "
                     f"that holds for it (QuadrotorMARL-v0 has them, unless frame stacking or observation normalization changes its observation; "
                     f"the SARL observation has none): set lambda_sym=0")
-        return [
-            CAPSGroup(prefix, sl, *(float(weights[k][i]) for k in ("lambda_t", "lambda_s", "lambda_m", "lambda_sym")), mirrors[i])
-            for i, (prefix, sl) in enumerate(agents)
-        ]
+        return [CAPSGroup(prefix, sl, *(float(weights[k][i]) for k in ("lambda_t", "lambda_s", "lambda_m", "lambda_sym")), mirrors[i])
+                for i, (prefix, sl) in enumerate(agents)]
 
     def _read_symmetries(self) -> None:
-        """The env's mirrors: none without an env that declares them, and none where the model's
-        observations are not the env's own (frame stacking, VecNormalize's running statistics)."""
+        """The env's mirrors; none where the model's observations are not the env's own."""
         env = self.env
         symmetries = tuple(env.get_attr("symmetries")[0]) if env is not None and env.has_attr("symmetries") else ()
         normalized = self._vec_normalize_env is not None and getattr(self._vec_normalize_env, "norm_obs", False)
@@ -152,8 +118,7 @@ class RegularizedTD3(HookedTD3):
         return replay_data._replace(**out)
 
     def _own_buffer(self) -> bool:
-        """With ``n_steps`` > 1, make the replay buffer ours (a ``MultiAgentReplayBuffer``, one
-        agent for CAPS-TD3); True when it is."""
+        """With ``n_steps`` > 1, make the replay buffer a ``MultiAgentReplayBuffer``; True when it is."""
         if self.n_steps <= 1:
             return False
         if self.replay_buffer_class is None:
@@ -163,13 +128,9 @@ class RegularizedTD3(HookedTD3):
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_steps": self.n_steps, "gamma": self.gamma}
         return True
 
-    def _observation_columns(self) -> dict[str, list[int]] | None:
-        """The env's named observation fields (``observation_columns``), None where it names none."""
-        return self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
-
     @staticmethod
     def _temporal_next(replay_data: ReplayBufferSamples) -> th.Tensor:
-        """s_{t+1} for L_T: with n-step returns the batch's ``next_observations`` is the bootstrap's s_{t+n}."""
+        """s_{t+1} for L_T (with n-step returns ``next_observations`` is s_{t+n})."""
         step_next = getattr(replay_data, "step_next_observations", None)
         return replay_data.next_observations if step_next is None else step_next
 
@@ -179,7 +140,8 @@ class RegularizedTD3(HookedTD3):
 
     def _setup_model(self) -> None:
         if self.critic_zoom and self.env is not None:  # load() without an env keeps the saved columns
-            self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, self._observation_columns(), self.observation_space.shape[0])}
+            columns = self.env.get_attr("observation_columns")[0] if self.env.has_attr("observation_columns") else None
+            self.policy_kwargs = {**self.policy_kwargs, "critic_zoom": zoom_columns(self.critic_zoom, columns, self.observation_space.shape[0])}
         if self.symmetries is None:  # load() restores them without an env
             self._read_symmetries()
         self.policy_kwargs = {**self.policy_kwargs, **self._symmetry_policy_kwargs()}
@@ -200,20 +162,13 @@ class RegularizedTD3(HookedTD3):
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")
         if any(g.lambda_t > 0 for g in groups) and (isinstance(self.replay_buffer, NStepReplayBuffer) or self.optimize_memory_usage):
-            raise ValueError(
-                "lambda_t > 0 needs the true next observation s_{t+1}: SB3's NStepReplayBuffer and "
-                "optimize_memory_usage=True replace it; use the default buffer (n-step returns keep s_{t+1}) or set lambda_t=0"
-            )
-        if self.nominal_action_scaled is None:  # load() restores it without an env
-            self.nominal_action_scaled = self._scaled_nominal_action()
+            raise ValueError("lambda_t > 0 needs the true next observation s_{t+1}: SB3's NStepReplayBuffer and optimize_memory_usage=True "
+                             "replace it; use the default buffer (n-step returns keep s_{t+1}) or set lambda_t=0")
+        if self.nominal_action_scaled is None:  # a_bar on the actor's scale; load() restores it without an env
+            has_nominal = self.env is not None and self.env.has_attr("nominal_action")
+            self.nominal_action_scaled = (self.policy.scale_action(np.asarray(self.env.get_attr("nominal_action")[0], dtype=np.float32))
+                                          .astype(np.float64) if has_nominal else np.zeros(self.action_space.shape))
         self._nominal_tensor = th.as_tensor(self.nominal_action_scaled, dtype=th.float32, device=self.device)
-
-    def _scaled_nominal_action(self) -> np.ndarray:
-        """a_bar of L_M on the actor's [-1, 1] scale: the env's ``nominal_action`` (in its action
-        units: the hover thrusts; (mg, 0, 0, 0) and 0), else the centre of the action space."""
-        if self.env is not None and self.env.has_attr("nominal_action"):
-            return self.policy.scale_action(np.asarray(self.env.get_attr("nominal_action")[0], dtype=np.float32)).astype(np.float64)
-        return np.zeros(self.action_space.shape)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_nominal_tensor", "_mirror_maps", "_joint_mirrors"]

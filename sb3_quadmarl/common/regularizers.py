@@ -1,46 +1,27 @@
-"""Policy regularization: CAPS temporal L_T and spatial L_S (Mysore et al. 2021), the
-paper's magnitude term L_M (eq. L_M) and, beyond the paper, the mirror-symmetry term L_sym
-(Yu, Turk & Liu 2018). :func:`caps_penalty` applies them per agent.
-
-The paper leaves the distance D open; it is the mean squared difference (over the batch and the
-agent's action components), as in the authors' released code. The Euclidean distance of the
-CAPS paper has a gradient of constant size however small the difference, so where the Q
-gradient is weak it pins the action to a constant: with it, the yaw agent's policy collapsed to
-M3 = 0 in every state (output std 0.002 over its replay buffer after 160k CTDE steps), while the
-same agent trained with TD3 alone learned to turn (docs/algorithms.md)."""
+"""Policy regularization: CAPS temporal L_T and spatial L_S (Mysore et al. 2021), the paper's
+magnitude term L_M and, beyond the paper, the mirror-symmetry term L_sym (Yu, Turk & Liu 2018),
+with D the mean squared difference, as in the authors' released code."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import torch as th
 from torch.nn import functional as F
 
 
-def _distance(a: th.Tensor, b: th.Tensor) -> th.Tensor:
+def distance(a: th.Tensor, b: th.Tensor) -> th.Tensor:
+    """D(a, b): the mean squared difference over the batch and the action components."""
     return F.mse_loss(a, b.expand_as(a))
 
 
-def temporal_smoothness(actions: th.Tensor, next_actions: th.Tensor) -> th.Tensor:
-    """L_T = D(pi(s_t), pi(s_{t+1}))."""
-    return _distance(actions, next_actions)
+mirror_symmetry = distance  # L_sym = D(pi(g s), rho(g) pi(s)) for one mirror g
 
 
 def perturb(observations: th.Tensor, sigma: float) -> th.Tensor:
-    """s_bar ~ N(s, sigma): L_S perturbs the **observation** (the released code perturbs the
-    action, which leaves the term without a useful gradient)."""
+    """s_bar ~ N(s, sigma): L_S perturbs the observation (the released code, the action)."""
     return observations + sigma * th.randn_like(observations)
-
-
-def spatial_smoothness(actions: th.Tensor, perturbed_actions: th.Tensor) -> th.Tensor:
-    """L_S = D(pi(s_t), pi(s_bar))."""
-    return _distance(actions, perturbed_actions)
-
-
-def magnitude(actions: th.Tensor, nominal_action: th.Tensor) -> th.Tensor:
-    """L_M = D(pi(s_t), a_bar) toward the nominal action a_bar (paper eq. L_M)."""
-    return _distance(actions, nominal_action)
 
 
 class MirrorMap:
@@ -61,18 +42,12 @@ class MirrorMap:
         return actions[:, self.action_index] * self.action_sign
 
 
-def mirror_symmetry(mirrored_state_actions: th.Tensor, mirrored_actions: th.Tensor) -> th.Tensor:
-    """L_sym = D(pi(g s), rho(g) pi(s)), one mirror g (beyond the paper; Yu, Turk & Liu 2018)."""
-    return _distance(mirrored_state_actions, mirrored_actions)
-
-
 @dataclass(frozen=True)
 class CAPSGroup:
     """The regularizer weights of one agent and the part of the joint action it owns.
 
     :param prefix: log-key prefix (``""`` for a single agent, else ``"<agent>/"``).
-    :param mirrors: indices of the :class:`MirrorMap` s that hold for this agent; L_sym is
-        their mean.
+    :param mirrors: indices of the :class:`MirrorMap` s that hold for this agent (L_sym: their mean).
     """
 
     prefix: str
@@ -81,7 +56,7 @@ class CAPSGroup:
     lambda_s: float
     lambda_m: float
     lambda_sym: float = 0.0
-    mirrors: tuple[int, ...] = field(default=())
+    mirrors: tuple[int, ...] = ()
 
 
 def caps_penalty(
@@ -95,8 +70,7 @@ def caps_penalty(
     mirrors: Sequence[MirrorMap] = (),
 ) -> tuple[list[th.Tensor | float], dict[str, float]]:
     """Per agent, lambda_T L_T + lambda_S L_S + lambda_M L_M (paper eq. J_caps) + lambda_sym
-    L_sym, and the value of each term for logging. Terms with weight 0 are not computed at all
-    (no RNG drawn), so a zero-weight run is exactly TD3."""
+    L_sym, and each term's value for logging. Terms of weight 0 are not computed (no RNG drawn)."""
     penalties: list[th.Tensor | float] = []
     logs: dict[str, float] = {}
     next_actions = actor(next_observations) if any(g.lambda_t > 0 for g in groups) else None
@@ -111,9 +85,9 @@ def caps_penalty(
         penalty: th.Tensor | float = 0.0
         a = actions[:, g.actions]
         terms = (
-            ("caps_temporal", g.lambda_t, lambda: temporal_smoothness(a, next_actions[:, g.actions])),
-            ("caps_spatial", g.lambda_s, lambda: spatial_smoothness(a, perturbed[:, g.actions])),
-            ("caps_magnitude", g.lambda_m, lambda: magnitude(a, nominal_action[g.actions])),
+            ("caps_temporal", g.lambda_t, lambda: distance(a, next_actions[:, g.actions])),  # L_T = D(pi(s_t), pi(s_{t+1}))
+            ("caps_spatial", g.lambda_s, lambda: distance(a, perturbed[:, g.actions])),  # L_S = D(pi(s_t), pi(s_bar))
+            ("caps_magnitude", g.lambda_m, lambda: distance(a, nominal_action[g.actions])),  # paper eq. L_M = D(pi(s_t), a_bar)
             ("symmetry", g.lambda_sym, lambda: symmetry_term(g)),
         )
         for name, weight, term in terms:
