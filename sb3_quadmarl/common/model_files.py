@@ -1,7 +1,5 @@
 """A saved model's .zip, read before SB3 loads it: one-line errors for a path that is not a model
-(a folder, a truncated or corrupt file) and for a model of another algorithm, instead of the
-traceback SB3 gives deep inside ``load`` (e.g. a CAPSTD3 zip loaded by MATD3: "MATD3 needs a
-MultiAgentReplayBuffer")."""
+and for a model of another algorithm, instead of SB3's traceback deep inside ``load``."""
 
 from __future__ import annotations
 
@@ -26,11 +24,8 @@ def model_zip(path: str | Path) -> Path:
 
 
 def saved_policy_class(path: str | Path) -> type:
-    """The policy class a model .zip was saved with, after checking the whole archive.
-
-    Raises ``FileNotFoundError`` for a missing file and ``ValueError`` (one line, naming the
-    path) for a folder, a file that is not a zip, a truncated or corrupt one (every member's
-    CRC is checked: a few ms for a model), or a zip without SB3's ``data`` entry.
+    """The policy class a model .zip was saved with, after checking every member's CRC;
+    ``FileNotFoundError`` for a missing file, a one-line ``ValueError`` for anything else.
 
     :param path: a model path, with or without its ``.zip``.
     """
@@ -58,10 +53,10 @@ def saved_policy_class(path: str | Path) -> type:
 
 
 def saved_algorithm(policy: type, algorithms: dict[str, Any]) -> str | None:
-    """The name in ``algorithms`` whose own policy is nearest in ``policy``'s MRO (the most
-    specific match), or ``None`` when none of them uses it.
+    """The name in ``algorithms`` whose own policy is nearest in ``policy``'s MRO, else ``None``.
 
-    :param policy: a saved policy class. :param algorithms: name -> algorithm class (with ``policy_aliases``).
+    :param policy: a saved policy class.
+    :param algorithms: name -> algorithm class (with ``policy_aliases``).
     """
     ranks = {}
     for name, cls in algorithms.items():
@@ -72,9 +67,7 @@ def saved_algorithm(policy: type, algorithms: dict[str, Any]) -> str | None:
 
 
 def td3_family() -> dict[str, type]:
-    """SB3's TD3 and every class below it that names its own policies (CAPSTD3, MATD3, any
-    user subclass), by class name, parents first: the algorithms a saved TD3-family policy can
-    come from, found without importing them (they import this module)."""
+    """SB3's TD3 and every subclass that names its own policies, by class name, parents first."""
     family, queue = {}, [TD3]
     while queue:
         cls = queue.pop(0)
@@ -85,10 +78,11 @@ def td3_family() -> dict[str, type]:
 
 
 def check_loads_as(cls: type, path: str | Path) -> None:
-    """Raise a one-line ``ValueError`` when the model at ``path`` was not saved by ``cls`` (its
-    policy is none of ``cls.policy_aliases``' nor a subclass of one), naming the class that did.
+    """A one-line ``ValueError`` naming the class that saved the model at ``path`` when ``cls``
+    did not (its policy is none of ``cls.policy_aliases``' nor a subclass of one).
 
-    :param cls: the algorithm class asked to load it. :param path: the model path.
+    :param cls: the algorithm class asked to load it.
+    :param path: the model path.
     """
     policy = saved_policy_class(path)
     if any(issubclass(policy, own) for own in cls.policy_aliases.values()):
@@ -96,6 +90,3 @@ def check_loads_as(cls: type, path: str | Path) -> None:
     saved_by = saved_algorithm(policy, td3_family())
     raise ValueError(f"model {model_zip(path)} is a {saved_by or 'model of another algorithm'} model (policy {policy.__name__}), "
                      f"not {cls.__name__}; load it with {saved_by or 'the class that saved it'}")
-
-
-__all__ = ["check_loads_as", "model_zip", "saved_algorithm", "saved_policy_class", "td3_family"]

@@ -1,4 +1,5 @@
-"""Optimizer defaults: the fused AdamW kernel where torch has it."""
+"""Optimizer helpers: the fused AdamW kernel where torch has it, frozen parameters, cheaper
+training-mode switches and gradient clipping."""
 
 from __future__ import annotations
 
@@ -18,17 +19,16 @@ def _fused_supported(optimizer_class: type, device: str) -> bool:
 
 
 def optimizer_defaults(optimizer_class: type[th.optim.Optimizer], optimizer_kwargs: dict[str, Any] | None, device: str = "cpu") -> dict[str, Any] | None:
-    """``optimizer_kwargs`` as given, or ``{"fused": True}`` for our default AdamW when torch can:
-    one kernel per step instead of a dozen passes over the parameters (the same update rule).
-    Any other optimizer (SB3's Adam included) is left exactly as SB3 builds it."""
+    """``optimizer_kwargs`` as given, or ``{"fused": True}`` for AdamW where torch can (the same
+    update rule in one kernel); any other optimizer is left as SB3 builds it."""
     if optimizer_kwargs is not None or optimizer_class is not th.optim.AdamW:
         return optimizer_kwargs
     return {"fused": True} if _fused_supported(optimizer_class, device) else None
 
 
 class frozen:
-    """Switch off gradients of a module's parameters for a block: the actor update reads the
-    critic but must not train it, so its weight gradients need not be computed at all."""
+    """Switch off gradients of a module's parameters for a block (the actor update reads the
+    critic but does not train it)."""
 
     def __init__(self, module: th.nn.Module) -> None:
         self.params = [p for p in module.parameters() if p.requires_grad]
@@ -43,17 +43,15 @@ class frozen:
 
 
 class CachedTrainingMode:
-    """Mixin for TD3 policies: SB3's loop calls ``set_training_mode`` twice per env step (eval for
-    the rollout, train for the update), and each call walks every submodule recursively. Set
-    the same ``training`` flags from a flat list instead (none of our modules overrides
-    ``train()``, so the result is identical)."""
+    """Mixin for TD3 policies: ``set_training_mode`` sets the ``training`` flags from a flat list
+    of the actor's and critic's modules instead of walking them (SB3's walk where a module has
+    its own ``train()``)."""
 
     def set_training_mode(self, mode: bool) -> None:
         modules = self.__dict__.get("_mode_modules")
         if modules is None:
             modules = [*self.actor.modules(), *self.critic.modules()]
-            overriding = [m for m in modules if type(m).train is not th.nn.Module.train]
-            if overriding:  # a module with its own train(): take SB3's walk
+            if any(type(m).train is not th.nn.Module.train for m in modules):
                 return super().set_training_mode(mode)
             self.__dict__["_mode_modules"] = modules
         for m in modules:
@@ -62,8 +60,8 @@ class CachedTrainingMode:
 
 
 def clip_grad_norm(grads: list[th.Tensor], max_norm: float) -> None:
-    """``torch.nn.utils.clip_grad_norm_`` on these gradients, skipping the scaling pass when its
-    factor would be 1 (the usual case with the paper's bound of 100): the same result."""
+    """``torch.nn.utils.clip_grad_norm_`` on these gradients, without the scaling pass when its
+    factor would be 1."""
     if not grads:
         return
     total = th.nn.utils.get_total_norm(grads)

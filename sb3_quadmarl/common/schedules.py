@@ -1,5 +1,5 @@
-"""The paper's training schedules: SGDR learning rate and linear noise decay, each either over
-the training progress or over a fixed number of steps (as the released code runs them)."""
+"""The paper's training schedules: SGDR learning rate and linear noise decay, each over the
+training progress or over a fixed number of steps (as the released code runs them)."""
 
 from __future__ import annotations
 
@@ -8,19 +8,16 @@ import torch as th
 
 
 class SGDRSchedule:
-    """SGDR (Loshchilov & Hutter 2017) as an SB3 learning-rate schedule.
-
-    torch's ``CosineAnnealingWarmRestarts`` is evaluated either at the training progress (the
-    rate follows the training budget whatever ``total_timesteps`` is) or, with ``t0_updates``,
-    at each optimizer's own update count (the released code steps one scheduler per optimizer:
-    the critic's on every critic update, the actor's on every delayed actor update).
+    """SGDR (Loshchilov & Hutter 2017) as an SB3 learning-rate schedule: torch's
+    ``CosineAnnealingWarmRestarts`` at the training progress or, with ``t0_updates``, at an
+    optimizer's own update count.
 
     :param initial: learning rate at the start of each cycle (paper: 1e-4).
     :param eta_min: learning rate at the end of each cycle (paper: 1e-6).
     :param t0_fraction: length of the first cycle as a fraction of training (1.0: no restart).
     :param t_mult: growth factor of each following cycle's length.
     :param t0_updates: length of the first cycle in optimizer updates (released code: 3.5M);
-        when given, ``t0_fraction`` is not used and the schedule no longer depends on the budget.
+        when given, ``t0_fraction`` is not used.
     """
 
     _TICKS = 1_000_000  # progress resolution: torch wants an integer T_0
@@ -39,14 +36,11 @@ class SGDRSchedule:
         self.t0_updates = None if t0_updates is None else int(t0_updates)
         self._scheduler = None
 
-    def _build(self) -> th.optim.lr_scheduler.CosineAnnealingWarmRestarts:
-        optimizer = th.optim.SGD([th.nn.Parameter(th.zeros(1))], lr=self.initial)
-        t0 = self.t0_updates if self.t0_updates is not None else max(1, round(self.t0_fraction * self._TICKS))
-        return th.optim.lr_scheduler.CosineAnnealingWarmRestarts(optimizer, T_0=t0, T_mult=self.t_mult, eta_min=self.eta_min)
-
     def _at(self, epoch: float) -> float:
         if self._scheduler is None:
-            self._scheduler = self._build()
+            optimizer = th.optim.SGD([th.nn.Parameter(th.zeros(1))], lr=self.initial)
+            t0 = self.t0_updates if self.t0_updates is not None else max(1, round(self.t0_fraction * self._TICKS))
+            self._scheduler = th.optim.lr_scheduler.CosineAnnealingWarmRestarts(optimizer, T_0=t0, T_mult=self.t_mult, eta_min=self.eta_min)
         self._scheduler.step(epoch)
         return float(self._scheduler.optimizer.param_groups[0]["lr"])
 
@@ -64,10 +58,7 @@ class SGDRSchedule:
         return self._at(n_updates)
 
     def __getstate__(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k != "_scheduler"} | {"_scheduler": None}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
+        return {**self.__dict__, "_scheduler": None}
 
     def __repr__(self) -> str:
         length = f"t0_updates={self.t0_updates}" if self.t0_updates is not None else f"t0_fraction={self.t0_fraction}"
@@ -80,9 +71,8 @@ def linear_decay(start: float, end: float, progress_remaining: float) -> float:
 
 
 def noise_progress_remaining(num_timesteps: int, progress_remaining: float, decay_steps: int | None) -> float:
-    """Where the exploration-noise decay stands, as a progress from 1 to 0: the training
-    progress, or with ``decay_steps`` the env steps taken against that many (from step 0,
-    warm-up included, as the released code decays it), held at 0 once they are reached."""
+    """The noise decay's progress from 1 to 0: the training progress, or the env steps taken
+    against ``decay_steps`` (warm-up included), held at 0 once reached."""
     if decay_steps is None:
         return progress_remaining
     return float(np.clip(1.0 - num_timesteps / decay_steps, 0.0, 1.0))

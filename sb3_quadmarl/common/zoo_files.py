@@ -1,6 +1,5 @@
-"""The settings rl_zoo3 saves beside a run (``<run>/<env>/args.yml`` and ``config.yml``), read as
-plain dicts with a safe loader: the zoo writes them as an ``OrderedDict`` Python tag, which
-``yaml.safe_load`` refuses and ``yaml.unsafe_load`` would execute."""
+"""The ``args.yml`` and ``config.yml`` rl_zoo3 saves beside a run, read with a safe loader (the
+zoo writes an ``OrderedDict`` Python tag, which ``yaml.safe_load`` refuses)."""
 
 from __future__ import annotations
 
@@ -15,17 +14,12 @@ class _ZooLoader(yaml.SafeLoader):
     """Safe YAML plus the one Python tag rl_zoo3 writes (an OrderedDict of pairs)."""
 
 
-def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> OrderedDict:
-    (pairs,) = loader.construct_sequence(node, deep=True)
-    return OrderedDict((k, v) for k, v in pairs)
-
-
-_ZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered_dict)
+_ZooLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict",
+                           lambda loader, node: OrderedDict(loader.construct_sequence(node, deep=True)[0]))
 
 
 def read_zoo_yaml(path: Path) -> dict[str, Any]:
-    """An ``args.yml`` / ``config.yml`` that rl_zoo3 saved, as a plain dict; ``ValueError`` if it
-    is not a mapping.
+    """A file rl_zoo3 saved, as a plain dict; ``ValueError`` if it is not a mapping.
 
     :param path: the file.
     """
@@ -33,4 +27,3 @@ def read_zoo_yaml(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ValueError(f"{path} is not a mapping of zoo settings")
     return dict(data)
-

@@ -1,11 +1,5 @@
-"""The critics' zoomed observation: chosen fields again at a finer scale, beside the flat observation.
-
-Near the goal the values a critic must tell apart hang on errors of a few centimetres and a
-fraction of a degree, 0.003-0.02 of the observation's range. Fed again as clip(k o_j, -1, 1),
-those errors span a range the critic's first layer can resolve, so the kink of |e| at the goal
-(the linear reward terms) can sit where it is. Only the critics read it: the actors keep the
-paper's observation.
-"""
+"""The critics' zoomed observation: chosen fields again at a finer scale, clip(k o_c, -1, 1),
+beside the flat observation (beyond the paper; the actors keep the paper's observation)."""
 
 from __future__ import annotations
 
@@ -19,24 +13,6 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 Zoom = list[tuple[int, float]]  # (observation column, factor)
 
 
-def field_columns(fields: Sequence[str], observation_columns: Mapping[str, Sequence[int]] | None, n_obs: int | None, option: str) -> dict[str, list[int]]:
-    """Each of ``fields`` (observation field names) resolved to its columns through the env's
-    ``observation_columns``, for the algorithm option ``option`` that names them (its errors say
-    which); ``n_obs``, the model's observation size, is refused when the fields do not cover it
-    exactly (frame stacking changes the observation the fields name)."""
-    if observation_columns is None:
-        raise ValueError(f"{option} needs an env that names its observation fields (observation_columns), "
-                         f"as the quadrotor envs do; this env does not: set {option}=None")
-    n_named = sum(len(c) for c in observation_columns.values())
-    if n_obs is not None and n_named != n_obs:
-        raise ValueError(f"{option}: the env's fields name {n_named} observation columns but the model's observation has "
-                         f"{n_obs} (frame stacking?): it needs the env's own observation; set {option}=None")
-    unknown = sorted(set(fields) - set(observation_columns))
-    if unknown:
-        raise ValueError(f"{option}: unknown observation field(s) {unknown}; this env has {sorted(observation_columns)}")
-    return {name: [int(c) for c in observation_columns[name]] for name in fields}
-
-
 def zoom_columns(zoom: Mapping[str, float] | None, observation_columns: Mapping[str, Sequence[int]] | None, n_obs: int | None = None) -> Zoom:
     """``{field: factor}`` resolved to (column, factor) pairs through the env's field columns.
 
@@ -48,20 +24,29 @@ def zoom_columns(zoom: Mapping[str, float] | None, observation_columns: Mapping[
     """
     if not zoom:
         return []
-    columns = field_columns(list(zoom), observation_columns, n_obs, "critic_zoom")
+    if observation_columns is None:
+        raise ValueError("critic_zoom needs an env that names its observation fields (observation_columns), "
+                         "as the quadrotor envs do; this env does not: set critic_zoom=None")
+    n_named = sum(len(c) for c in observation_columns.values())
+    if n_obs is not None and n_named != n_obs:
+        raise ValueError(f"critic_zoom: the env's fields name {n_named} observation columns but the model's observation has "
+                         f"{n_obs} (frame stacking?): it needs the env's own observation; set critic_zoom=None")
+    unknown = sorted(set(zoom) - set(observation_columns))
+    if unknown:
+        raise ValueError(f"critic_zoom: unknown observation field(s) {unknown}; this env has {sorted(observation_columns)}")
     out = []
     for name, factor in zoom.items():
         if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not np.isfinite(factor) or factor <= 0:
             raise ValueError(f"critic_zoom[{name!r}] must be a positive number, got {factor!r}")
-        out.extend((c, float(factor)) for c in columns[name])
+        out.extend((int(c), float(factor)) for c in observation_columns[name])
     return out
 
 
 class ZoomExtractor(BaseFeaturesExtractor):
     """Flat observation o, then clip(k_j o_{c_j}, -1, 1) for each (c_j, k_j) of ``zoom``.
 
-    :param observation_space: a flat Box. :param zoom: (column, factor) pairs; empty gives the
-        flat observation alone (SB3's ``FlattenExtractor``).
+    :param observation_space: a flat Box.
+    :param zoom: (column, factor) pairs; empty gives the flat observation alone.
     """
 
     def __init__(self, observation_space: spaces.Box, zoom: Zoom | None = None) -> None:
