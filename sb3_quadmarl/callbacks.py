@@ -16,31 +16,21 @@ BEST_PROTOCOL_MODEL = "best_protocol_model.zip"
 BEST_PROTOCOL_INFO = "best_protocol.json"
 
 
-def protocol_score(rows: list[ProtocolRow]) -> float | None:
-    """The selection score of a protocol run: the final ||e_x|| [cm] averaged over the initial
-    heading errors, or None (not eligible) when any start crashed."""
-    if any(r.crashes or r.ex_final_cm is None for r in rows):
-        return None
-    return sum(r.ex_final_cm for r in rows) / len(rows)
-
-
 class ProtocolEvalCallback(BaseCallback):
     """Every ``eval_freq`` steps, fly the model through a short evaluation protocol and log
-    ``eval/ex_cm``, ``eval/ex_final_cm``, ``eval/eb1_deg`` and ``eval/crashes`` (per initial
-    heading error); keep the best model by it.
-
-    The released code kept its checkpoints by a precision test (every eval episode ending within
-    5 cm), not by return, which barely changes over the last 20 cm. Likewise, with
-    ``best_model_save_path`` set, the model with the lowest :func:`protocol_score` (final ||e_x||,
-    no crash) is saved there as ``best_protocol_model.zip``, with ``best_protocol.json`` (step,
-    score, rows) beside it; a resumed run reads that file back, so the selection continues.
-    rl_zoo3 runs get the run folder as the path (``sb3_quadmarl.zoo``).
+    ``eval/ex_cm``, ``eval/ex_final_cm``, ``eval/eb1_deg`` and ``eval/crashes`` per initial heading
+    error. With ``best_model_save_path``, the model with the lowest final ||e_x|| averaged over the
+    heading errors and no crash is saved there as ``best_protocol_model.zip``, with
+    ``best_protocol.json`` (step, score, rows), which a resumed run reads back.
 
     :param eval_freq: env steps between evaluations (per training env).
-    :param n_starts: starts per heading error. :param yaw0_deg: initial heading errors [deg].
-    :param duration_s: episode length [s]. :param env_kwargs: options of the evaluation env on
-        top of the training env's own configuration (domain randomization is always off).
+    :param n_starts: starts per heading error.
+    :param yaw0_deg: initial heading errors [deg].
+    :param duration_s: episode length [s].
+    :param env_kwargs: options of the evaluation env on top of the training env's own
+        configuration (domain randomization is always off).
     :param best_model_save_path: folder for the protocol-selected model; None keeps none.
+    :param verbose: SB3's verbosity level.
     """
 
     def __init__(self, eval_freq: int = 10_000, n_starts: int = 10, yaw0_deg: tuple[float, ...] = (30.0, 150.0), duration_s: float = 7.0,
@@ -80,8 +70,10 @@ class ProtocolEvalCallback(BaseCallback):
         return True
 
     def _keep_if_best(self, rows: list[ProtocolRow]) -> None:
-        score = protocol_score(rows)
-        if score is None or (self.best_score is not None and score >= self.best_score):
+        if any(r.crashes or r.ex_final_cm is None for r in rows):  # not eligible
+            return
+        score = sum(r.ex_final_cm for r in rows) / len(rows)
+        if self.best_score is not None and score >= self.best_score:
             return
         self.best_score = score
         self.logger.record("eval/best_protocol_ex_final_cm", score)
@@ -94,4 +86,3 @@ class ProtocolEvalCallback(BaseCallback):
         os.replace(tmp, folder / BEST_PROTOCOL_MODEL)
         info = {"num_timesteps": self.model.num_timesteps, "score": score, "rows": [r.to_dict() for r in rows]}
         self._info_path().write_text(json.dumps(info, indent=1))
-

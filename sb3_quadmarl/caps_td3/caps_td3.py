@@ -16,10 +16,7 @@ from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
 class CAPSTD3(RegularizedTD3):
     """TD3 whose actor loss is -Q1(s, pi(s)) + lambda_t L_T + lambda_s L_S + lambda_m L_M (paper eq. J_caps).
 
-    All arguments of :class:`~sb3_quadmarl.common.regularized_td3.RegularizedTD3` (the CAPS
-    weights, ``caps_sigma``) and of
-    :class:`~sb3_quadmarl.common.hooked_td3.HookedTD3` (hence of SB3's TD3 plus the paper's
-    recipe: ``max_grad_norm``, ``final_action_noise``, ``sgdr_kwargs``, ``mixed_precision``).
+    All arguments of :class:`~sb3_quadmarl.common.regularized_td3.RegularizedTD3`.
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy, "CAPSTD3Policy": CAPSTD3Policy}

@@ -16,42 +16,28 @@ PAPER_NET_ARCH = {"pi": [16, 16], "qf": [512, 512]}
 
 
 class CAPSTD3Policy(CachedTrainingMode, TD3Policy):
-    """``TD3Policy`` whose defaults are the paper's: actor MLP [16, 16] and twin critics
-    [512, 512], ReLU, tanh output, AdamW (torch defaults, weight decay 0.01; the fused kernel
-    when torch has it and no ``optimizer_kwargs`` are given).
+    """``TD3Policy`` with the paper's defaults: actor [16, 16], twin critics [512, 512], ReLU, tanh
+    output, AdamW (fused where torch has it and no ``optimizer_kwargs`` are given); the critics'
+    output layers compute in fp32 under mixed precision. Every ``TD3Policy`` argument is accepted.
 
-    Every ``TD3Policy`` argument is accepted; pass ``net_arch``/``optimizer_class`` to change them.
-    The critics' output layers compute in fp32 under mixed precision (``common/precision.py``).
-
-    :param critic_zoom: (observation column, factor) pairs the critics also read at a finer
-        scale (:mod:`sb3_quadmarl.common.zoom`; the algorithm's ``critic_zoom`` fills it). The
-        critics then have their own features extractor.
-    :param q_offset: a constant added to every Q-head's output, outside the weights (not trained,
-        not weight-decayed), so the heads fit Q - q_offset (0: none, as in the paper;
-        :func:`~sb3_quadmarl.common.precision.with_fp32_output`).
+    :param net_arch: as ``TD3Policy``'s; ``None``: the paper's.
+    :param optimizer_class: as ``TD3Policy``'s (AdamW).
+    :param optimizer_kwargs: as ``TD3Policy``'s.
+    :param critic_zoom: (observation column, factor) pairs the critics also read at a finer scale,
+        through their own features extractor (the algorithm's ``critic_zoom`` fills it).
+    :param q_offset: a constant added to every Q-head's output outside the weights (not trained,
+        not weight-decayed; 0 as in the paper).
     """
 
-    def __init__(
-        self,
-        *args: Any,
-        net_arch: list[int] | dict[str, list[int]] | None = None,
-        optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW,
-        optimizer_kwargs: dict[str, Any] | None = None,
-        critic_zoom: Zoom | None = None,
-        q_offset: float = 0.0,
-        **kwargs: Any,
-    ) -> None:
+    def __init__(self, *args: Any, net_arch: list[int] | dict[str, list[int]] | None = None,
+                 optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW, optimizer_kwargs: dict[str, Any] | None = None,
+                 critic_zoom: Zoom | None = None, q_offset: float = 0.0, **kwargs: Any) -> None:
         self.q_offset = check_q_offset(q_offset)
         self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
         if self.critic_zoom and kwargs.get("share_features_extractor"):
             raise ValueError("critic_zoom gives the critics their own features extractor: it needs share_features_extractor=False")
-        super().__init__(
-            *args,
-            net_arch=PAPER_NET_ARCH if net_arch is None else net_arch,
-            optimizer_class=optimizer_class,
-            optimizer_kwargs=optimizer_defaults(optimizer_class, optimizer_kwargs),
-            **kwargs,
-        )
+        super().__init__(*args, net_arch=PAPER_NET_ARCH if net_arch is None else net_arch, optimizer_class=optimizer_class,
+                         optimizer_kwargs=optimizer_defaults(optimizer_class, optimizer_kwargs), **kwargs)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         return {**super()._get_constructor_parameters(), "critic_zoom": self.critic_zoom, "q_offset": self.q_offset}

@@ -55,20 +55,9 @@ class HookedTD3(TD3):
         and put each thread's setting back after it.
     """
 
-    def __init__(
-        self,
-        policy: str | type,
-        env: GymEnv | str,
-        *args: Any,
-        max_grad_norm: float | None = None,
-        final_action_noise: float | None = None,
-        noise_decay_steps: int | None = None,
-        sgdr_kwargs: dict[str, Any] | None = None,
-        mixed_precision: bool = False,
-        flush_denormal: bool = True,
-        _init_setup_model: bool = True,
-        **kwargs: Any,
-    ) -> None:
+    def __init__(self, policy: str | type, env: GymEnv | str, *args: Any, max_grad_norm: float | None = None,
+                 final_action_noise: float | None = None, noise_decay_steps: int | None = None, sgdr_kwargs: dict[str, Any] | None = None,
+                 mixed_precision: bool = False, flush_denormal: bool = True, _init_setup_model: bool = True, **kwargs: Any) -> None:
         self.mixed_precision = mixed_precision
         self.flush_denormal = flush_denormal
         self.max_grad_norm = max_grad_norm
@@ -82,12 +71,8 @@ class HookedTD3(TD3):
 
     @classmethod
     def load(cls, path: str | Path | io.BufferedIOBase, *args: Any, **kwargs: Any):
-        """SB3's ``load``, after checking that ``path`` holds a model this class saved (one-line
-        ``ValueError`` otherwise).
-
-        :param path: the model .zip (with or without the suffix), or an open file (not checked).
-        :param args: SB3's positional arguments. :param kwargs: SB3's keyword arguments.
-        """
+        """SB3's ``load`` (same arguments), after checking that a ``path`` holds a model this class
+        saved: a one-line ``ValueError`` otherwise (an open file is not checked)."""
         if isinstance(path, (str, Path)):
             check_loads_as(cls, path)
         return super().load(path, *args, **kwargs)

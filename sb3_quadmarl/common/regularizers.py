@@ -59,18 +59,16 @@ class CAPSGroup:
     mirrors: tuple[int, ...] = ()
 
 
-def caps_penalty(
-    actor: Callable[[th.Tensor], th.Tensor],
-    observations: th.Tensor,
-    next_observations: th.Tensor,
-    actions: th.Tensor,
-    nominal_action: th.Tensor,
-    sigma: float,
-    groups: list[CAPSGroup],
-    mirrors: Sequence[MirrorMap] = (),
-) -> tuple[list[th.Tensor | float], dict[str, float]]:
+def caps_penalty(actor: Callable[[th.Tensor], th.Tensor], observations: th.Tensor, next_observations: th.Tensor, actions: th.Tensor,
+                 nominal_action: th.Tensor, sigma: float, groups: list[CAPSGroup],
+                 mirrors: Sequence[MirrorMap] = ()) -> tuple[list[th.Tensor | float], dict[str, float]]:
     """Per agent, lambda_T L_T + lambda_S L_S + lambda_M L_M (paper eq. J_caps) + lambda_sym
-    L_sym, and each term's value for logging. Terms of weight 0 are not computed (no RNG drawn)."""
+    L_sym, and each term's value for logging. Terms of weight 0 are not computed (no RNG drawn).
+
+    :param actor: the joint actor. :param observations: s_t. :param next_observations: s_{t+1}.
+    :param actions: pi(s_t). :param nominal_action: a_bar. :param sigma: L_S's perturbation.
+    :param groups: each agent's weights. :param mirrors: the env's mirrors L_sym reads.
+    """
     penalties: list[th.Tensor | float] = []
     logs: dict[str, float] = {}
     next_actions = actor(next_observations) if any(g.lambda_t > 0 for g in groups) else None

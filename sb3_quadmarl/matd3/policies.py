@@ -24,38 +24,27 @@ Slices = list[tuple[int, int]]
 MODES = ("ctde", "dtde")
 
 
-def _slice(bounds: tuple[int, int]) -> slice:
-    return slice(int(bounds[0]), int(bounds[1]))
-
-
 class MultiAgentActor(BasePolicy):
     """One MLP per agent on its observation slice; outputs concatenated in joint-action order.
 
+    :param observation_space: the joint observation space.
+    :param action_space: the joint action space.
     :param obs_slices: (start, stop) of each agent's observation in the joint observation.
     :param action_slices: (start, stop) of each agent's action; together they tile the joint action.
     :param net_archs: hidden widths of each agent's MLP (tanh output).
+    :param activation_fn: activation of the hidden layers.
     :param agent_mirrors: per agent, the mirrors its actor is averaged over
-        (:class:`~sb3_quadmarl.common.equivariance.GroupAveragedNet`; an empty list or ``None``:
-        the plain MLP), each as maps of the agent's own observation and action.
+        (:class:`~sb3_quadmarl.common.equivariance.GroupAveragedNet`); empty or ``None``: the MLP.
     """
 
-    def __init__(
-        self,
-        observation_space: spaces.Box,
-        action_space: spaces.Box,
-        obs_slices: Slices,
-        action_slices: Slices,
-        net_archs: list[list[int]],
-        activation_fn: type[nn.Module] = nn.ReLU,
-        agent_mirrors: list[list[Mirror]] | None = None,
-    ) -> None:
+    def __init__(self, observation_space: spaces.Box, action_space: spaces.Box, obs_slices: Slices, action_slices: Slices,
+                 net_archs: list[list[int]], activation_fn: type[nn.Module] = nn.ReLU, agent_mirrors: list[list[Mirror]] | None = None) -> None:
         super().__init__(observation_space, action_space, features_extractor=FlattenExtractor(observation_space), squash_output=True)
         order = sorted(range(len(action_slices)), key=lambda i: action_slices[i][0])
         stops = [0] + [action_slices[i][1] for i in order]
         if [action_slices[i][0] for i in order] != stops[:-1] or stops[-1] != get_action_dim(action_space):
             raise ValueError(f"agent action slices {action_slices} must tile the joint action of size {get_action_dim(action_space)}")
-        self.obs_slices, self.action_slices, self.net_archs = obs_slices, action_slices, net_archs
-        self.activation_fn = activation_fn
+        self.obs_slices, self.action_slices, self.net_archs, self.activation_fn = obs_slices, action_slices, net_archs, activation_fn
         self._order = order
         self.agent_mirrors = agent_mirrors or [[] for _ in obs_slices]
         if len(self.agent_mirrors) != len(obs_slices):
@@ -67,14 +56,12 @@ class MultiAgentActor(BasePolicy):
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.pop("normalize_images", None)
-        data.update(obs_slices=self.obs_slices, action_slices=self.action_slices, net_archs=self.net_archs, activation_fn=self.activation_fn,
-                    agent_mirrors=self.agent_mirrors)
-        return data
+        return data | dict(obs_slices=self.obs_slices, action_slices=self.action_slices, net_archs=self.net_archs,
+                           activation_fn=self.activation_fn, agent_mirrors=self.agent_mirrors)
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
         features = self.extract_features(obs, self.features_extractor)
-        outputs = [self.agents[i](features[:, _slice(self.obs_slices[i])]) for i in self._order]
-        return th.cat(outputs, dim=1)
+        return th.cat([self.agents[i](features[:, slice(*map(int, self.obs_slices[i]))]) for i in self._order], dim=1)
 
     def _predict(self, observation: th.Tensor, deterministic: bool = False) -> th.Tensor:
         return self(observation)
@@ -84,8 +71,7 @@ class MultiAgentActor(BasePolicy):
         return [[p.grad for p in net.parameters() if p.grad is not None] for net in self.agents]
 
     def agent_network(self, i: int) -> nn.Module:
-        """Agent i's own actor, o_i -> a_i in [-1, 1], for decentralized deployment: its MLP, or
-        the MLP's group average with ``agent_mirrors``."""
+        """Agent i's own actor, o_i -> a_i in [-1, 1] (its MLP or the MLP's group average)."""
         return self.agents[i]
 
 
@@ -93,32 +79,24 @@ class MultiAgentCritic(BaseModel):
     """``n_critics`` Q-heads per agent. CTDE heads read the joint (obs, action); DTDE heads only
     their agent's slices.
 
-    With ``batched=True`` every head of every agent runs in one batched matmul per layer
-    (inputs gathered per head, zero-padded for DTDE), instead of one small MLP per head; the
-    two give the same values to float tolerance, and the unbatched one is SB3's
-    ``ContinuousCritic`` layout exactly.
-
+    :param observation_space: the joint observation space.
+    :param action_space: the joint action space.
+    :param obs_slices: (start, stop) of each agent's observation.
+    :param action_slices: (start, stop) of each agent's action.
+    :param net_arch: hidden widths of every Q-head.
+    :param mode: ``"ctde"`` or ``"dtde"``.
+    :param n_critics: Q-heads per agent.
+    :param activation_fn: activation of the hidden layers.
+    :param batched: run every head in one batched matmul per layer (inputs gathered per head,
+        zero-padded for DTDE); ``False``: one MLP per head, SB3's ``ContinuousCritic`` layout.
     :param zoom: (observation column, factor) pairs the heads also read as clip(k o_c, -1, 1)
-        (:mod:`sb3_quadmarl.common.zoom`); a DTDE head reads those of its agent's columns.
-    :param q_offset: a constant added to every head's output, outside the weights
-        (:func:`~sb3_quadmarl.common.precision.with_fp32_output`); or one per agent, added to
-        that agent's heads (for agents whose values differ in scale, e.g. with MATD3's ``agent_gamma``).
+        (a DTDE head those of its agent's columns).
+    :param q_offset: a constant added to every head's output outside the weights, or one per agent.
     """
 
-    def __init__(
-        self,
-        observation_space: spaces.Box,
-        action_space: spaces.Box,
-        obs_slices: Slices,
-        action_slices: Slices,
-        net_arch: list[int],
-        mode: str = "ctde",
-        n_critics: int = 2,
-        activation_fn: type[nn.Module] = nn.ReLU,
-        batched: bool = True,
-        zoom: Zoom | None = None,
-        q_offset: float | Sequence[float] = 0.0,
-    ) -> None:
+    def __init__(self, observation_space: spaces.Box, action_space: spaces.Box, obs_slices: Slices, action_slices: Slices,
+                 net_arch: list[int], mode: str = "ctde", n_critics: int = 2, activation_fn: type[nn.Module] = nn.ReLU,
+                 batched: bool = True, zoom: Zoom | None = None, q_offset: float | Sequence[float] = 0.0) -> None:
         super().__init__(observation_space, action_space, features_extractor=ZoomExtractor(observation_space, zoom))
         self.q_offset = check_q_offset(q_offset, len(obs_slices))
         agent_offsets = list(self.q_offset) if isinstance(self.q_offset, list) else [self.q_offset] * len(obs_slices)
@@ -135,19 +113,17 @@ class MultiAgentCritic(BaseModel):
         for o, a in zip(obs_slices, action_slices):
             zoomed = [n_obs + j for j, (c, _) in enumerate(self.zoom) if o[0] <= c < o[1]]
             inputs.append(joint if mode == "ctde" else list(range(o[0], o[1])) + zoomed + [obs_dim + j for j in range(a[0], a[1])])
-        # SB3 ContinuousCritic's construction order (agent by agent, head by head), so the
-        # initial weights match stock TD3 for the same seed
+        # SB3 ContinuousCritic's construction order, so the initial weights match stock TD3 for the same seed
         heads = [nn.Sequential(*create_mlp(len(inputs[i]), 1, net_arch, activation_fn)) for i in range(self.n_agents) for _ in range(n_critics)]
+        head_inputs = [inputs[h // n_critics] for h in range(len(heads))]
         if not batched:
             self.heads = nn.ModuleList(with_fp32_output(head, agent_offsets[h // n_critics]) for h, head in enumerate(heads))
-            self._inputs = [th.tensor(inputs[h // n_critics]) for h in range(len(heads))]
+            self._inputs = [th.tensor(cols) for cols in head_inputs]
             return
-        head_inputs = [inputs[h // n_critics] for h in range(len(heads))]
         self.register_buffer("head_offsets", th.tensor([agent_offsets[h // n_critics] for h in range(len(heads))]).view(-1, 1, 1), persistent=False)
         width = max(len(cols) for cols in head_inputs)
         pad = len(joint)  # index of a constant-zero column appended to the input
-        index = [cols + [pad] * (width - len(cols)) for cols in head_inputs]
-        self.register_buffer("input_index", th.tensor(index), persistent=False)
+        self.register_buffer("input_index", th.tensor([cols + [pad] * (width - len(cols)) for cols in head_inputs]), persistent=False)
         self.weights, self.biases = nn.ParameterList(), nn.ParameterList()
         linears = [[m for m in head if isinstance(m, nn.Linear)] for head in heads]
         for layer in range(len(linears[0])):
@@ -165,13 +141,8 @@ class MultiAgentCritic(BaseModel):
         params = [p for p in (*self.weights, *self.biases) if p.grad is not None]
         return [[p.grad[i * k : (i + 1) * k] for p in params] for i in range(self.n_agents)]
 
-    def _joint_input(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        features = self.extract_features(obs, self.features_extractor)
-        return th.cat([features, actions], dim=-1)
-
     def _batched(self, x: th.Tensor, heads: th.Tensor | None = None) -> th.Tensor:
-        """x: (H', B, D) joint inputs of the stored heads ``heads`` (the first H' when None);
-        returns each head's raw output (H', B, 1)."""
+        """x: (H', B, D) joint inputs of the heads ``heads`` (the first H' when None) -> (H', B, 1)."""
         x = th.cat([x, x.new_zeros(x.shape[:-1] + (1,))], dim=-1)
         heads = slice(0, x.shape[0]) if heads is None else heads  # a leading slice is a view of the weights
         h = th.gather(x, 2, self.input_index[heads][:, None, :].expand(-1, x.shape[1], -1))
@@ -187,7 +158,7 @@ class MultiAgentCritic(BaseModel):
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Every head on the same joint (obs, actions): (n_agents, n_critics, B, 1)."""
-        x = self._joint_input(obs, actions)
+        x = th.cat([self.extract_features(obs, self.features_extractor), actions], dim=-1)
         if self.batched:
             q = self._batched(x.expand(self.n_agents * self.n_critics, -1, -1))
         else:
@@ -209,45 +180,34 @@ class MultiAgentCritic(BaseModel):
 class MATD3Policy(CachedTrainingMode, TD3Policy):
     """TD3 policy with :class:`MultiAgentActor` and :class:`MultiAgentCritic`.
 
+    :param observation_space: the joint observation space.
+    :param action_space: the joint action space.
+    :param lr_schedule: the learning-rate schedule.
     :param obs_slices: per-agent observation (start, stop); ``None``: one agent sees everything.
     :param action_slices: per-agent action (start, stop); ``None``: one agent owns everything.
     :param mode: ``"ctde"`` (centralized critics) or ``"dtde"`` (independent critics).
     :param actor_net_archs: hidden widths per agent (paper: [[16, 16], [8, 8]]).
     :param critic_net_arch: hidden widths of every Q-head (paper: [512, 512]).
-    :param batched_critics: evaluate all heads as one batched network (fast path).
-    :param critic_zoom: (observation column, factor) pairs the critics also read at a finer
-        scale (:mod:`sb3_quadmarl.common.zoom`; the algorithm's ``critic_zoom`` fills it).
-    :param q_offset: a constant added to every Q-head's output, outside the weights (not trained,
-        not weight-decayed), so the heads fit Q - q_offset (0: none, as in the paper; about the
-        near-goal value, e.g. 90 at gamma 0.99 with rewards up to 1, keeps that small;
-        :func:`~sb3_quadmarl.common.precision.with_fp32_output`); or one per agent, e.g.
-        ``[90.0, 45.0]`` with MATD3's ``agent_gamma`` ``[0.99, 0.98]``.
-    :param actor_mirrors: per agent, the mirrors its actor is averaged over (the algorithm's
-        ``equivariant_actor`` fills it from the env's; ``None``: the paper's actors).
-    :param optimizer_class: AdamW, as in the paper (fused when torch has it and no
+    :param batched_critics: evaluate all heads as one batched network.
+    :param activation_fn: activation of the hidden layers.
+    :param optimizer_class: AdamW, as in the paper (fused where torch has it and no
         ``optimizer_kwargs`` are given); one optimizer per role over all agents.
-    Other arguments as ``TD3Policy``.
+    :param optimizer_kwargs: the optimizer's keyword arguments.
+    :param n_critics: Q-heads per agent.
+    :param critic_zoom: (observation column, factor) pairs the critics also read at a finer
+        scale (the algorithm's ``critic_zoom`` fills it).
+    :param q_offset: a constant added to every Q-head's output outside the weights (not trained,
+        not weight-decayed; 0 as in the paper), or one per agent.
+    :param actor_mirrors: per agent, the mirrors its actor is averaged over (the algorithm's
+        ``equivariant_actor`` fills it); ``None``: the paper's actors.
     """
 
-    def __init__(
-        self,
-        observation_space: spaces.Box,
-        action_space: spaces.Box,
-        lr_schedule: Schedule,
-        obs_slices: Slices | None = None,
-        action_slices: Slices | None = None,
-        mode: str = "ctde",
-        actor_net_archs: list[list[int]] | None = None,
-        critic_net_arch: list[int] | None = None,
-        batched_critics: bool = True,
-        activation_fn: type[nn.Module] = nn.ReLU,
-        optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW,
-        optimizer_kwargs: dict[str, Any] | None = None,
-        n_critics: int = 2,
-        critic_zoom: Zoom | None = None,
-        q_offset: float | list[float] = 0.0,
-        actor_mirrors: list[list[Mirror]] | None = None,
-    ) -> None:
+    def __init__(self, observation_space: spaces.Box, action_space: spaces.Box, lr_schedule: Schedule, obs_slices: Slices | None = None,
+                 action_slices: Slices | None = None, mode: str = "ctde", actor_net_archs: list[list[int]] | None = None,
+                 critic_net_arch: list[int] | None = None, batched_critics: bool = True, activation_fn: type[nn.Module] = nn.ReLU,
+                 optimizer_class: type[th.optim.Optimizer] = th.optim.AdamW, optimizer_kwargs: dict[str, Any] | None = None,
+                 n_critics: int = 2, critic_zoom: Zoom | None = None, q_offset: float | list[float] = 0.0,
+                 actor_mirrors: list[list[Mirror]] | None = None) -> None:
         self.actor_mirrors = actor_mirrors
         self.critic_zoom = [(int(c), float(k)) for c, k in (critic_zoom or [])]
         self.obs_slices = [tuple(s) for s in obs_slices] if obs_slices else [(0, observation_space.shape[0])]
@@ -263,44 +223,26 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
             raise ValueError(f"actor_net_archs needs one entry per agent ({len(self.obs_slices)}), got {self.actor_net_archs}")
         self.critic_net_arch = critic_net_arch or [512, 512]
         self.mode, self.batched_critics = mode, batched_critics
-        super().__init__(
-            observation_space,
-            action_space,
-            lr_schedule,
-            net_arch={"pi": self.actor_net_archs[0], "qf": self.critic_net_arch},
-            activation_fn=activation_fn,
-            optimizer_class=optimizer_class,
-            optimizer_kwargs=optimizer_defaults(optimizer_class, optimizer_kwargs),
-            n_critics=n_critics,
-        )
+        super().__init__(observation_space, action_space, lr_schedule, net_arch={"pi": self.actor_net_archs[0], "qf": self.critic_net_arch},
+                         activation_fn=activation_fn, optimizer_class=optimizer_class,
+                         optimizer_kwargs=optimizer_defaults(optimizer_class, optimizer_kwargs), n_critics=n_critics)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         for key in ("net_arch", "features_extractor_class", "features_extractor_kwargs", "normalize_images", "share_features_extractor"):
             data.pop(key, None)
-        data.update(
-            obs_slices=self.obs_slices,
-            action_slices=self.action_slices,
-            mode=self.mode,
-            actor_net_archs=self.actor_net_archs,
-            critic_net_arch=self.critic_net_arch,
-            batched_critics=self.batched_critics,
-            critic_zoom=self.critic_zoom,
-            q_offset=self.q_offset,
-            actor_mirrors=self.actor_mirrors,
-        )
-        return data
+        return data | dict(obs_slices=self.obs_slices, action_slices=self.action_slices, mode=self.mode, actor_net_archs=self.actor_net_archs,
+                           critic_net_arch=self.critic_net_arch, batched_critics=self.batched_critics, critic_zoom=self.critic_zoom,
+                           q_offset=self.q_offset, actor_mirrors=self.actor_mirrors)
 
     def make_actor(self, features_extractor=None) -> MultiAgentActor:
         return MultiAgentActor(self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.actor_net_archs,
                                self.activation_fn, agent_mirrors=self.actor_mirrors).to(self.device)
 
     def make_critic(self, features_extractor=None) -> MultiAgentCritic:
-        return MultiAgentCritic(
-            self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.critic_net_arch,
-            mode=self.mode, n_critics=self.critic_kwargs["n_critics"], activation_fn=self.activation_fn, batched=self.batched_critics,
-            zoom=self.critic_zoom, q_offset=self.q_offset,
-        ).to(self.device)
+        return MultiAgentCritic(self.observation_space, self.action_space, self.obs_slices, self.action_slices, self.critic_net_arch,
+                                mode=self.mode, n_critics=self.critic_kwargs["n_critics"], activation_fn=self.activation_fn,
+                                batched=self.batched_critics, zoom=self.critic_zoom, q_offset=self.q_offset).to(self.device)
 
 
 MlpPolicy = MATD3Policy
