@@ -1,5 +1,4 @@
-"""Callbacks: the evaluation protocol during training, logged to TensorBoard, and the model it
-selects."""
+"""Callbacks: the evaluation protocol during training, logged, and the model it selects."""
 
 from __future__ import annotations
 

@@ -1,8 +1,4 @@
-"""Flush-to-zero on every CPU thread torch computes on, not only the calling one, and put back.
-
-``torch.set_flush_denormal`` sets only the caller's MXCSR register; the functions here also reach
-torch's OpenMP workers, by running inside a parallel region of torch's size.
-"""
+"""Flush-to-zero on every CPU thread torch computes on (its OpenMP workers too), and put back."""
 
 from __future__ import annotations
 

@@ -1,8 +1,4 @@
-"""SB3's TD3 with its gradient step split into overridable hooks, shared by CAPS-TD3 and MATD3.
-
-``train()`` is SB3 2.9's ``TD3.train`` with the losses moved into :meth:`HookedTD3._critic_loss`
-and :meth:`HookedTD3._actor_loss`; with the defaults it trains the same weights as TD3.
-"""
+"""SB3 2.9's TD3 with its losses moved into overridable hooks; the defaults train TD3's weights."""
 
 from __future__ import annotations
 
@@ -58,12 +54,8 @@ class HookedTD3(TD3):
     def __init__(self, policy: str | type, env: GymEnv | str, *args: Any, max_grad_norm: float | None = None,
                  final_action_noise: float | None = None, noise_decay_steps: int | None = None, sgdr_kwargs: dict[str, Any] | None = None,
                  mixed_precision: bool = False, flush_denormal: bool = True, _init_setup_model: bool = True, **kwargs: Any) -> None:
-        self.mixed_precision = mixed_precision
-        self.flush_denormal = flush_denormal
-        self.max_grad_norm = max_grad_norm
-        self.final_action_noise = final_action_noise
-        self.noise_decay_steps = noise_decay_steps
-        self.sgdr_kwargs = sgdr_kwargs
+        self.mixed_precision, self.flush_denormal, self.max_grad_norm = mixed_precision, flush_denormal, max_grad_norm
+        self.final_action_noise, self.noise_decay_steps, self.sgdr_kwargs = final_action_noise, noise_decay_steps, sgdr_kwargs
         self.initial_action_noise: np.ndarray | None = None
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:

@@ -1,5 +1,4 @@
-"""A saved model's .zip, read before SB3 loads it: one-line errors for a path that is not a model
-and for a model of another algorithm, instead of SB3's traceback deep inside ``load``."""
+"""A saved model's .zip, checked before SB3 loads it, with one-line errors."""
 
 from __future__ import annotations
 

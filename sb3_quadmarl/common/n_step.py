@@ -1,5 +1,4 @@
-"""n-step returns over a replay buffer's storage (Sutton & Barto, ch. 7), cut as SB3's
-``NStepReplayBuffer`` cuts them: after a transition that ends an episode and at the newest one."""
+"""n-step returns over a replay buffer's storage, cut as SB3's ``NStepReplayBuffer`` cuts them."""
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
-"""Optimizer helpers: the fused AdamW kernel where torch has it, frozen parameters, cheaper
-training-mode switches and gradient clipping."""
+"""Optimizer helpers: fused AdamW, frozen parameters, training-mode switches, gradient clipping."""
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
-"""Mixed precision that keeps the critic's value resolution: every critic's output layer runs in
-fp32 (its input cast up, autocast off), the hidden layers keep bf16."""
+"""Mixed precision whose critic output layers stay fp32 (the hidden layers keep bf16)."""
 
 from __future__ import annotations
 

@@ -16,6 +16,8 @@ from sb3_quadmarl.common.regularizers import CAPSGroup, MirrorMap, caps_penalty
 from sb3_quadmarl.common.zoom import zoom_columns
 
 PerAgent = float | list[float]
+NO_MIRROR = ("QuadrotorMARL-v0 has them, unless frame stacking or observation normalization changes its observation; "
+             "the SARL observation has none")
 
 
 class RegularizedTD3(HookedTD3):
@@ -42,9 +44,7 @@ class RegularizedTD3(HookedTD3):
                  lambda_sym: PerAgent = 0.0, mirror_batch: float = 0.0, critic_zoom: dict[str, float] | None = None,
                  caps_sigma: float = 0.05, _init_setup_model: bool = True, **kwargs: Any) -> None:
         self.lambda_t, self.lambda_s, self.lambda_m, self.lambda_sym = lambda_t, lambda_s, lambda_m, lambda_sym
-        self.caps_sigma = caps_sigma
-        self.mirror_batch = mirror_batch
-        self.critic_zoom = dict(critic_zoom) if critic_zoom else None
+        self.caps_sigma, self.mirror_batch, self.critic_zoom = caps_sigma, mirror_batch, dict(critic_zoom) if critic_zoom else None
         self.symmetries: tuple | None = None  # the env's, read at set-up and saved with the model
         self.symmetry_agents: tuple[str, ...] = ()  # the env's agents the mirrors refer to
         self.nominal_action_scaled: np.ndarray | None = None
@@ -73,10 +73,8 @@ class RegularizedTD3(HookedTD3):
         mirrors = self._agent_mirrors()
         for i, (prefix, _) in enumerate(agents):
             if weights["lambda_sym"][i] > 0 and not mirrors[i]:
-                raise ValueError(
-                    f"lambda_sym > 0 for {'agent ' + prefix.rstrip('/') if prefix else 'the single agent'}, but the env declares no mirror symmetry "
-                    f"that holds for it (QuadrotorMARL-v0 has them, unless frame stacking or observation normalization changes its observation; "
-                    f"the SARL observation has none): set lambda_sym=0")
+                raise ValueError(f"lambda_sym > 0 for {'agent ' + prefix.rstrip('/') if prefix else 'the single agent'}, but the env declares "
+                                 f"no mirror symmetry that holds for it ({NO_MIRROR}): set lambda_sym=0")
         return [CAPSGroup(prefix, sl, *(float(weights[k][i]) for k in ("lambda_t", "lambda_s", "lambda_m", "lambda_sym")), mirrors[i])
                 for i, (prefix, sl) in enumerate(agents)]
 
@@ -155,9 +153,7 @@ class RegularizedTD3(HookedTD3):
         if not (np.isfinite(self.mirror_batch) and 0.0 <= self.mirror_batch <= 1.0):
             raise ValueError(f"mirror_batch must be a fraction in [0, 1], got {self.mirror_batch!r}")
         if self.mirror_batch > 0 and not self._joint_mirrors:
-            raise ValueError("mirror_batch > 0, but the env declares no mirror symmetry that holds for every agent "
-                             "(QuadrotorMARL-v0 has one, unless frame stacking or observation normalization changes its observation; "
-                             "the SARL observation has none): set mirror_batch=0")
+            raise ValueError(f"mirror_batch > 0, but the env declares no mirror symmetry that holds for every agent ({NO_MIRROR}): set mirror_batch=0")
         groups = self._caps_groups()  # a bad weight is refused here, not at the first update
         if not (np.isfinite(self.caps_sigma) and self.caps_sigma >= 0):
             raise ValueError(f"caps_sigma must be a finite number >= 0, got {self.caps_sigma!r}")

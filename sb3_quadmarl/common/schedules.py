@@ -1,5 +1,4 @@
-"""The paper's training schedules: SGDR learning rate and linear noise decay, each over the
-training progress or over a fixed number of steps (as the released code runs them)."""
+"""The paper's schedules: SGDR learning rate and linear noise decay, over the progress or in steps."""
 
 from __future__ import annotations
 

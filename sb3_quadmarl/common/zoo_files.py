@@ -1,5 +1,4 @@
-"""The ``args.yml`` and ``config.yml`` rl_zoo3 saves beside a run, read with a safe loader (the
-zoo writes an ``OrderedDict`` Python tag, which ``yaml.safe_load`` refuses)."""
+"""The ``args.yml``/``config.yml`` rl_zoo3 saves beside a run, read with a safe loader."""
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
-"""The critics' zoomed observation: chosen fields again at a finer scale, clip(k o_c, -1, 1),
-beside the flat observation (beyond the paper; the actors keep the paper's observation)."""
+"""The critics' zoomed observation: chosen fields again as clip(k o_c, -1, 1) (beyond the paper)."""
 
 from __future__ import annotations
 

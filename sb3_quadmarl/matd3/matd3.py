@@ -1,5 +1,4 @@
-"""MATD3 (Ackermann et al. 2019) over a joint-action env: decentralized actors, per-agent
-twin critics (CTDE or DTDE), per-agent rewards, on the shared hook-based TD3 step."""
+"""MATD3 (Ackermann et al. 2019): decentralized actors, per-agent twin critics (CTDE or DTDE)."""
 
 from __future__ import annotations
 
@@ -45,9 +44,7 @@ class MATD3(RegularizedTD3):
     def __init__(self, policy: str | type[MATD3Policy], env: GymEnv | str, *args: Any, mode: str = "ctde",
                  equivariant_actor: bool | list[bool] = False, agent_gamma: list[float] | None = None,
                  _init_setup_model: bool = True, **kwargs: Any) -> None:
-        self.mode = mode
-        self.agent_gamma = agent_gamma
-        self.equivariant_actor = equivariant_actor
+        self.mode, self.agent_gamma, self.equivariant_actor = mode, agent_gamma, equivariant_actor
         self.agent_names: list[str] | None = None
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:
@@ -57,8 +54,7 @@ class MATD3(RegularizedTD3):
         """Agent names and slices from the env's agent spec (or one agent owning everything)."""
         agents = self.env.get_attr("agents")[0] if self.env is not None and self.env.has_attr("agents") else None
         if agents is None:
-            self.agent_names = ["agent"]
-            obs_slices, action_slices = [(0, self.observation_space.shape[0])], [(0, self.action_space.shape[0])]
+            self.agent_names, obs_slices, action_slices = ["agent"], [(0, self.observation_space.shape[0])], [(0, self.action_space.shape[0])]
         else:
             self.agent_names = [a.name for a in agents]
             obs_slices = [(a.obs_slice.start, a.obs_slice.stop) for a in agents]

@@ -1,5 +1,4 @@
-"""MATD3 networks: decentralized actors pi_i(o_i) and per-agent twin critics, centralized
-(CTDE: Q_i(o_1..o_N, a_1..a_N)) or independent (DTDE: Q_i(o_i, a_i))."""
+"""MATD3 networks: actors pi_i(o_i) and per-agent twin critics Q_i(o, a) (CTDE) or Q_i(o_i, a_i) (DTDE)."""
 
 from __future__ import annotations
 
@@ -27,8 +26,7 @@ MODES = ("ctde", "dtde")
 class MultiAgentActor(BasePolicy):
     """One MLP per agent on its observation slice; outputs concatenated in joint-action order.
 
-    :param observation_space: the joint observation space.
-    :param action_space: the joint action space.
+    :param observation_space: the joint observation space. :param action_space: the joint action space.
     :param obs_slices: (start, stop) of each agent's observation in the joint observation.
     :param action_slices: (start, stop) of each agent's action; together they tile the joint action.
     :param net_archs: hidden widths of each agent's MLP (tanh output).
@@ -79,14 +77,10 @@ class MultiAgentCritic(BaseModel):
     """``n_critics`` Q-heads per agent. CTDE heads read the joint (obs, action); DTDE heads only
     their agent's slices.
 
-    :param observation_space: the joint observation space.
-    :param action_space: the joint action space.
-    :param obs_slices: (start, stop) of each agent's observation.
-    :param action_slices: (start, stop) of each agent's action.
-    :param net_arch: hidden widths of every Q-head.
-    :param mode: ``"ctde"`` or ``"dtde"``.
-    :param n_critics: Q-heads per agent.
-    :param activation_fn: activation of the hidden layers.
+    :param observation_space: the joint observation space. :param action_space: the joint action space.
+    :param obs_slices: (start, stop) of each agent's observation. :param action_slices: (start, stop) of its action.
+    :param net_arch: hidden widths of every Q-head. :param mode: ``"ctde"`` or ``"dtde"``.
+    :param n_critics: Q-heads per agent. :param activation_fn: activation of the hidden layers.
     :param batched: run every head in one batched matmul per layer (inputs gathered per head,
         zero-padded for DTDE); ``False``: one MLP per head, SB3's ``ContinuousCritic`` layout.
     :param zoom: (observation column, factor) pairs the heads also read as clip(k o_c, -1, 1)
@@ -180,26 +174,21 @@ class MultiAgentCritic(BaseModel):
 class MATD3Policy(CachedTrainingMode, TD3Policy):
     """TD3 policy with :class:`MultiAgentActor` and :class:`MultiAgentCritic`.
 
-    :param observation_space: the joint observation space.
-    :param action_space: the joint action space.
-    :param lr_schedule: the learning-rate schedule.
     :param obs_slices: per-agent observation (start, stop); ``None``: one agent sees everything.
     :param action_slices: per-agent action (start, stop); ``None``: one agent owns everything.
     :param mode: ``"ctde"`` (centralized critics) or ``"dtde"`` (independent critics).
     :param actor_net_archs: hidden widths per agent (paper: [[16, 16], [8, 8]]).
     :param critic_net_arch: hidden widths of every Q-head (paper: [512, 512]).
     :param batched_critics: evaluate all heads as one batched network.
-    :param activation_fn: activation of the hidden layers.
     :param optimizer_class: AdamW, as in the paper (fused where torch has it and no
         ``optimizer_kwargs`` are given); one optimizer per role over all agents.
-    :param optimizer_kwargs: the optimizer's keyword arguments.
-    :param n_critics: Q-heads per agent.
     :param critic_zoom: (observation column, factor) pairs the critics also read at a finer
         scale (the algorithm's ``critic_zoom`` fills it).
     :param q_offset: a constant added to every Q-head's output outside the weights (not trained,
         not weight-decayed; 0 as in the paper), or one per agent.
     :param actor_mirrors: per agent, the mirrors its actor is averaged over (the algorithm's
         ``equivariant_actor`` fills it); ``None``: the paper's actors.
+    Other arguments (``activation_fn``, ``optimizer_kwargs``, ``n_critics``) as ``TD3Policy``'s.
     """
 
     def __init__(self, observation_space: spaces.Box, action_space: spaces.Box, lr_schedule: Schedule, obs_slices: Slices | None = None,
