@@ -1,4 +1,4 @@
-"""Optimizer helpers: fused AdamW, frozen parameters, training-mode switches, gradient clipping."""
+"""Optimizer utilities: fused AdamW, frozen parameters, training-mode switches, gradient clipping."""
 
 from __future__ import annotations
 
