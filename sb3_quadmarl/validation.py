@@ -1,23 +1,8 @@
-"""The valid range of every env option, initial-state option, protocol setting and
-hyperparameter: one table, :data:`RANGES`, and the check that reads it.
+"""The valid range of every env option, init option, protocol setting and hyperparameter
+(:data:`RANGES`), and the check that reads it: gym.make, train.py's pre-check and evaluate.py
+refuse a value out of range with one ``ValueError`` line naming the option, its range and the value.
 
-Everything is checked at the door, before anything runs, from this table only:
-
-- ``gym.make`` (and ``QuadrotorVecEnv``) build a :class:`~sb3_quadmarl.envs.config.QuadrotorEnvConfig`,
-  whose ``__post_init__`` checks its fields (section ``"env"``) and those of its
-  ``InitialStateDistribution`` (section ``"init"``);
-- train.py's and benchmarks/reproduce.py's pre-check (:func:`sb3_quadmarl.zoo.check_hyperparams`,
-  :func:`~sb3_quadmarl.zoo.check_env_kwargs`) checks the hyperparameters (section ``"hyperparameter"``)
-  and builds the same env configuration;
-- :class:`~sb3_quadmarl.evaluation.ProtocolConfig` and evaluate.py's flags check section ``"protocol"``.
-
-A refusal is one ``ValueError`` line naming the option, its range and the bad value, e.g.
-``env option k_x_abs must be a finite number >= 0 (a reward weight), got nan``.
-
-Numbers are ints or floats (numpy's too), never bools and never strings: ``"7"`` is refused, not
-read as 7, so a YAML number written as ``1e-4`` (a string to PyYAML) cannot slip through.
-Options absent from a section (``policy_kwargs``, ``callback``, ...) have structure rather than
-a range; their own checks (zoo.check_hyperparams, the classes they build) name them.
+Numbers are ints or floats (numpy's too), never bools or strings (a YAML ``1e-4`` is a string).
 """
 
 from __future__ import annotations
@@ -37,21 +22,18 @@ LABELS = {"env": "env option", "init": "init option", "hyperparameter": "hyperpa
 class Range:
     """What one option accepts.
 
-    :param kind: ``"real"`` (a finite int or float), ``"int"`` (a whole number, int or integral
-        float), ``"bool"``, ``"str"``, ``"dict"``, ``"choice"`` (one of ``choices``) or
-        ``"nested"`` (a dict of options that its own section checks).
-    :param low: lower bound (``None``: none); :param low_open: whether ``low`` itself is excluded.
-    :param high: upper bound (``None``: none); :param high_open: whether ``high`` itself is excluded.
+    :param kind: ``"real"`` (finite number), ``"int"`` (whole number), ``"bool"``, ``"dict"``,
+        ``"choice"`` (one of ``choices``) or ``"nested"`` (a dict of options its own section checks).
+    :param low: lower bound (``None``: none). :param low_open: whether ``low`` itself is excluded.
+    :param high: upper bound (``None``: none). :param high_open: whether ``high`` itself is excluded.
     :param none_ok: ``None`` is accepted too (the option's "off").
     :param extra: values accepted besides the range (``gradient_steps=-1``).
     :param choices: the names a ``"choice"`` accepts, or a function returning them (a registry).
-    :param items: ``"one"`` (one value), ``"per_agent"`` (one value, or a list of them: one per
-        agent), ``"list"`` (a non-empty list of values) or a number n (exactly n values).
-    :param with_unit: a ``(n, unit)`` pair is accepted too, the unit one of these (``train_freq``).
-    :param schedule: a callable, or a string ``"lin_<value>"`` with the value in range, is
-        accepted too (a learning-rate schedule, as rl_zoo3 reads it).
-    :param below: name of the flight bound the value must stay under (an init half-width against
-        the bound it starts in: ``x_lim``, ``v_lim`` or ``W_lim``); QuadrotorEnvConfig checks it.
+    :param items: ``"one"``, ``"per_agent"`` (one value or a list, one per agent), ``"list"``
+        (a non-empty list) or a number n (exactly n values).
+    :param with_unit: a ``(n, unit)`` pair with one of these units is accepted too (``train_freq``).
+    :param schedule: a callable or ``"lin_<value>"`` (rl_zoo3's schedule) is accepted too.
+    :param below: the flight bound (``x_lim``, ``v_lim``, ``W_lim``) the value must stay under.
     :param note: what the value is, quoted in the error.
     """
 
@@ -80,7 +62,7 @@ class Range:
             elif self.high is not None:
                 text += f" {'<' if self.high_open else '<='} {_num(self.high)}"
         else:
-            text = {"bool": "true or false", "str": "a string", "dict": "a dict", "nested": "a dict of options",
+            text = {"bool": "true or false", "dict": "a dict", "nested": "a dict of options",
                     "choice": f"one of {self.choice_list()}"}[self.kind]
         if self.items == "per_agent":
             text += ", or a list of such (one per agent)"
@@ -103,7 +85,7 @@ class Range:
         """Whether ``value`` is in range (items, alternatives and all)."""
         if value is None:
             return self.none_ok
-        if any(_same(value, v) for v in self.extra):
+        if _number(value) is not None and any(_number(value) == _number(v) for v in self.extra):
             return True
         if self.schedule and (callable(value) or self._scalar_ok(_lin_value(value))):
             return True
@@ -121,9 +103,8 @@ class Range:
     def check(self, value: Any, name: str, label: str) -> None:
         """Raise a one-line ``ValueError`` naming ``label name`` when ``value`` is out of range.
 
-        :param value: the value given. :param name: the option's name.
-        :param label: what the option is (``"env option"``), or a flag's spelling alone
-            (``"--duration"``) with an empty ``name``.
+        :param value: the value. :param name: the option's name (empty for a flag).
+        :param label: what the option is (``"env option"``), or a flag (``"--duration"``).
         """
         if self.accepts(value):
             return
@@ -136,8 +117,6 @@ class Range:
     def _scalar_ok(self, value: Any) -> bool:
         if self.kind == "bool":
             return isinstance(value, (bool, np.bool_))
-        if self.kind == "str":
-            return isinstance(value, str)
         if self.kind in ("dict", "nested"):
             return isinstance(value, Mapping) or (self.kind == "nested" and hasattr(value, "__dataclass_fields__"))
         if self.kind == "choice":
@@ -167,10 +146,6 @@ def _lin_value(value: Any) -> float | None:
         return None
 
 
-def _same(a: Any, b: Any) -> bool:
-    return _number(a) is not None and _number(a) == _number(b)
-
-
 def _num(x: float) -> str:
     return str(int(x)) if float(x).is_integer() else repr(x)
 
@@ -180,7 +155,7 @@ def _plural(text: str) -> str:
 
 
 def _backend_names() -> list[str]:
-    from sb3_quadmarl.physics import backend_names  # the registry: a backend registered later counts
+    from sb3_quadmarl.physics import backend_names  # a backend registered later counts
 
     return backend_names()
 
@@ -269,11 +244,10 @@ RANGES: dict[str, dict[str, Range]] = {
 
 
 def check(section: str, name: str, value: Any, label: str | None = None) -> None:
-    """Check one option against its row; an option the section has no row for passes.
+    """Check one option against its row; an option without a row passes.
 
     :param section: a key of :data:`RANGES`. :param name: the option. :param value: its value.
-    :param label: how the error names the option instead of ``"<section label> <name>"``
-        (a command-line flag, e.g. ``"--duration"``).
+    :param label: a command-line flag naming the option in the error (``"--duration"``).
     """
     row = RANGES[section].get(name)
     if row is not None:
@@ -281,20 +255,13 @@ def check(section: str, name: str, value: Any, label: str | None = None) -> None
 
 
 def check_fields(section: str, obj: Any) -> None:
-    """Check every field of the dataclass instance ``obj`` against ``section``, in field order.
-
-    :param section: a key of :data:`RANGES`. :param obj: a dataclass instance (QuadrotorEnvConfig, ...).
-    """
+    """Check every field of the dataclass instance ``obj`` against ``section``, in field order."""
     for f in fields(obj):
         check(section, f.name, getattr(obj, f.name))
 
 
 def check_below(section: str, obj: Any, bounds: Mapping[str, float]) -> None:
-    """Check the rows of ``section`` with a ``below`` bound: ``obj``'s value < the bound's value.
-
-    :param section: a key of :data:`RANGES`. :param obj: the instance holding the values (the init options).
-    :param bounds: the bounds by name (the env's flight bounds, ``envs.config.FLIGHT_BOUNDS``).
-    """
+    """Check that ``obj``'s value of every row of ``section`` with a ``below`` bound is under ``bounds[below]``."""
     for name, row in RANGES[section].items():
         if row.below is not None and not getattr(obj, name) < bounds[row.below]:
             raise ValueError(f"{LABELS[section]} {name} must be < the flight bound {row.below} = {bounds[row.below]!r} "

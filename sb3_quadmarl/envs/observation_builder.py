@@ -1,14 +1,7 @@
-"""The observation pipeline on its own: measured state, goal and integrator state to o1/o2 or
-the SARL observation.
+"""The observation pipeline: measured state, goal and integrals to o1/o2 or the SARL observation.
 
-This file imports only the standard library and numpy (no gymnasium, SB3, torch or numba), so it
-runs on the vehicle's computer by itself: ``python -m sb3_quadmarl.export`` copies it next to the
-exported actors. The envs run the same code: ``envs/errors.py`` compiles :func:`compute_errors`
-with numba, and the env core builds its features, integrals, goal frames and layouts with the
-functions and classes below, so a deployed observation cannot drift from a trained one.
-
-Conventions (docs/envs.md): paper frame, e3 down, SI units; R = [b1 b2 b3] maps body to inertial
-vectors; errors are expressed in the goal frame G, the rotation about e3 taking e1 to b1d.
+numpy only: the export copies this file next to the actors, and the envs run the same code.
+Paper frame (e3 down), SI units; errors in the goal frame G (the rotation about e3 taking e1 to b1d).
 """
 
 from __future__ import annotations
@@ -20,22 +13,17 @@ from typing import Any
 import numpy as np
 
 TASKS = ("sarl", "marl")
-AGENT_NAMES = {"sarl": ("sarl",), "marl": ("translation", "yaw")}
 
-# The flight bounds double as observation scales (the paper's), so each observed error lies in
-# [-1, 1] until the vehicle leaves the bounds (a crash). The envs read them from here.
+# The paper's flight bounds, which are also the observation scales (leaving [-1, 1] is a crash).
 X_LIM = 1.0  # position-error bound and scale [m]
 V_LIM = 2.0  # velocity-error bound and scale [m/s]
 W_LIM = 2.0 * math.pi  # body-rate bound and scale [rad/s]; 2 pi leaves room for a fast 150 deg yaw
 I_LIM = 10.0  # scale of the integrals [m s, rad s]; the normalized integrals are clipped to [-1, 1]
 
 
-# ---- layouts: which normalized fields make up each agent's observation, in order ------------
-
-
 @dataclass(frozen=True)
 class ObservationLayout:
-    """Ordered named fields of a flat observation; ``decode`` reads them back by name.
+    """Ordered named fields of a flat observation.
 
     :param fields: (field name, size) pairs in observation order.
     """
@@ -61,8 +49,7 @@ class ObservationLayout:
 
 
 def sarl_layout() -> ObservationLayout:
-    """o = (e_x, e_Ix, e_v, R, e_W) in R^12 x SO(3) (paper, SARL framework) + (e_b1, e_Ib1), as the
-    released code appends them: the yaw integral cannot be recovered from the paper's observation."""
+    """o = (e_x, e_Ix, e_v, R, e_W) (paper, SARL) + (e_b1, e_Ib1), as the released code."""
     return ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("R", 9), ("e_W", 3), ("e_b1", 1), ("e_Ib1", 1)))
 
 
@@ -77,25 +64,14 @@ def yaw_layout() -> ObservationLayout:
 
 
 def agent_layouts(task: str) -> dict[str, ObservationLayout]:
-    """Each agent's layout by name, in joint-observation order (o1 then o2 for MARL).
-
-    :param task: ``"sarl"`` or ``"marl"``.
-    """
-    if task == "sarl":
-        return {"sarl": sarl_layout()}
-    if task == "marl":
-        return {"translation": translation_layout(), "yaw": yaw_layout()}
-    raise ValueError(f"unknown task {task!r}; available: {list(TASKS)}")
-
-
-# ---- the goal frame -------------------------------------------------------------------------
+    """Each agent's layout by name, in joint-observation order, for ``task`` ``"sarl"`` or ``"marl"``."""
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; available: {list(TASKS)}")
+    return {"sarl": sarl_layout()} if task == "sarl" else {"translation": translation_layout(), "yaw": yaw_layout()}
 
 
 def horizontal_heading(b1d: np.ndarray) -> np.ndarray:
-    """b1d projected onto the horizontal plane and normalized (the heading about gravity).
-
-    :param b1d: desired heading, a finite 3-vector not along e3.
-    """
+    """The desired heading ``b1d`` (a finite 3-vector not along e3) projected onto the horizontal plane, normalized."""
     b1 = np.asarray(b1d, dtype=float)
     h = np.array([b1[0], b1[1], 0.0])
     norm = np.linalg.norm(h)
@@ -105,10 +81,7 @@ def horizontal_heading(b1d: np.ndarray) -> np.ndarray:
 
 
 def heading_frame(b1: np.ndarray) -> np.ndarray:
-    """R_G: the rotation about e3 taking e1 to the horizontal heading ``b1``.
-
-    :param b1: a horizontal unit heading, as :func:`horizontal_heading` returns it.
-    """
+    """R_G: the rotation about e3 taking e1 to the horizontal unit heading ``b1``."""
     angle = np.arctan2(b1[1], b1[0])
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -120,24 +93,12 @@ def goal_frame(b1d: np.ndarray) -> np.ndarray:
 
 
 def carry_integral(I_x: np.ndarray, old_frame: np.ndarray, new_frame: np.ndarray) -> np.ndarray:
-    """A goal-frame position integral re-expressed in a new goal frame (a goal shift keeps it).
-
-    :param I_x: integral (3,) in the old goal frame [m s].
-    :param old_frame: R_G before the shift. :param new_frame: R_G after it.
-    """
+    """A goal-frame position integral (3,) [m s] re-expressed from ``old_frame`` in ``new_frame``."""
     return (new_frame.T @ old_frame) @ I_x
 
 
-# ---- tracking errors and their leaky integrals ----------------------------------------------
-
-
 class ErrorState:
-    """Preallocated error arrays for ``n`` vehicles (SI units; vectors in the goal frame).
-
-    e_x, e_v: position / velocity errors; e_W: body-rate error Omega - Omega_d; R_rel: attitude
-    R_G^T R, whose columns are b1, b2, b3 seen in G; e_w12 = e_W1 b1 + e_W2 b2 (the b3 rate);
-    e_b1: signed heading error about b3 [rad]; e_b3: tilt of b3 from e3 [rad];
-    I_x, I_b1: leaky integrals of e_x [m s] and e_b1 [rad s].
+    """Error arrays of ``n`` vehicles in the goal frame (FIELD_MEANINGS), and the integrals I_x, I_b1.
 
     :param n: number of vehicles.
     """
@@ -155,13 +116,9 @@ class ErrorState:
 
 
 def compute_errors(x, v, R, W, x_d, v_d, W_d, R_goal, e_x, e_v, e_W, R_rel, e_w12, e_b1, e_b3):
-    """Fill the error arrays (all (N, ...)) from the state and the goal, in place.
+    """Fill the (N, ...) error arrays (:class:`ErrorState`) from the state and goal frames R_goal, in place.
 
-    x, v, W: (N, 3) position, velocity, body rate; R: (N, 3, 3) attitude; x_d, v_d, W_d: (N, 3)
-    goal; R_goal: (N, 3, 3) goal frames; the outputs as in :class:`ErrorState`.
-
-    Written as scalar loops so that numba compiles this very function for the envs
-    (``envs/errors.py``) while it still runs as plain Python here.
+    Scalar loops, so that ``envs/errors.py`` compiles this very function with numba.
     """
     for k in range(x.shape[0]):
         G, Rk = R_goal[k], R_rel[k]
@@ -184,31 +141,18 @@ def compute_errors(x, v, R, W, x_d, v_d, W_d, R_goal, e_x, e_v, e_W, R_rel, e_w1
 
 
 def leaky_integral_step(I: np.ndarray, e_prev: np.ndarray, e: np.ndarray, alpha: float, dt: float) -> None:
-    """e_I_dot = -alpha e_I + e (paper eq. SS), trapezoidal (Tustin) over one step, in place.
-
-    :param I: the integral, updated in place. :param e_prev: the error at the start of the step.
-    :param e: the error at its end. :param alpha: the leak [1/s]. :param dt: the step [s].
-    """
+    """e_I_dot = -alpha e_I + e (paper eq. SS), trapezoidal over one step ``dt`` from ``e_prev`` to ``e``; ``I`` in place."""
     a = 0.5 * alpha * dt
     I *= (1.0 - a) / (1.0 + a)
     I += (0.5 * dt / (1.0 + a)) * (e_prev + e)
 
 
 def advance_integrals(err: ErrorState, e_x_prev: np.ndarray, e_b1_prev: np.ndarray, alpha: float, dt: float) -> None:
-    """Integrate e_x and e_b1 over the control period that ended at ``err``'s errors, in place,
-    and keep those errors as the next period's start.
-
-    :param err: errors at the end of the period; its ``I_x``, ``I_b1`` are updated.
-    :param e_x_prev: (N, 3) e_x at the start of the period (overwritten).
-    :param e_b1_prev: (N,) e_b1 at the start of the period (overwritten).
-    :param alpha: the integrals' leak [1/s]. :param dt: the control period [s].
-    """
+    """Integrate e_x and e_b1 over one period ending at ``err``'s errors (``err.I_x``, ``err.I_b1``
+    updated) and keep them in ``e_x_prev``, ``e_b1_prev`` as the next period's start."""
     leaky_integral_step(err.I_x, e_x_prev, err.e_x, alpha, dt)
     leaky_integral_step(err.I_b1, e_b1_prev, err.e_b1, alpha, dt)
     e_x_prev[:], e_b1_prev[:] = err.e_x, err.e_b1
-
-
-# ---- normalization: every field in [-1, 1] inside the flight bounds --------------------------
 
 
 def clip_unit(a: np.ndarray) -> np.ndarray:
@@ -250,8 +194,7 @@ FIELD_MEANINGS = {
 
 
 class FeatureMatrix:
-    """All normalized fields of ``names`` side by side in one (N, K) array, clipped to [-1, 1];
-    observations are a column gather from it (and the env's rewards two matrix products).
+    """The normalized fields ``names`` side by side in one (N, K) array, clipped to [-1, 1].
 
     :param names: the fields to compute (keys of :data:`FIELDS`).
     :param n: number of vehicles.
@@ -273,7 +216,7 @@ class FeatureMatrix:
         return np.concatenate([idx[self.columns[name]] for layout in layouts for name, _ in layout.fields])
 
     def update(self, err: ErrorState) -> np.ndarray:
-        """Recompute every field from ``err``; returns the (N, K) values (kept in place)."""
+        """Recompute every field from ``err``; returns the (N, K) values."""
         out = self.values
         for name in self.names:
             out[:, self.columns[name]] = FIELDS[name](err)
@@ -284,14 +227,9 @@ class FeatureMatrix:
         return np.abs(self.values[:, self._bounded]).max(axis=1) >= 1.0
 
 
-# ---- one vehicle: the stateful builder a deployed controller calls every control period ----
-
-
 @dataclass(frozen=True)
 class ObservationConfig:
-    """Everything the observation of a trained model depends on (the manifest's ``observation``).
-
-    The scales are this file's fixed ``X_LIM``, ``V_LIM``, ``W_LIM`` and ``I_LIM``.
+    """What a trained model's observation depends on (the manifest's ``observation``).
 
     :param task: ``"sarl"`` (one observation) or ``"marl"`` (o1 for translation, o2 for yaw).
     :param alpha: leak of the integrals, e_I_dot = -alpha e_I + e [1/s].
@@ -320,22 +258,6 @@ class ObservationConfig:
         return cls(**{k: v for k, v in data.items() if k in names})
 
 
-@dataclass
-class IntegratorState:
-    """The builder's memory between control periods.
-
-    :param I_x: leaky integral of e_x in the goal frame (3,) [m s].
-    :param I_b1: leaky integral of e_b1 [rad s].
-    :param e_x_prev: e_x of the previous period (3,) [m] (the trapezoidal rule's start).
-    :param e_b1_prev: e_b1 of the previous period [rad].
-    """
-
-    I_x: np.ndarray
-    I_b1: float
-    e_x_prev: np.ndarray
-    e_b1_prev: float
-
-
 def _vector(value: Any, name: str, shape: tuple[int, ...] = (3,)) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != shape:
@@ -346,13 +268,9 @@ def _vector(value: Any, name: str, shape: tuple[int, ...] = (3,)) -> np.ndarray:
 
 
 class ObservationBuilder:
-    """The env's observation of one vehicle, from what its sensors measure.
-
-    Call :meth:`reset` once at the start (errors from that state, integrals as given, nothing
-    integrated, as ``env.reset``), then :meth:`step` once per control period with the newly
-    measured state (integrates over ``dt``, as ``env.step``); :meth:`set_goal` shifts the goal
-    and keeps the integrals, as ``env.set_goal``. Each returns the agents' observations by
-    name (float32): ``{"sarl": o}`` or ``{"translation": o1, "yaw": o2}``.
+    """The env's observation of one vehicle from its measured state: :meth:`reset`, then :meth:`step`
+    every control period, :meth:`set_goal` to shift the goal, as the env's calls; each returns the
+    agents' float32 observations by name.
 
     :param config: the observation's settings (``ObservationConfig.from_dict(manifest["observation"])``).
     """
@@ -374,16 +292,12 @@ class ObservationBuilder:
         """The builder an export's ``manifest.json`` (loaded as a dict) describes."""
         return cls(ObservationConfig.from_dict(manifest["observation"]))
 
-    # ---- the three calls -------------------------------------------------------------------
-
     def reset(self, x, v, R, W, x_d, b1d=(1.0, 0.0, 0.0), v_d=(0.0, 0.0, 0.0), W_d=(0.0, 0.0, 0.0), I_x=(0.0, 0.0, 0.0), I_b1: float = 0.0) -> dict[str, np.ndarray]:
-        """Start: the measured state, the goal and the integrals' initial values.
+        """Start from the measured x, v, R, W (SI units) and the goal; nothing is integrated.
 
-        :param x: position (3,) [m]. :param v: velocity (3,) [m/s]. :param R: attitude (3, 3).
-        :param W: body rate Omega (3,) [rad/s]. :param x_d: goal position (3,) [m].
-        :param b1d: desired heading (3,), any vector not along e3. :param v_d: goal velocity.
-        :param W_d: goal body rate. :param I_x: initial position integral, goal frame [m s].
-        :param I_b1: initial heading integral [rad s].
+        :param x_d: goal position [m]. :param b1d: desired heading, any vector not along e3.
+        :param v_d: goal velocity. :param W_d: goal body rate.
+        :param I_x: initial position integral, goal frame [m s]. :param I_b1: initial heading integral [rad s].
         """
         self._set_goal(x_d, b1d, v_d, W_d)
         self._err.I_x[0], self._err.I_b1[0] = _vector(I_x, "I_x"), float(I_b1)
@@ -391,48 +305,21 @@ class ObservationBuilder:
         return self._refresh(x, v, R, W)
 
     def step(self, x, v, R, W) -> dict[str, np.ndarray]:
-        """One control period later: the newly measured state; integrates the errors over ``dt``.
-
-        :param x: position (3,) [m]. :param v: velocity (3,) [m/s]. :param R: attitude (3, 3).
-        :param W: body rate Omega (3,) [rad/s].
-        """
+        """One control period later, from the measured x, v, R, W; integrates the errors over ``dt``."""
         self._check_ready()
         self._errors(x, v, R, W)
         advance_integrals(self._err, self._e_x_prev, self._e_b1_prev, self.config.alpha, self.config.dt)
         return self._observe()
 
     def set_goal(self, x, v, R, W, x_d=None, b1d=None, v_d=None, W_d=None) -> dict[str, np.ndarray]:
-        """Shift the goal mid-flight (``None`` keeps a part); the integrals carry over, turned
-        into the new goal frame. Nothing is integrated.
-
-        :param x: current position (3,) [m]. :param v: velocity. :param R: attitude. :param W: body rate.
-        :param x_d: new goal position. :param b1d: new heading. :param v_d: new goal velocity.
-        :param W_d: new goal body rate.
-        """
+        """Shift the goal (``None`` keeps a part) at the measured x, v, R, W; the integrals carry over
+        into the new goal frame, nothing is integrated."""
         self._check_ready()
         old = self._frame[0].copy()
         goal = self._goal
         self._set_goal(goal[0] if x_d is None else x_d, None if b1d is None else b1d, goal[1] if v_d is None else v_d, goal[2] if W_d is None else W_d)
         self._err.I_x[0] = carry_integral(self._err.I_x[0], old, self._frame[0])
         return self._refresh(x, v, R, W)
-
-    # ---- what the builder holds ------------------------------------------------------------
-
-    @property
-    def integrator(self) -> IntegratorState:
-        """A copy of the integrals and the previous errors."""
-        e = self._err
-        return IntegratorState(e.I_x[0].copy(), float(e.I_b1[0]), self._e_x_prev[0].copy(), float(self._e_b1_prev[0]))
-
-    @integrator.setter
-    def integrator(self, state: IntegratorState) -> None:
-        self._err.I_x[0], self._err.I_b1[0] = _vector(state.I_x, "I_x"), float(state.I_b1)
-        self._e_x_prev[0], self._e_b1_prev[0] = _vector(state.e_x_prev, "e_x_prev"), float(state.e_b1_prev)
-
-    @property
-    def errors(self) -> ErrorState:
-        """The latest errors (SI units, goal frame; arrays of one vehicle)."""
-        return self._err
 
     def joint_observation(self) -> np.ndarray:
         """The agents' observations concatenated: what the env's ``obs`` is (float32)."""
@@ -441,8 +328,6 @@ class ObservationBuilder:
     def out_of_bounds(self) -> bool:
         """Whether the env would call the latest state a crash (a bounded error at +-1)."""
         return bool(self._features.out_of_bounds()[0])
-
-    # ---- internals ---------------------------------------------------------------------------
 
     def _check_ready(self) -> None:
         if not self._ready:

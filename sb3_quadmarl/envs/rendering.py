@@ -1,11 +1,7 @@
-"""Pictures of a flight: ``rgb_array`` frames drawn with numpy and Pillow, and a live window.
+"""``rgb_array`` frames of a flight drawn with numpy and Pillow (no OpenGL), and a live window.
 
-A frame shows the vehicle (arms, rotor discs, the front rotor in red), its body axes b1, b2, b3
-(red, green, blue), the goal x_d with the commanded heading b1d (an orange arrow), the flight
-bounds around the goal (a crash when the vehicle leaves them) with the vehicle's shadow on their
-floor, and a line of text with the time and the errors. The camera is fixed on the goal; up on
-the screen is -e3 (the paper's frame has e3 down). No window system and no OpenGL are needed; a frame
-takes a few milliseconds (the goal's part is drawn once and kept).
+A frame shows the vehicle, its body axes, the goal with b1d, the flight bounds and the errors;
+the camera looks at the goal with -e3 up (docs/envs.md, "Rendering and seeding").
 """
 
 from __future__ import annotations
@@ -38,8 +34,7 @@ TO_Z_UP = np.diag([1.0, -1.0, -1.0])  # paper frame (e3 down) -> a z-up frame fo
 
 
 def has_display() -> bool:
-    """Whether a window can be opened here (always on macOS and Windows; on Linux an X11 or
-    Wayland display must be set)."""
+    """Whether a window can be opened here (on Linux: DISPLAY or WAYLAND_DISPLAY is set)."""
     if sys.platform.startswith("linux"):
         return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     return True
@@ -102,7 +97,7 @@ class Scene:
 
 
 class FrameRenderer:
-    """Draws :class:`Scene` s as RGB arrays (height, width, 3) of ``uint8``.
+    """Draws :class:`Scene` s as ``uint8`` RGB arrays (height, width, 3).
 
     :param camera: where the camera looks from, and the frame size.
     """
@@ -113,13 +108,8 @@ class FrameRenderer:
         self._big_font = _font(max(10, self.camera.height // 30) * self.camera.supersample)
         self._background: tuple[tuple, Image.Image] | None = None  # (goal and bounds, their picture)
 
-    # ---- projection ----------------------------------------------------------------------------
-
     def _view(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Camera position and the world-to-camera rotation (rows: right, up, forward), z-up.
-
-        :param target: the point looked at, in the z-up frame.
-        """
+        """Camera position and world-to-camera rotation (rows: right, up, forward) looking at ``target`` (z-up)."""
         c = self.camera
         az, el = np.deg2rad(c.azimuth_deg), np.deg2rad(c.elevation_deg)
         eye = target + c.distance * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
@@ -130,11 +120,7 @@ class FrameRenderer:
         return eye, np.stack([right, up, forward])
 
     def _project(self, points: np.ndarray, eye: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Paper-frame points (..., 3) -> pixel coordinates (..., 2) on the supersampled canvas, and depth.
-
-        :param points: points in the paper frame. :param eye: camera position (z-up frame).
-        :param rot: world-to-camera rotation from :meth:`_view`.
-        """
+        """Paper-frame points (..., 3) -> pixels (..., 2) on the supersampled canvas, and depth (:meth:`_view`'s eye, rot)."""
         c, s = self.camera, self.camera.supersample
         cam = (points @ TO_Z_UP.T - eye) @ rot.T
         depth = np.maximum(cam[..., 2], 1e-3)
@@ -143,13 +129,8 @@ class FrameRenderer:
         py = s * c.height / 2 - focal * cam[..., 1] / depth
         return np.stack([px, py], axis=-1), depth
 
-    # ---- drawing -------------------------------------------------------------------------------
-
     def draw(self, scene: Scene) -> np.ndarray:
-        """The frame of ``scene``.
-
-        :param scene: what to draw.
-        """
+        """The frame of ``scene``."""
         s = self.camera.supersample
         eye, rot = self._view(scene.x_goal @ TO_Z_UP.T)
 
@@ -167,10 +148,7 @@ class FrameRenderer:
         return np.asarray(image, dtype=np.uint8)
 
     def _static_layer(self, scene: Scene, project) -> Image.Image:
-        """Bounds, grid and legend: drawn once per goal and kept (text is the slow part of a frame).
-
-        :param scene: the frame's scene (its goal and bounds matter). :param project: points -> pixels.
-        """
+        """Bounds, grid and legend, drawn once per goal and bounds and kept."""
         key = (scene.x_goal.tobytes(), scene.R_goal.tobytes(), scene.bounds)
         if self._background is None or self._background[0] != key:
             c, s = self.camera, self.camera.supersample
@@ -260,30 +238,37 @@ class FrameRenderer:
 
 
 def _rotor_centres(scene: Scene) -> list[np.ndarray]:
-    """Motor positions x + R (d axis): on +b1 (the front), +b2, -b1, -b2.
-
-    :param scene: the vehicle's pose and arm length.
-    """
+    """Motor positions x + R (d axis): on +b1 (the front), +b2, -b1, -b2."""
     R, d = scene.R, scene.arm
     return [scene.x + d * R[:, 0], scene.x + d * R[:, 1], scene.x - d * R[:, 0], scene.x - d * R[:, 1]]
 
 
 def _font(size: int) -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
-    """Pillow's bundled font at ``size`` px (the bitmap one where FreeType is missing).
-
-    :param size: font size [px].
-    """
+    """Pillow's bundled font at ``size`` px (the bitmap one where FreeType is missing)."""
     try:
         return ImageFont.load_default(size=size)
     except (TypeError, OSError):  # Pillow < 10.1 or no FreeType
         return ImageFont.load_default()
 
 
-class HumanWindow:
-    """A live matplotlib window showing frames, paced to real time.
+class RealTimeClock:
+    """Paces a simulation to the wall clock (PyBullet's GUI shows itself)."""
 
-    Frames come at the env's rate (200 Hz); the window redraws at most ``max_fps`` times a
-    second and sleeps so that simulated time does not run ahead of the wall clock.
+    def __init__(self) -> None:
+        self._start_wall: float | None = None
+
+    def tick(self, sim_time: float) -> None:
+        """Sleep until ``sim_time`` seconds of the episode have passed on the wall clock."""
+        now = time.perf_counter()
+        if self._start_wall is None or sim_time == 0.0:
+            self._start_wall = now
+        ahead = self._start_wall + sim_time - now
+        if ahead > 0:
+            time.sleep(ahead)
+
+
+class HumanWindow(RealTimeClock):
+    """A live matplotlib window, redrawn at most ``max_fps`` times a second and paced to real time.
 
     :param title: window title.
     :param max_fps: most redraws per second.
@@ -297,12 +282,9 @@ class HumanWindow:
 
         if plt.get_backend().lower() in NON_INTERACTIVE_BACKENDS:
             raise RuntimeError(f"matplotlib's backend {plt.get_backend()!r} opens no window; set MPLBACKEND to an interactive one (e.g. TkAgg)")
-        self._plt = plt
-        self.max_fps = max_fps
-        self._figure = None
-        self._image = None
-        self._title = title
-        self._start_wall: float | None = None
+        super().__init__()
+        self._plt, self.max_fps, self._title = plt, max_fps, title
+        self._figure = self._image = None
         self._last_draw = -np.inf
 
     def due(self, sim_time: float) -> bool:
@@ -323,7 +305,7 @@ class HumanWindow:
         self._last_draw = sim_time
         self._figure.canvas.draw_idle()
         self._figure.canvas.flush_events()
-        pace(self, sim_time)
+        self.tick(sim_time)
 
     def close(self) -> None:
         """Close the window."""
@@ -331,27 +313,3 @@ class HumanWindow:
             self._plt.close(self._figure)
             self._figure = None
 
-
-def pace(clock: HumanWindow | "RealTimeClock", sim_time: float) -> None:
-    """Sleep until the wall clock has caught up with ``sim_time`` (restarting at an episode's start).
-
-    :param clock: an object with a ``_start_wall`` attribute holding the wall time of sim time 0.
-    :param sim_time: seconds into the episode.
-    """
-    now = time.perf_counter()
-    if clock._start_wall is None or sim_time == 0.0:
-        clock._start_wall = now
-    ahead = clock._start_wall + sim_time - now
-    if ahead > 0:
-        time.sleep(ahead)
-
-
-class RealTimeClock:
-    """Paces a simulation that shows itself (PyBullet's GUI) to the wall clock."""
-
-    def __init__(self) -> None:
-        self._start_wall: float | None = None
-
-    def tick(self, sim_time: float) -> None:
-        """Wait until ``sim_time`` seconds of the episode have passed on the wall clock."""
-        pace(self, sim_time)

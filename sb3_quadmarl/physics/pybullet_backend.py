@@ -1,8 +1,7 @@
-"""PyBullet physics backend: the same vehicles in Bullet, with the effects the training env
-does not model, each named and switchable (``GapModel``).
+"""PyBullet backend: the same vehicles in Bullet, with the effects the training env lacks (``GapModel``).
 
-Frames: Bullet is z-up, the paper z-down. F = diag(1, -1, -1) maps one to the other (it is its
-own inverse): x_p = F (x_b - origin), v_p = F v_b, R_p = F R_b F, Omega_p = F R_b^T omega_b.
+Bullet is z-up, the paper z-down; F = diag(1, -1, -1): x_p = F (x_b - origin), v_p = F v_b,
+R_p = F R_b F, Omega_p = F R_b^T omega_b.
 """
 
 from __future__ import annotations
@@ -68,30 +67,16 @@ class GapModel:
 
     @property
     def has_sensor_model(self) -> bool:
-        noise = self.position_noise or self.velocity_noise or self.attitude_noise_deg or self.rate_noise
-        return bool(noise) or self.sensor_delay_steps > 0
+        return bool(self.position_noise or self.velocity_noise or self.attitude_noise_deg or self.rate_noise) or self.sensor_delay_steps > 0
 
 
 PRESETS: dict[str, GapModel] = {
-    # Bullet's integrator alone: checks frames, signs and units against the training env
-    "matched": GapModel(),
-    # the sim-to-sim default: lagging motors, drag, ground effect, noisy and late sensing,
-    # a vehicle that is not the nominal one
-    "realistic": GapModel(
-        motor_time_constant=0.03,
-        drag_xy=0.3,
-        drag_z=0.36,
-        ground_effect=True,
-        position_noise=0.005,
-        velocity_noise=0.02,
-        attitude_noise_deg=0.5,
-        rate_noise=0.01,
-        sensor_delay_steps=1,
-        action_delay_steps=1,
-        mass_scale=1.03,
-        inertia_scale=1.05,
-        c_tf_scale=0.95,
-        motor_gains=(0.98, 1.02, 1.0, 0.97),
+    "matched": GapModel(),  # Bullet's integrator alone: frames, signs and units against the training env
+    "realistic": GapModel(  # the sim-to-sim default
+        motor_time_constant=0.03, drag_xy=0.3, drag_z=0.36, ground_effect=True,
+        position_noise=0.005, velocity_noise=0.02, attitude_noise_deg=0.5, rate_noise=0.01,
+        sensor_delay_steps=1, action_delay_steps=1,
+        mass_scale=1.03, inertia_scale=1.05, c_tf_scale=0.95, motor_gains=(0.98, 1.02, 1.0, 0.97),
     ),
 }
 
@@ -139,8 +124,7 @@ class PyBulletBackend(PhysicsBackend):
     :param dt: control period [s].
     :param preset: ``"realistic"`` (default) or ``"matched"``; see :data:`PRESETS`.
     :param gui: open Bullet's GUI instead of DIRECT (for watching a single vehicle).
-    :param seed: seed of the sensor noise of every vehicle (one stream, drawn vehicle after vehicle);
-        :meth:`seed` gives one vehicle a stream of its own.
+    :param seed: seed of the vehicles' shared sensor-noise stream (:meth:`seed` gives one its own).
     :param overrides: any :class:`GapModel` field.
     """
 
@@ -168,18 +152,15 @@ class PyBulletBackend(PhysicsBackend):
         if not self.gap.bullet_damping:
             for body in self.bodies:
                 pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
-        n = n_envs
-        self._params = [QuadrotorParams()] * n
-        self._arm = np.full(n, QuadrotorParams().d)
-        self._c_tf = np.full(n, QuadrotorParams().c_tf * self.gap.c_tf_scale)
-        hover = QuadrotorParams().hover_thrust
+        n, nominal = n_envs, QuadrotorParams()
+        self._arm = np.full(n, nominal.d)
+        self._c_tf = np.full(n, nominal.c_tf * self.gap.c_tf_scale)
+        hover = nominal.hover_thrust
         self._thrust = np.full((n, 4), hover)  # actual (lagged) motor thrusts
         self._pending = [np.full((n, 4), hover) for _ in range(self.gap.action_delay_steps)]  # late commands
         self._state = QuadrotorState(np.zeros((n, 3)), np.zeros((n, 3)), np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3)))
         self._history = [self._state.copy() for _ in range(self.gap.sensor_delay_steps + 1)]
         self._sensed = self._state.copy() if self.gap.has_sensor_model else self._state
-
-    # ---- interface ---------------------------------------------------------------------------
 
     def reset(self, index: int, state: QuadrotorState, params: QuadrotorParams) -> None:
         g, c, body = self.gap, self.client, self.bodies[index]
@@ -188,7 +169,6 @@ class PyBulletBackend(PhysicsBackend):
         R_b = FLIP @ state.R @ FLIP
         pb.resetBasePositionAndOrientation(body, (self.origins[index] + FLIP @ state.x).tolist(), _quaternion(R_b), physicsClientId=c)
         pb.resetBaseVelocity(body, (FLIP @ state.v).tolist(), (R_b @ FLIP @ state.W).tolist(), physicsClientId=c)
-        self._params[index] = params
         self._arm[index], self._c_tf[index] = params.d, params.c_tf * g.c_tf_scale
         hover = params.hover_thrust
         self._thrust[index] = hover  # motors spun up to hover, as the ODE env's instant motors
@@ -236,13 +216,7 @@ class PyBulletBackend(PhysicsBackend):
         self._rngs[index] = np.random.default_rng([int(seed), SENSOR_STREAM])
 
     def show_goal(self, index: int, x_goal: np.ndarray, b1d: np.ndarray) -> None:
-        """In the GUI: mark vehicle ``index``'s goal (a vertical tick) and commanded heading b1d
-        (an orange line), and point the camera at the goal. Paper frame.
-
-        :param index: the vehicle.
-        :param x_goal: goal position x_d [m].
-        :param b1d: commanded heading (horizontal unit vector).
-        """
+        """In the GUI: mark vehicle ``index``'s goal ``x_goal`` [m] and heading ``b1d`` (paper frame) and look at it."""
         c, origin = self.client, self.origins[index]
         centre = origin + FLIP @ np.asarray(x_goal, dtype=float)
         drawn = np.concatenate([centre, np.asarray(b1d, dtype=float)])
@@ -262,8 +236,6 @@ class PyBulletBackend(PhysicsBackend):
     def close(self) -> None:
         if pb.isConnected(self.client):
             pb.disconnect(self.client)
-
-    # ---- internals ---------------------------------------------------------------------------
 
     def _rotor_thrusts(self) -> np.ndarray:
         T = self._thrust
