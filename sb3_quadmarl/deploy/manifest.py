@@ -1,5 +1,4 @@
-"""The export's ``manifest.json``: everything a vehicle needs to run the exported actors, and
-where they came from."""
+"""The export's ``manifest.json``: what a vehicle needs to run the exported actors, and their origin."""
 
 from __future__ import annotations
 
@@ -19,7 +18,6 @@ from sb3_quadmarl.deploy.sources import ExportSource
 from sb3_quadmarl.dynamics.mixer import mixer_matrix
 from sb3_quadmarl.envs import observation_builder
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
-from sb3_quadmarl.envs.observations import observation_config
 from sb3_quadmarl.envs.tasks import QuadrotorTask
 
 MANIFEST_VERSION = 1
@@ -28,11 +26,8 @@ BUILDER_FILE = "observation_builder.py"
 
 
 def jsonable(value: Any) -> Any:
-    """``value`` as JSON-ready data: containers recursively, arrays as lists, classes by their
-    qualified name, dataclasses as dicts, anything else by ``repr``.
-
-    :param value: what to convert.
-    """
+    """``value`` as JSON-ready data: containers recursively, arrays as lists, classes by name,
+    dataclasses as dicts, anything else by ``repr``."""
     if value is None or isinstance(value, (bool, str, int)):
         return value
     if isinstance(value, float):
@@ -62,8 +57,7 @@ def sha256(path: Path) -> str:
 
 
 def code_version(formats_modules: tuple[str, ...] = ()) -> dict[str, str | None]:
-    """sb3_quadmarl's version and git commit (``-dirty`` with uncommitted changes), and the
-    versions of the libraries that made the files.
+    """The versions of sb3_quadmarl (and its git commit), torch and numpy.
 
     :param formats_modules: extra modules whose ``__version__`` to record (``onnx``, ...).
     """
@@ -83,9 +77,7 @@ def code_version(formats_modules: tuple[str, ...] = ()) -> dict[str, str | None]
 
 
 def network_description(network: nn.Module) -> dict[str, Any]:
-    """Hidden widths, activations and output squashing of an MLP, and the size of the group it
-    is averaged over (1: none; :class:`~sb3_quadmarl.common.equivariance.GroupAveragedNet`) and
-    where it takes the mean.
+    """Widths and layers of an MLP, and the size of the group it is averaged over (1: none).
 
     :param network: an ``nn.Sequential`` of Linear layers and activations, or its group average.
     """
@@ -116,8 +108,7 @@ def model_config(source: ExportSource) -> dict[str, Any]:
 
 
 def downstream(task: QuadrotorTask, cfg: QuadrotorEnvConfig) -> dict[str, Any]:
-    """What the env does with the physical actions after the actors: a vehicle's controller
-    must do the same (the nominal vehicle's numbers)."""
+    """What the env does with the actors' physical actions (a vehicle must do the same)."""
     p = cfg.nominal
     vehicle = {"m": p.m, "d": p.d, "J": p.J.tolist(), "c_tf": p.c_tf, "c_tw": p.c_tw, "g": p.g, "T_min": p.T_min, "T_max": p.T_max}
     out: dict[str, Any] = {"control_rate_hz": 1.0 / cfg.dt, "nominal_vehicle": vehicle}
@@ -145,7 +136,7 @@ def build_manifest(source: ExportSource, task: QuadrotorTask, cfg: QuadrotorEnvC
     :param fmt: ``torchscript`` or ``onnx``. :param files: each agent's file name.
     :param extra_versions: modules whose versions to record besides torch and numpy.
     """
-    obs_cfg = observation_config(task.name, cfg)
+    obs_cfg = observation_builder.ObservationConfig(task.name, cfg.alpha, cfg.dt)
     agents = []
     for agent, layout in zip(task.agents, task.layouts):
         n_obs, n_act = agent.obs_dim, agent.action_dim

@@ -6,17 +6,6 @@ from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.dynamics.so3 import hat, is_rotation, project_to_so3, rotation_from_euler, rotation_z, vee
 
 __all__ = [
-    "QuadrotorParams",
-    "allocate_thrusts",
-    "equations_of_motion",
-    "hat",
-    "is_rotation",
-    "mixer_matrix",
-    "project_to_so3",
-    "rk4_step",
-    "rotation_from_euler",
-    "rotation_z",
-    "thrusts_to_wrench",
-    "vee",
-    "wrench_matrix",
+    "QuadrotorParams", "allocate_thrusts", "equations_of_motion", "hat", "is_rotation", "mixer_matrix", "project_to_so3",
+    "rk4_step", "rotation_from_euler", "rotation_z", "thrusts_to_wrench", "vee", "wrench_matrix",
 ]

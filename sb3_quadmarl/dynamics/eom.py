@@ -1,7 +1,6 @@
-"""Quadrotor equations of motion on SO(3) (paper eqs. x_dot, v_dot, R_dot, W_dot) and the
-fixed-step RK4 integrator used by the ODE physics backend.
+"""Equations of motion on SO(3) (paper eqs. x_dot, v_dot, R_dot, W_dot) and the RK4 integrator.
 
-Frames: inertial e3 points **down**, gravity acts along +e3 and the thrust along -b3.
+Inertial e3 points down: gravity acts along +e3, the thrust along -b3.
 """
 
 from __future__ import annotations
@@ -32,24 +31,16 @@ def equations_of_motion(v, R, W, f, M, m, g, J, J_inv):
 
 @njit(cache=True)
 def rk4_step(x, v, R, W, thrusts, m, g, d, c_tf, J, J_inv, dt, substeps):
-    """Advance every env k in place by ``dt`` with motor thrusts ``thrusts[k]`` held constant.
-
-    Arrays have a leading env axis: x, v, W (N, 3); R, J, J_inv (N, 3, 3); thrusts (N, 4);
-    m, g, d, c_tf (N,). Each of ``substeps`` classic RK4 steps is followed by a re-projection
-    of R onto SO(3).
-    """
+    """Advance every env k in place by ``dt``, thrusts ``thrusts[k]`` held, in ``substeps`` RK4 steps
+    each followed by a re-projection of R; arrays have a leading env axis."""
     h = dt / substeps
     for k in range(x.shape[0]):
         f, M = thrusts_to_wrench(thrusts[k], d[k], c_tf[k])
         xk, vk, Rk, Wk = x[k].copy(), v[k].copy(), R[k].copy(), W[k].copy()
         for _ in range(substeps):
             k1 = equations_of_motion(vk, Rk, Wk, f, M, m[k], g[k], J[k], J_inv[k])
-            k2 = equations_of_motion(
-                vk + 0.5 * h * k1[1], Rk + 0.5 * h * k1[2], Wk + 0.5 * h * k1[3], f, M, m[k], g[k], J[k], J_inv[k]
-            )
-            k3 = equations_of_motion(
-                vk + 0.5 * h * k2[1], Rk + 0.5 * h * k2[2], Wk + 0.5 * h * k2[3], f, M, m[k], g[k], J[k], J_inv[k]
-            )
+            k2 = equations_of_motion(vk + 0.5 * h * k1[1], Rk + 0.5 * h * k1[2], Wk + 0.5 * h * k1[3], f, M, m[k], g[k], J[k], J_inv[k])
+            k3 = equations_of_motion(vk + 0.5 * h * k2[1], Rk + 0.5 * h * k2[2], Wk + 0.5 * h * k2[3], f, M, m[k], g[k], J[k], J_inv[k])
             k4 = equations_of_motion(vk + h * k3[1], Rk + h * k3[2], Wk + h * k3[3], f, M, m[k], g[k], J[k], J_inv[k])
             xk = xk + h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
             vk = vk + h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])

@@ -12,26 +12,13 @@ from numba import njit
 
 def mixer_matrix(d: float, c_tf: float) -> np.ndarray:
     """(T1..T4) = A (f, M1, M2, M3): the matrix of paper eq. (mixer)."""
-    return 0.25 * np.array(
-        [
-            [1.0, 0.0, 2.0 / d, -1.0 / c_tf],
-            [1.0, -2.0 / d, 0.0, 1.0 / c_tf],
-            [1.0, 0.0, -2.0 / d, -1.0 / c_tf],
-            [1.0, 2.0 / d, 0.0, 1.0 / c_tf],
-        ]
-    )
+    return 0.25 * np.array([[1.0, 0.0, 2.0 / d, -1.0 / c_tf], [1.0, -2.0 / d, 0.0, 1.0 / c_tf],
+                            [1.0, 0.0, -2.0 / d, -1.0 / c_tf], [1.0, 2.0 / d, 0.0, 1.0 / c_tf]])
 
 
 def wrench_matrix(d: float, c_tf: float) -> np.ndarray:
     """(f, M1, M2, M3) = B (T1..T4), the inverse of :func:`mixer_matrix`."""
-    return np.array(
-        [
-            [1.0, 1.0, 1.0, 1.0],
-            [0.0, -d, 0.0, d],
-            [d, 0.0, -d, 0.0],
-            [-c_tf, c_tf, -c_tf, c_tf],
-        ]
-    )
+    return np.array([[1.0, 1.0, 1.0, 1.0], [0.0, -d, 0.0, d], [d, 0.0, -d, 0.0], [-c_tf, c_tf, -c_tf, c_tf]])
 
 
 @njit(cache=True, inline="always")
@@ -47,16 +34,10 @@ def thrusts_to_wrench(T, d, c_tf):
 
 @njit(cache=True)
 def allocate_thrusts(wrench, d, c_tf, T_min, T_max):
-    """Motor thrusts for desired wrenches (N, 4) = (f, M1, M2, M3), within [T_min, T_max].
+    """Motor thrusts in [T_min, T_max] for wrenches (N, 4) = (f, M1, M2, M3): exact through eq. (mixer)
+    when feasible, else |M1|, |M2| clipped first, then f, then M3 (translation before yaw).
 
-    Feasible wrenches map exactly through eq. (mixer). Otherwise translation keeps priority
-    over yaw (decoupled-yaw control): |M1|, |M2| are clipped to what the motors can make,
-    then f to the range that leaves those moments feasible, and finally M3 to what remains
-    (the interval for M3 holds 0 unless f itself needs unequal pairs).
-
-    With a = (T1+T3)/2 and b = (T2+T4)/2, the mixer reads T1,3 = a ± M2/2d, T2,4 = b ∓ M1/2d,
-    a = f/4 - M3/4c, b = f/4 + M3/4c, so each limit is an interval on a or b.
-    ``d``, ``c_tf``, ``T_min``, ``T_max`` are the (scalar) values the mixer assumes.
+    With a = (T1+T3)/2, b = (T2+T4)/2: T1,3 = a ± M2/2d, T2,4 = b ∓ M1/2d, a, b = f/4 ∓ M3/4c.
     """
     n = wrench.shape[0]
     out = np.empty((n, 4))

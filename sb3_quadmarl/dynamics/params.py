@@ -7,10 +7,6 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 
-def _nominal_inertia() -> np.ndarray:
-    return np.diag([0.022, 0.022, 0.035])
-
-
 @dataclass(frozen=True)
 class QuadrotorParams:
     """Rigid-body and motor parameters, SI units.
@@ -26,7 +22,7 @@ class QuadrotorParams:
 
     m: float = 2.15
     d: float = 0.23
-    J: np.ndarray = field(default_factory=_nominal_inertia)
+    J: np.ndarray = field(default_factory=lambda: np.diag([0.022, 0.022, 0.035]))
     c_tf: float = 0.0135
     c_tw: float = 2.2
     g: float = 9.81
@@ -55,8 +51,7 @@ class QuadrotorParams:
         return self.m * self.g / 4.0
 
     def randomized(self, rng: np.random.Generator, spread: float = 0.05) -> "QuadrotorParams":
-        """Domain randomization: m, d, J1 (= J2), J3, c_tf and c_tw each drawn uniformly within
-        ``±spread`` of this value (g and T_min are kept)."""
+        """Domain randomization: m, d, J1 (= J2), J3, c_tf and c_tw each uniform within ``±spread`` (relative)."""
         if not 0 <= spread < 1:
             raise ValueError(f"randomization spread must lie in [0, 1), got {spread}")
         k = rng.uniform(1.0 - spread, 1.0 + spread, size=6)
@@ -69,8 +64,6 @@ class QuadrotorParams:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, QuadrotorParams):
             return NotImplemented
-        return all(
-            np.array_equal(getattr(self, k), getattr(other, k)) for k in ("m", "d", "J", "c_tf", "c_tw", "g", "T_min")
-        )
+        return all(np.array_equal(getattr(self, k), getattr(other, k)) for k in ("m", "d", "J", "c_tf", "c_tw", "g", "T_min"))
 
     __hash__ = None  # type: ignore[assignment]

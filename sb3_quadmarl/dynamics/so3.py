@@ -1,8 +1,4 @@
-"""SO(3) helpers: hat/vee maps, re-projection onto SO(3) and the small 3-vector kernels.
-
-The ``*_3`` kernels are numba-compiled and used inside the physics and error kernels, where
-looping over a handful of floats beats numpy's per-call overhead by two orders of magnitude.
-"""
+"""SO(3) helpers: hat/vee maps, re-projection onto SO(3) and the numba 3-vector kernels of the integrator."""
 
 from __future__ import annotations
 
@@ -37,12 +33,8 @@ def project_to_so3(M: np.ndarray) -> np.ndarray:
 def is_rotation(R: np.ndarray, atol: float = 1e-6) -> bool:
     """True when ``R`` is a 3x3 orthonormal matrix with determinant +1."""
     R = np.asarray(R, dtype=float)
-    return (
-        R.shape == (3, 3)
-        and bool(np.all(np.isfinite(R)))
-        and np.allclose(R.T @ R, np.eye(3), atol=atol)
-        and abs(np.linalg.det(R) - 1.0) < atol
-    )
+    return (R.shape == (3, 3) and bool(np.all(np.isfinite(R))) and np.allclose(R.T @ R, np.eye(3), atol=atol)
+            and abs(np.linalg.det(R) - 1.0) < atol)
 
 
 def rotation_z(angle: float) -> np.ndarray:
@@ -59,9 +51,6 @@ def rotation_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return rotation_z(yaw) @ Ry @ Rx
 
 
-# ---- numba kernels on single 3-vectors / 3x3 matrices -------------------------------------
-
-
 @njit(cache=True, inline="always")
 def cross3(a, b):
     out = np.empty(3)
@@ -72,33 +61,10 @@ def cross3(a, b):
 
 
 @njit(cache=True, inline="always")
-def dot3(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-@njit(cache=True, inline="always")
 def matvec3(A, b):
     out = np.empty(3)
     for i in range(3):
         out[i] = A[i, 0] * b[0] + A[i, 1] * b[1] + A[i, 2] * b[2]
-    return out
-
-
-@njit(cache=True, inline="always")
-def matTvec3(A, b):
-    """A^T b."""
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = A[0, i] * b[0] + A[1, i] * b[1] + A[2, i] * b[2]
-    return out
-
-
-@njit(cache=True, inline="always")
-def matmul3(A, B):
-    out = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
     return out
 
 
@@ -114,11 +80,7 @@ def matTmul3(A, B):
 
 @njit(cache=True)
 def reorthonormalize3(R):
-    """One Newton-Schulz step R <- R (3I - R^T R) / 2 towards the polar factor of R.
-
-    After an RK4 step R is orthonormal to ~1e-12, so one step (quadratic convergence) brings it
-    back to machine precision; far cheaper than an SVD inside the integrator.
-    """
+    """One Newton-Schulz step R <- R (3I - R^T R) / 2 towards the polar factor of R (machine precision after RK4)."""
     RtR = matTmul3(R, R)
     out = np.empty((3, 3))
     for i in range(3):

@@ -1,5 +1,4 @@
-"""The env core shared by the gymnasium envs and the batched VecEnv: N vehicles, their goals,
-integrals and errors, stepped together through a physics backend."""
+"""The core of the gymnasium envs and the VecEnv: N vehicles, goals, integrals and errors, one backend."""
 
 from __future__ import annotations
 
@@ -8,22 +7,17 @@ import numpy as np
 from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState, advance_integrals, compute_errors
-from sb3_quadmarl.envs.initial_states import (
-    OPTION_KEYS, Goal, check_start_in_bounds, parse_goal, parse_state, sample_state,
-)
-from sb3_quadmarl.envs.observation_builder import carry_integral
-from sb3_quadmarl.envs.observations import FeatureMatrix
+from sb3_quadmarl.envs.initial_states import OPTION_KEYS, Goal, check_start_in_bounds, parse_goal, parse_state, sample_state
+from sb3_quadmarl.envs.observation_builder import FeatureMatrix, carry_integral
 from sb3_quadmarl.envs.rewards import CRASH_PENALTY, RewardMatrix
 from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask
 from sb3_quadmarl.physics.base import QuadrotorState, make_backend
-
 
 ROTATION_TOL = 1e-6  # max |R^T R - I|: RK4 and one Newton-Schulz step keep it near 1e-15
 
 
 def invalid_states(state: QuadrotorState) -> np.ndarray:
-    """Per env: a non-finite x, v, R or W, or an R that is no longer a rotation (a body rate so
-    large that the integrator's step leaves SO(3))."""
+    """Per env: a non-finite x, v, R or W, or an R that is no longer a rotation."""
     finite = np.isfinite(state.x).all(axis=-1) & np.isfinite(state.v).all(axis=-1) & np.isfinite(state.W).all(axis=-1)
     finite &= np.isfinite(state.R).all(axis=(-2, -1))
     RtR = np.einsum("nji,njk->nik", state.R, state.R)
@@ -32,8 +26,7 @@ def invalid_states(state: QuadrotorState) -> np.ndarray:
 
 
 def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
-    """Actions as float64 clipped to [-1, 1]; wrong shapes, NaN/inf and non-real dtypes (complex,
-    bool, strings, objects) raise ``ValueError``.
+    """Actions as float64 clipped to [-1, 1]; wrong shapes, NaN/inf and non-real dtypes raise ``ValueError``.
 
     :param action: the action(s) given to ``step``. :param shape: the shape they must have.
     """
@@ -74,13 +67,8 @@ class QuadrotorCore:
         self.obs = np.zeros((n, self.task.obs_dim))
         self.invalid = np.zeros(n, dtype=bool)  # state not finite, or R no rotation: the episode ends
 
-    # ---- resets and goals --------------------------------------------------------------------
-
     def reset_env(self, k: int, rng: np.random.Generator, options: dict | None = None) -> None:
-        """Start env ``k`` from ``options`` (keys ``state``, ``goal``, ``params``) or a random start.
-
-        Call :meth:`refresh` once after resetting envs.
-        """
+        """Start env ``k`` from ``options`` (keys ``state``, ``goal``, ``params``) or at random; then call :meth:`refresh`."""
         options = {} if options is None else options
         if not isinstance(options, dict):
             raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
@@ -115,8 +103,6 @@ class QuadrotorCore:
     def _set_goal_arrays(self, k: int, goal: Goal) -> None:
         self.goals[k] = goal
         self.x_d[k], self.v_d[k], self.W_d[k], self.R_goal[k] = goal.x, goal.v, goal.W, goal.frame
-
-    # ---- stepping ----------------------------------------------------------------------------
 
     def refresh(self) -> np.ndarray:
         """Recompute errors and observations from the current state without integrating."""

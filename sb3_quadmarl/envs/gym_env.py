@@ -18,9 +18,8 @@ from sb3_quadmarl.physics.base import QuadrotorState
 
 
 def step_info(core: QuadrotorCore, k: int, agent_rewards: np.ndarray | None, crashed: bool) -> dict[str, Any]:
-    """The info dict of env ``k``: commanded motor thrusts, true errors [m, rad], crash flag,
-    ``invalid_state`` (the crash was a non-finite state or an R off SO(3)) and, for more than
-    one agent, ``agent_rewards``."""
+    """The info dict of env ``k``: commanded motor thrusts, true errors [m, rad], crash flags and,
+    for more than one agent, ``agent_rewards``."""
     info = {
         "motor_thrusts": core.thrusts[k].copy(),
         "e_x": core.true_err.e_x[k].copy(),
@@ -36,24 +35,12 @@ def step_info(core: QuadrotorCore, k: int, agent_rewards: np.ndarray | None, cra
 class QuadrotorEnv(gym.Env):
     """A quadrotor flying to a goal (x_d, v_d, b1d, Omega_d) at 200 Hz.
 
-    Keyword arguments are the fields of :class:`~sb3_quadmarl.envs.config.QuadrotorEnvConfig`
-    (``domain_randomization``, ``physics``, ``k_x_abs``, ``init``, ...).
+    ``reset(options={"state": {x, v, R, W}, "goal": {x, v, b1, W}, "params": QuadrotorParams})``
+    sets an exact start and goal (docs/envs.md); :meth:`set_goal` shifts the goal mid-episode.
 
-    ``reset(options={"state": {...}, "goal": {...}, "params": QuadrotorParams})`` sets an exact
-    start (keys x, v, R, W; paper frame, SI units) and goal (keys x, v, b1, W); any may be left
-    out. :meth:`set_goal` shifts the goal during an episode (tracking by goal shifting).
-
-    ``render_mode="rgb_array"``: :meth:`render` returns a frame of the vehicle, its body axes, the
-    goal and the commanded heading (:mod:`sb3_quadmarl.envs.rendering`; headless), one per
-    control step at ``metadata["render_fps"]`` = 200, i.e. a video in real time.
-    ``render_mode="human"``: a live window paced to real time, drawn at every step and reset
-    (PyBullet's own GUI with ``physics="pybullet"``); where there is no display, a warning and
-    no window.
-
-    ``reset(seed=...)`` seeds every random source: the start, the domain randomization and the
-    physics backend's (PyBullet's sensor noise).
-
-    :param render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
+    :param render_mode: ``None``, ``"rgb_array"`` (frames, one per step) or ``"human"`` (a live
+        window paced to real time; PyBullet's GUI with ``physics="pybullet"``).
+    :param kwargs: the fields of :class:`~sb3_quadmarl.envs.config.QuadrotorEnvConfig`.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 200}
@@ -83,7 +70,7 @@ class QuadrotorEnv(gym.Env):
 
     @property
     def agents(self) -> tuple[AgentSpec, ...]:
-        """Agent specs: observation and action slice and nominal action of each agent."""
+        """Each agent's observation and action slice and nominal action."""
         return self._core.task.agents
 
     @property
@@ -98,8 +85,7 @@ class QuadrotorEnv(gym.Env):
 
     @property
     def symmetries(self) -> tuple[Symmetry, ...]:
-        """The mirrors of the goal frame that map this env onto itself, for ``lambda_sym``
-        (:mod:`sb3_quadmarl.envs.symmetry`; none for SARL)."""
+        """The mirrors that map this env onto itself, for ``lambda_sym`` (none for SARL)."""
         return self._core.task.symmetries
 
     @property
@@ -109,8 +95,7 @@ class QuadrotorEnv(gym.Env):
 
     @property
     def sensed_state(self) -> QuadrotorState:
-        """The state as the sensors report it (noise, delay): what the observation is built
-        from, and what a deployed ``ObservationBuilder`` is fed (copies)."""
+        """The state as the sensors report it (noise, delay), which the observation is built from (copies)."""
         return self._core.backend.sensed_state[0]
 
     @property
@@ -163,20 +148,15 @@ class QuadrotorEnv(gym.Env):
             self.render()
         return obs[0].astype(np.float32), float(reward[0]), terminated, False, info
 
-    # ---- rendering ---------------------------------------------------------------------------
-
     def scene(self) -> Scene:
         """What a frame shows now: true state, goal, errors (paper frame, SI units)."""
         core, state = self._core, self._core.backend.state
-        return Scene(
-            x=state.x[0].copy(), R=state.R[0].copy(), x_goal=core.x_d[0].copy(), R_goal=core.R_goal[0].copy(),
-            arm=self.params.d, bounds=X_LIM, t=self._steps * self.config.dt,
-            e_x=core.true_err.e_x[0].copy(), e_b1=float(core.true_err.e_b1[0]), crashed=self._crashed,
-        )
+        return Scene(x=state.x[0].copy(), R=state.R[0].copy(), x_goal=core.x_d[0].copy(), R_goal=core.R_goal[0].copy(),
+                     arm=self.params.d, bounds=X_LIM, t=self._steps * self.config.dt,
+                     e_x=core.true_err.e_x[0].copy(), e_b1=float(core.true_err.e_b1[0]), crashed=self._crashed)
 
     def render(self) -> np.ndarray | None:
-        """An RGB frame (height, width, 3) for ``"rgb_array"``; for ``"human"`` the window is
-        updated and ``None`` returned; ``None`` (with gymnasium's warning) without a render mode."""
+        """An RGB frame (height, width, 3) for ``"rgb_array"``; ``None`` otherwise (``"human"`` updates the window)."""
         if self.render_mode is None:
             gym.logger.warn('render() was called without a render mode; pass render_mode="rgb_array" or "human" to gym.make')
             return None
@@ -184,13 +164,11 @@ class QuadrotorEnv(gym.Env):
         if self.render_mode == "human" and not self._shows_window:
             return None
         if self.render_mode == "human" and self.config.physics == "pybullet":
-            backend = self._core.backend
-            backend.show_goal(0, self._core.x_d[0], self._core.R_goal[0][:, 0])
+            self._core.backend.show_goal(0, self._core.x_d[0], self._core.R_goal[0][:, 0])
             self._window = self._window or RealTimeClock()
             self._window.tick(t)
             return None
-        if self._renderer is None:
-            self._renderer = FrameRenderer()
+        self._renderer = self._renderer or FrameRenderer()
         if self.render_mode == "rgb_array":
             return self._renderer.draw(self.scene())
         self._window = self._window or HumanWindow(type(self).__name__)

@@ -1,8 +1,4 @@
-"""Normalized observations: SARL's (e_x, e_Ix, e_v, R, e_W) and the decoupled o1, o2.
-
-Layouts, scales and the feature matrix are those of the standalone ``observation_builder``
-(what a deployed vehicle runs); the scales are its fixed ``X_LIM``, ``V_LIM``, ``W_LIM``, ``I_LIM``.
-"""
+"""The physical errors that normalized observations encode (what model-based controllers read)."""
 
 from __future__ import annotations
 
@@ -10,27 +6,14 @@ import math
 
 import numpy as np
 
-from sb3_quadmarl.envs.config import QuadrotorEnvConfig
-from sb3_quadmarl.envs.observation_builder import (
-    BOUNDED_FIELDS, FIELD_SIZES, I_LIM, V_LIM, W_LIM, X_LIM, FeatureMatrix, ObservationConfig, ObservationLayout, agent_layouts,
-    sarl_layout, translation_layout, yaw_layout,
-)
-
-
-def observation_config(task: str, cfg: QuadrotorEnvConfig) -> ObservationConfig:
-    """What the observation of ``task`` depends on in ``cfg``: the standalone builder's settings.
-
-    :param task: ``"sarl"`` or ``"marl"``. :param cfg: the env's configuration.
-    """
-    return ObservationConfig(task, cfg.alpha, cfg.dt)
+from sb3_quadmarl.envs.observation_builder import I_LIM, V_LIM, W_LIM, X_LIM, ObservationLayout
 
 
 def decode_physical(obs: np.ndarray, layouts: tuple[ObservationLayout, ...]) -> dict[str, np.ndarray]:
-    """The physical errors a batch of observations (N, obs_dim) encodes, in the goal frame (b1d = e1, x_d = 0).
+    """The physical errors of observations (N, obs_dim) in the goal frame: e_x [m], e_v [m/s],
+    e_Ix [m s], the body axes b1, b2, b3, the body rates W [rad/s], e_b1 [rad] and e_Ib1 [rad s].
 
-    Returns e_x [m], e_v [m/s], e_Ix [m s], the body axes b1, b2, b3, the body rates W [rad/s] and
-    e_b1 [rad], e_Ib1 [rad s].
-    :param layouts: the agents' layouts in joint-observation order.
+    :param obs: the observations. :param layouts: the agents' layouts in joint-observation order.
     """
     parts, start = {}, 0
     for layout in layouts:
@@ -49,9 +32,3 @@ def decode_physical(obs: np.ndarray, layouts: tuple[ObservationLayout, ...]) -> 
     out.update(b1=b1, b2=b2, b3=b3, W=W)
     out["e_b1"], out["e_Ib1"] = parts["e_b1"][:, 0] * math.pi, parts["e_Ib1"][:, 0] * I_LIM
     return out
-
-
-__all__ = [
-    "BOUNDED_FIELDS", "FIELD_SIZES", "I_LIM", "V_LIM", "W_LIM", "X_LIM", "FeatureMatrix", "ObservationConfig", "ObservationLayout",
-    "agent_layouts", "decode_physical", "observation_config", "sarl_layout", "translation_layout", "yaw_layout",
-]

@@ -1,5 +1,4 @@
-"""What distinguishes the SARL env from the joint-action MARL env: action mapping,
-observation layout and reward. Everything else lives in the shared core."""
+"""The SARL and joint-action MARL tasks: action mapping, observation layout and reward."""
 
 from __future__ import annotations
 
@@ -12,7 +11,7 @@ from sb3_quadmarl.dynamics.mixer import allocate_thrusts
 from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.errors import ErrorState
-from sb3_quadmarl.envs.observations import BOUNDED_FIELDS, ObservationLayout, agent_layouts
+from sb3_quadmarl.envs.observation_builder import BOUNDED_FIELDS, ObservationLayout, agent_layouts
 from sb3_quadmarl.envs.rewards import RewardWeights, sarl_reward, translation_reward, yaw_reward
 from sb3_quadmarl.envs.symmetry import PSEUDOSCALAR, PSEUDOVECTOR, SCALAR, Symmetry, mirror_symmetries
 
@@ -20,18 +19,14 @@ TAU_MAX = 1.0  # MARL action scale of each component of tau [N m]: tau = TAU_MAX
 
 
 def yaw_moment_scale(nominal: QuadrotorParams) -> float:
-    """M3_max, the MARL action scale of M3 [N m] (M3 = M3_max a_M3): the nominal vehicle's yaw
-    moment capacity at hover, 4 c_tf (m g / 4 - T_min).
-
-    :param nominal: the parameters the controller side assumes (the env option ``nominal``).
-    """
+    """M3_max, the MARL action scale of M3 [N m] (M3 = M3_max a_M3): the ``nominal`` vehicle's yaw
+    moment capacity at hover, 4 c_tf (m g / 4 - T_min)."""
     return 4.0 * nominal.c_tf * (nominal.hover_thrust - nominal.T_min)
 
 
 @dataclass(frozen=True)
 class AgentSpec:
-    """One agent of the joint-action env: which part of the observation it sees and which part
-    of the action it owns.
+    """One agent of the joint-action env: the part of the observation it sees and of the action it owns.
 
     :param name: agent name (``"translation"``, ``"yaw"``; ``"sarl"`` for the single agent).
     :param obs_slice: its observation o_i inside the joint observation.
@@ -65,8 +60,7 @@ def _action_to_thrust(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
 def decoupled_moments(f, tau, M3, R, W, J3):
     """(f, tau, M3) -> (f, M1, M2, M3), M1 = b1.tau + J3 W2 W3, M2 = b2.tau - J3 W3 W1 (paper sec. MARL).
 
-    Batched: f, M3 (N,); tau (N, 3) and the columns b1, b2 of R (N, 3, 3) in one common frame
-    (b_i . tau does not depend on which); W (N, 3) body rates.
+    f, M3 (N,); tau (N, 3) and R (N, 3, 3) in one common frame; W (N, 3) body rates.
     """
     wrench = np.empty((f.shape[0], 4))
     for k in range(f.shape[0]):
@@ -78,21 +72,19 @@ def decoupled_moments(f, tau, M3, R, W, J3):
 
 
 class QuadrotorTask:
-    """Base of the two tasks. Subclasses set ``layouts``, ``action_dim`` and ``agents``."""
+    """Base of the two tasks; subclasses set ``layouts``, ``action_dim``, ``agents`` and ``reward_weights``."""
 
     name: str
     layouts: tuple[ObservationLayout, ...]
     action_dim: int
-    # (name, unit, meaning) of each joint-action component in physical units (action_to_physical)
     action_components: tuple[tuple[str, str, str], ...]
     agents: tuple[AgentSpec, ...]
     reward_weights: tuple[RewardWeights, ...]  # one per agent; the scalar reward is their mean
-    symmetries: tuple[Symmetry, ...] = ()  # the mirrors the task maps onto itself (sb3_quadmarl.envs.symmetry)
+    symmetries: tuple[Symmetry, ...] = ()  # the mirrors the task maps onto itself
 
     def __init__(self, cfg: QuadrotorEnvConfig) -> None:
         self.cfg = cfg
-        p = cfg.nominal
-        self._T_lo, self._T_hi = p.T_min, p.T_max
+        self._T_lo, self._T_hi = cfg.nominal.T_min, cfg.nominal.T_max
 
     @property
     def field_names(self) -> tuple[str, ...]:
@@ -108,8 +100,7 @@ class QuadrotorTask:
 
     @property
     def observation_columns(self) -> dict[str, list[int]]:
-        """Each named field's columns in the joint observation (a field several agents observe
-        lists all of its columns)."""
+        """Each named field's columns in the joint observation (all of them for a shared field)."""
         out: dict[str, list[int]] = {}
         start = 0
         for layout in self.layouts:
@@ -165,11 +156,10 @@ class SARLTask(QuadrotorTask):
 
 
 class MARLTask(QuadrotorTask):
-    """Joint action (a1 = (f, tau), a2 = M3): agent 1 translation, agent 2 yaw (decoupled yaw).
+    """Joint action (a1 = (f, tau), a2 = M3) of the translation and yaw agents (decoupled yaw).
 
-    a_f in [-1, 1] -> f in [4 T_min, 4 T_max] (affine), tau = TAU_MAX a_tau in the goal frame,
-    M3 = M3_max a_M3 (:func:`yaw_moment_scale`). The joint action goes through
-    :meth:`decoupled_moments` and the mixer with the per-motor limits enforced, translation first.
+    a_f in [-1, 1] -> f in [4 T_min, 4 T_max] (affine), tau = TAU_MAX a_tau (goal frame),
+    M3 = M3_max a_M3; then :func:`decoupled_moments` and the mixer with the per-motor limits.
     """
 
     name = "marl"

@@ -1,11 +1,5 @@
-"""The evaluation protocol every method goes through (geometric controller, SARL, DTDE, CTDE).
-
-100 starts with x0 uniform in a 0.5 m cube around x_d = 0, at rest and level, with an initial
-heading error psi0 against b1d = e1; 7 s at 200 Hz; no noise, no domain randomization. The
-starts depend only on ``seed``, so every method sees the same ones. ``goal_x`` and
-``goal_heading_deg`` move and turn the whole protocol (goal, start cube and initial headings):
-the same flights elsewhere, which a policy that sees goal-frame errors flies identically.
-"""
+"""The evaluation protocol of every method: 100 seeded starts in a 0.5 m cube around the goal, at
+rest and level, heading error psi0 against b1d; 7 s at 200 Hz; no domain randomization."""
 
 from __future__ import annotations
 
@@ -28,13 +22,14 @@ class Predictor(Protocol):
 
 @dataclass(frozen=True)
 class ProtocolConfig:
-    """:param n_starts: starts per psi0. :param yaw0_deg: initial heading errors [deg].
+    """The protocol's settings.
+
+    :param n_starts: starts per psi0. :param yaw0_deg: initial heading errors [deg].
     :param duration_s: episode length [s]. :param cube: edge of the start cube [m].
-    :param seed: seed of the starts, and of the physics' noise (PyBullet's sensors) unless
-        ``env_kwargs["physics_kwargs"]`` names a seed of its own.
-    :param goal_x: goal position x_d [m] (paper frame, e3 down); the start cube is centred on it.
-    :param goal_heading_deg: commanded heading b1d, as an angle about e3 from e1 [deg]; the
-        initial headings are psi0 from it."""
+    :param seed: seed of the starts, and of PyBullet's sensor noise unless ``physics_kwargs`` names one.
+    :param goal_x: goal position x_d [m]; the start cube is centred on it.
+    :param goal_heading_deg: commanded heading b1d about e3 from e1 [deg]; psi0 is measured from it.
+    """
 
     n_starts: int = 100
     yaw0_deg: tuple[float, ...] = (30.0, 150.0)
@@ -45,19 +40,15 @@ class ProtocolConfig:
     goal_heading_deg: float = 0.0
 
     def __post_init__(self) -> None:
-        validation.check_fields("protocol", self)  # the ranges: sb3_quadmarl/validation.py, section "protocol"
+        validation.check_fields("protocol", self)
 
 
 @dataclass
 class ProtocolRow:
-    """Result for one psi0: means over all flown steps of all starts.
-
-    ex_cm: mean ||e_x|| [cm]; eb1_deg: mean |e_b1| [deg]; crashes: episodes that left the
-    flight bounds; smoothness: CAPS Sm of the motor thrusts scaled to [-1, 1];
-    thrust_rate_N: mean |T_i(t+1) - T_i(t)| [N]; ex_final_cm, eb1_final_deg: ||e_x|| and |e_b1|
-    at the last step, averaged over the starts that did not crash (None if all crashed).
-    trajectory (with ``record_start``): t [s], e_x [m], R (goal frame), e_b1 [rad] and thrusts [N]
-    of each flown step, and crash_t, the time of the crash (None if it flew the whole window).
+    """Result for one psi0, means over all flown steps of all starts: ex_cm (||e_x|| [cm]), eb1_deg
+    (|e_b1| [deg]), crashes, smoothness (CAPS Sm of the thrusts scaled to [-1, 1]), thrust_rate_N
+    (mean |dT| [N]); ex_final_cm, eb1_final_deg at the last step over the survivors (None if none);
+    trajectory (``record_start``): t, e_x, R, e_b1, thrusts per flown step and crash_t.
     """
 
     yaw0_deg: float
@@ -90,10 +81,7 @@ def protocol_starts(config: ProtocolConfig, yaw0_deg: float) -> list[dict]:
 
 
 def protocol_steps(config: ProtocolConfig, dt: float) -> int:
-    """Control steps in one protocol episode; ``ValueError`` when ``duration_s`` is under one step.
-
-    :param config: the protocol. :param dt: the env's control period [s].
-    """
+    """Control steps of one protocol episode at period ``dt`` [s]; ``ValueError`` under one step."""
     steps = int(round(config.duration_s / dt))
     if steps < 1:
         raise ValueError(f"protocol duration_s = {config.duration_s} s is shorter than one control step (dt = {dt} s)")
@@ -109,18 +97,14 @@ def run_protocol(
     on_step: Callable[[float, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
     overrides: dict | None = None,
 ) -> list[ProtocolRow]:
-    """Fly ``policy`` through the protocol in the ``task`` env (``"sarl"`` or ``"marl"``).
+    """Fly ``policy`` (SB3's ``predict``) through the protocol in the ``task`` env (``"sarl"`` or ``"marl"``).
 
-    ``policy.predict`` gets SB3's ``episode_start`` flags (True on each start's first step).
-
-    :param env_kwargs: extra env options (e.g. ``physics``); domain randomization is forced off.
-    :param record_start: index of a start whose trajectory (t, e_x, R, thrusts) is kept.
-    :param on_step: called after every control step as ``on_step(yaw0_deg, t, action, ex, eb1,
-        rewards)`` with the step index, the actions (n_starts, action_dim), ||e_x|| [m] and |e_b1|
-        [rad] of every start (what the row's means are taken over, step by step) and each agent's
-        reward (n_starts, n_agents), the crash penalty where a start crashed.
-    :param overrides: env options laid over the evaluation env's after ``max_episode_steps`` is
-        dropped: an analysis flying the same starts in a changed env (another physics, say).
+    :param policy: a model or controller. :param task: the env's task. :param config: the protocol.
+    :param env_kwargs: the training env's options; domain randomization is forced off.
+    :param record_start: index of a start whose trajectory is kept.
+    :param on_step: called after every step as ``on_step(yaw0_deg, t, action, ex, eb1, rewards)``
+        with every start's ||e_x|| [m], |e_b1| [rad] and agent rewards.
+    :param overrides: env options laid over the evaluation env's (another physics, say).
     """
     kwargs = {**evaluation_env_kwargs(env_kwargs), **(overrides or {})}  # its own window, a fixed goal, the nominal vehicle
     if kwargs.get("physics") == "pybullet":  # seeded noise: the same numbers on every run
@@ -167,20 +151,14 @@ def run_protocol(
             smooth = [caps_smoothness(scaled[flown[:, k], k], 1.0 / dt) for k in range(n)]
             survivors = np.flatnonzero(alive)
             rates = [np.abs(np.diff(thrusts[flown[:, k], k], axis=0)).mean() for k in range(n) if flown[:, k].sum() > 1]
-            rows.append(
-                ProtocolRow(
-                    yaw0_deg=float(yaw0),
-                    ex_cm=float(100.0 * ex[flown].mean()),
-                    eb1_deg=float(np.rad2deg(eb1[flown].mean())),
-                    crashes=int((~alive).sum()),
-                    n_starts=n,
-                    smoothness=float(np.mean(smooth)),
-                    thrust_rate_N=float(np.mean(rates)) if rates else 0.0,
-                    ex_final_cm=float(100.0 * ex[-1, survivors].mean()) if len(survivors) else None,
-                    eb1_final_deg=float(np.rad2deg(eb1[-1, survivors].mean())) if len(survivors) else None,
-                    trajectory=traj if record_start is not None else None,
-                )
-            )
+            rows.append(ProtocolRow(
+                yaw0_deg=float(yaw0), ex_cm=float(100.0 * ex[flown].mean()), eb1_deg=float(np.rad2deg(eb1[flown].mean())),
+                crashes=int((~alive).sum()), n_starts=n, smoothness=float(np.mean(smooth)),
+                thrust_rate_N=float(np.mean(rates)) if rates else 0.0,
+                ex_final_cm=float(100.0 * ex[-1, survivors].mean()) if len(survivors) else None,
+                eb1_final_deg=float(np.rad2deg(eb1[-1, survivors].mean())) if len(survivors) else None,
+                trajectory=traj if record_start is not None else None,
+            ))
     finally:
         env.close()
     return rows
@@ -188,12 +166,7 @@ def run_protocol(
 
 def format_table(rows: list[ProtocolRow], name: str = "") -> str:
     """Markdown table in the paper's layout, one line per psi0."""
-    lines = [
-        "| method | psi0 [deg] | e_x [cm] | e_b1 [deg] | crashes | smoothness Sm | mean dT [N] |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    lines = ["| method | psi0 [deg] | e_x [cm] | e_b1 [deg] | crashes | smoothness Sm | mean dT [N] |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(
-            f"| {name} | {r.yaw0_deg:.0f} | {r.ex_cm:.2f} | {r.eb1_deg:.2f} | {r.crashes}/{r.n_starts} | {r.smoothness:.4f} | {r.thrust_rate_N:.4f} |"
-        )
+        lines.append(f"| {name} | {r.yaw0_deg:.0f} | {r.ex_cm:.2f} | {r.eb1_deg:.2f} | {r.crashes}/{r.n_starts} | {r.smoothness:.4f} | {r.thrust_rate_N:.4f} |")
     return "\n".join(lines)

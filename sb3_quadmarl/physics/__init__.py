@@ -4,7 +4,6 @@ from sb3_quadmarl.physics.base import PhysicsBackend, QuadrotorState, backend_na
 from sb3_quadmarl.physics.ode import ODEBackend
 
 
-
 def _pybullet(**kwargs):
     from sb3_quadmarl.physics.pybullet_backend import PyBulletBackend  # imports pybullet only when asked
 

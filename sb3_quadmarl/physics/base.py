@@ -1,9 +1,4 @@
-"""The physics-backend interface: N quadrotors advanced together by motor thrusts.
-
-Envs talk to physics only through this interface, so the integrated ODE can be swapped for
-another simulator (PyBullet) without touching observations, actions or rewards. States are in
-the paper frame (e3 down), SI units.
-"""
+"""The physics-backend interface: N quadrotors advanced together by motor thrusts (paper frame, SI units)."""
 
 from __future__ import annotations
 
@@ -18,10 +13,7 @@ from sb3_quadmarl.dynamics.params import QuadrotorParams
 
 @dataclass
 class QuadrotorState:
-    """Position x, velocity v (inertial), attitude R = [b1 b2 b3] and body rate W (Omega).
-
-    Either one vehicle (x: (3,), R: (3, 3)) or a batch with a leading env axis.
-    """
+    """Position x, velocity v (inertial), attitude R = [b1 b2 b3] and body rate W, of one vehicle or a batch."""
 
     x: np.ndarray
     v: np.ndarray
@@ -74,12 +66,7 @@ class PhysicsBackend(ABC):
         return False
 
     def seed(self, index: int, seed: int) -> None:
-        """Seed the random effects of vehicle ``index`` (sensor noise, ...); the envs call this
-        from ``reset(seed=...)``. A backend without randomness ignores it.
-
-        :param index: the vehicle.
-        :param seed: a non-negative integer.
-        """
+        """Seed the random effects (sensor noise) of vehicle ``index`` with ``seed``; ``reset(seed=...)`` calls it."""
 
     def close(self) -> None:
         """Release simulator resources."""

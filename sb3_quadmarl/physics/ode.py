@@ -10,7 +10,7 @@ from sb3_quadmarl.physics.base import PhysicsBackend, QuadrotorState
 
 
 class ODEBackend(PhysicsBackend):
-    """The training env's physics: the EOM integrated exactly as written, nothing else.
+    """The training env's physics: the EOM integrated with RK4, nothing else.
 
     :param n_envs: number of vehicles.
     :param dt: control period [s] (5 ms for the paper's 200 Hz).
