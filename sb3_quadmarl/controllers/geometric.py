@@ -1,10 +1,5 @@
-"""Geometric controller on SE(3) (Lee, Leok & McClamroch 2010) with the decoupled yaw of
-Gamagedara et al. (2019): thrust direction b3 first, heading b1 at lowest priority.
-
-It reads the same normalized observations a policy gets and returns actions in the env's
-action scale, with an SB3-like :meth:`GeometricController.predict`, so it is evaluated exactly
-like a trained model. All vectors are in the goal frame, where b1d = e1 and x_d = 0.
-"""
+"""Geometric controller on SE(3) (Lee, Leok & McClamroch 2010) with the decoupled yaw of Gamagedara
+et al. (2019), reading a policy's observations and evaluated like a trained model."""
 
 from __future__ import annotations
 
@@ -21,12 +16,8 @@ from sb3_quadmarl.envs.tasks import TASKS, QuadrotorTask, decoupled_moments
 
 @dataclass(frozen=True)
 class GeometricGains:
-    """Gains (SI units) of the three loops.
-
-    Defaults: position loop at 5 rad/s (damping 0.85), thrust direction at 20 rad/s (1.0),
-    heading at 6 rad/s (0.9), for the nominal m = 2.15 kg, J1 = 0.022, J3 = 0.035 kg m^2. The
-    thrust-direction loop is kept at 20 rad/s so that it tolerates 30 ms of motor lag and
-    10 ms of latency (the PyBullet "realistic" preset); at 30 rad/s it oscillates there.
+    """Gains (SI units) of the three loops: by default position at 5 rad/s, thrust direction at
+    20 rad/s (it tolerates PyBullet's "realistic" lag), heading at 6 rad/s, for the nominal vehicle.
 
     :param k_x: position gain [N/m]. :param k_v: velocity gain [N s/m].
     :param k_i: gain on the leaky position integral e_Ix [N/(m s)].
@@ -35,10 +26,6 @@ class GeometricGains:
     :param k_yi: gain on the heading integral e_Ib1 [N m/(rad s)].
     :param max_tilt_rate: cap on the commanded rate of b3 [rad/s].
     :param max_yaw_rate: cap on the commanded yaw rate [rad/s].
-
-    The attitude loops are PD laws written as angle -> capped rate command -> rate loop, the
-    same law as long as no cap is active; the caps keep large errors (a 150 deg heading error,
-    a start far from the goal) from spinning the vehicle out of its body-rate bounds.
     """
 
     k_x: float = 54.0
@@ -73,16 +60,10 @@ class GeometricController:
     :param env: the env (gymnasium env, its wrappers, or a VecEnv) whose observations it reads;
         or pass ``config`` and ``task`` instead.
     :param gains: loop gains; the defaults are tuned for the paper's nominal vehicle.
+    :param config: the env's configuration (without ``env``). :param task: ``"sarl"`` or ``"marl"`` (without ``env``).
     """
 
-    def __init__(
-        self,
-        env: Any = None,
-        gains: GeometricGains | None = None,
-        *,
-        config: QuadrotorEnvConfig | None = None,
-        task: str | None = None,
-    ) -> None:
+    def __init__(self, env: Any = None, gains: GeometricGains | None = None, *, config: QuadrotorEnvConfig | None = None, task: str | None = None) -> None:
         if env is not None:
             config, task = _env_config_and_task(env)
         if config is None or task not in TASKS:
@@ -91,13 +72,7 @@ class GeometricController:
         self.task: QuadrotorTask = TASKS[task](config)
         self.gains = gains or GeometricGains()
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, None]:
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
         """Actions for one observation (obs_dim,) or a batch (N, obs_dim), as SB3's ``predict``."""
         obs = np.asarray(observation, dtype=np.float64)
         if obs.shape[-1] != self.task.obs_dim or obs.ndim not in (1, 2):
@@ -105,8 +80,6 @@ class GeometricController:
         batch = obs.reshape(-1, self.task.obs_dim)
         action = np.clip(self.task.physical_to_action(self._control(batch)), -1.0, 1.0).astype(np.float32)
         return (action[0] if obs.ndim == 1 else action), None
-
-    # ---- the control law ---------------------------------------------------------------------
 
     def _control(self, obs: np.ndarray) -> np.ndarray:
         """Physical command: (f, tau, M3) for MARL, motor thrusts for SARL."""

@@ -1,6 +1,4 @@
-"""The env options, each with its meaning and unit; the valid range of each is in
-:data:`sb3_quadmarl.validation.RANGES`, checked when a configuration is built. The paper's fixed
-numbers are constants next to the code they define (see :class:`QuadrotorEnvConfig`)."""
+"""The env options with their meanings and units; their ranges are :data:`sb3_quadmarl.validation.RANGES`."""
 
 from __future__ import annotations
 
@@ -11,22 +9,19 @@ import numpy as np
 
 from sb3_quadmarl import validation
 from sb3_quadmarl.dynamics.params import QuadrotorParams
-from sb3_quadmarl.envs.observation_builder import V_LIM, W_LIM, X_LIM, ObservationConfig
+from sb3_quadmarl.envs.observation_builder import V_LIM, W_LIM, X_LIM, ObservationConfig, _vector
 
 
 @dataclass(frozen=True)
 class InitialStateDistribution:
-    """Training starts, each quantity uniform and independent per axis around the goal; the
-    integrals start at zero (the paper).
+    """Training starts around the goal, each quantity uniform and independent per axis.
 
     :param hover_probability: chance that a start is at the goal position and level.
     :param position: half-width of the position cube around x_d [m].
     :param velocity: half-width of the initial velocity per axis [m/s].
     :param tilt_deg: half-width of the initial roll and pitch [deg].
     :param body_rate: half-width of the initial body rate per axis [rad/s].
-    :param yaw_error_deg: half-width of the initial heading error against b1d [deg]; 180 is a
-        uniform heading, so large commanded yaw errors are trained (the released code never
-        trains them).
+    :param yaw_error_deg: half-width of the initial heading error against b1d [deg]; 180 is a uniform heading.
     """
 
     hover_probability: float = 0.1
@@ -37,34 +32,26 @@ class InitialStateDistribution:
     yaw_error_deg: float = 180.0
 
     def __post_init__(self) -> None:
-        validation.check_fields("init", self)  # the ranges: sb3_quadmarl/validation.py, section "init"
+        validation.check_fields("init", self)
 
 
 @dataclass(frozen=True)
 class QuadrotorEnvConfig:
-    """Configuration shared by ``QuadrotorSARL-v0`` and ``QuadrotorMARL-v0``.
-
-    Every field can be passed as a ``gym.make`` keyword. The paper's fixed numbers are not
-    options: the reward weights and the crash penalty (:mod:`sb3_quadmarl.envs.rewards`), the
-    flight bounds and observation scales (``X_LIM``, ``V_LIM``, ``W_LIM``, ``I_LIM`` in
-    :mod:`sb3_quadmarl.envs.observation_builder`) and the MARL action scales
-    (:mod:`sb3_quadmarl.envs.tasks`).
+    """The options of ``QuadrotorSARL-v0`` and ``QuadrotorMARL-v0``, each a ``gym.make`` keyword.
 
     :param alpha: leak of the integrals e_Ix and e_Ib1, e_I_dot = -alpha e_I + e (paper eq. SS) [1/s].
-    :param k_x_abs: weight of the L1 norm of the normalized e_x in the SARL and translation
-        rewards, beyond the paper: unlike ||e_x||^2, its gradient does not vanish at the goal.
-    :param domain_randomization: draw m, d, J, c_tf, c_tw within ``±randomization_spread`` at
-        every reset (training); switch off for evaluation.
+    :param k_x_abs: weight of the L1 norm of the normalized e_x in the SARL and translation rewards
+        (beyond the paper: its gradient does not vanish at the goal).
+    :param domain_randomization: draw m, d, J, c_tf, c_tw within ``±randomization_spread`` at every reset.
     :param randomization_spread: relative half-width of domain randomization.
-    :param nominal: parameters the controller side assumes: action scaling, mixer and the
-        decoupled-moment conversion use them; the randomized vehicle is only in the physics.
+    :param nominal: the parameters the controller side (action scaling, mixer, decoupled moments) assumes.
     :param init: distribution of training starts.
     :param physics: physics backend name (``"ode"``).
     :param physics_kwargs: keyword arguments of that backend.
     :param dt: control period [s] (200 Hz).
     """
 
-    alpha: float = ObservationConfig.alpha  # the standalone builder's default: one source for both
+    alpha: float = ObservationConfig.alpha
     k_x_abs: float = 0.0
     domain_randomization: bool = True
     randomization_spread: float = 0.05
@@ -79,8 +66,7 @@ class QuadrotorEnvConfig:
             object.__setattr__(self, "init", _build(InitialStateDistribution, self.init, "init"))
         if isinstance(self.nominal, dict):
             object.__setattr__(self, "nominal", QuadrotorParams(**self.nominal))
-        # the ranges: sb3_quadmarl/validation.py, section "env"; init and nominal check their own
-        validation.check_fields("env", self)
+        validation.check_fields("env", self)  # init and nominal check their own
         if not isinstance(self.init, InitialStateDistribution):
             raise ValueError(f"env option init must be a dict of init options or an InitialStateDistribution, got {self.init!r}")
         if not isinstance(self.nominal, QuadrotorParams):
@@ -98,12 +84,8 @@ TIME_LIMIT = "max_episode_steps"  # gym.make's own keyword, not a QuadrotorEnvCo
 
 
 def evaluation_env_kwargs(env_kwargs: dict | None) -> dict:
-    """A training env's options as an env that evaluates or analyses its policy takes them (the
-    protocol, the zoo's eval env, the benchmarks): the same rewards and observation, on the
-    nominal vehicle (no domain randomization), without ``max_episode_steps`` (gym.make's time
-    limit, whose ``TimeLimit`` sits inside the zoo's Monitor, which then counts those episodes).
-    Such an env keeps its own episode length and a fixed goal.
-    """
+    """A training env's options for an env that evaluates its policy: no domain randomization, and
+    no ``max_episode_steps`` (an evaluation keeps its own episode length)."""
     kept = {k: v for k, v in (env_kwargs or {}).items() if k != TIME_LIMIT}
     return {**kept, "domain_randomization": False}
 
@@ -118,11 +100,4 @@ def _build(cls, kwargs: dict, what: str):
 
 def as_vector(value, name: str, default) -> np.ndarray:
     """A finite float 3-vector from user input, or ``default`` when ``value`` is None."""
-    if value is None:
-        return np.array(default, dtype=float)
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,):
-        raise ValueError(f"{name} must have shape (3,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr}")
-    return arr
+    return np.array(default, dtype=float) if value is None else _vector(value, name)

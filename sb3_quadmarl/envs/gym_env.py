@@ -32,7 +32,40 @@ def step_info(core: QuadrotorCore, k: int, agent_rewards: np.ndarray | None, cra
     return info
 
 
-class QuadrotorEnv(gym.Env):
+class TaskViews:
+    """The task's agents, mirrors and action maps, shared by the gymnasium env and the VecEnv."""
+
+    _core: QuadrotorCore
+
+    @property
+    def agents(self) -> tuple[AgentSpec, ...]:
+        """Each agent's observation and action slice and nominal action."""
+        return self._core.task.agents
+
+    @property
+    def observation_columns(self) -> dict[str, list[int]]:
+        """Each named observation field's columns (``e_x``, ``e_b1``, ...), for ``critic_zoom``."""
+        return self._core.task.observation_columns
+
+    @property
+    def nominal_action(self) -> np.ndarray:
+        """The paper's nominal action a_bar (hover thrust, zero moments) in action scale."""
+        return self._core.task.nominal_action
+
+    @property
+    def symmetries(self) -> tuple[Symmetry, ...]:
+        """The mirrors that map this env onto itself, for ``lambda_sym`` (none for SARL)."""
+        return self._core.task.symmetries
+
+    def action_to_physical(self, action: np.ndarray) -> np.ndarray:
+        """Actions in [-1, 1] to physical units (motor thrusts; or f, tau, M3 for MARL)."""
+        return self._core.task.action_to_physical(action)
+
+    def physical_to_action(self, physical: np.ndarray) -> np.ndarray:
+        return self._core.task.physical_to_action(physical)
+
+
+class QuadrotorEnv(TaskViews, gym.Env):
     """A quadrotor flying to a goal (x_d, v_d, b1d, Omega_d) at 200 Hz.
 
     ``reset(options={"state": {x, v, R, W}, "goal": {x, v, b1, W}, "params": QuadrotorParams})``
@@ -69,26 +102,6 @@ class QuadrotorEnv(gym.Env):
         self._needs_reset = True
 
     @property
-    def agents(self) -> tuple[AgentSpec, ...]:
-        """Each agent's observation and action slice and nominal action."""
-        return self._core.task.agents
-
-    @property
-    def observation_columns(self) -> dict[str, list[int]]:
-        """Each named observation field's columns (``e_x``, ``e_b1``, ...), for ``critic_zoom``."""
-        return self._core.task.observation_columns
-
-    @property
-    def nominal_action(self) -> np.ndarray:
-        """The paper's nominal action a_bar (hover thrust, zero moments) in action scale."""
-        return self._core.task.nominal_action
-
-    @property
-    def symmetries(self) -> tuple[Symmetry, ...]:
-        """The mirrors that map this env onto itself, for ``lambda_sym`` (none for SARL)."""
-        return self._core.task.symmetries
-
-    @property
     def state(self) -> QuadrotorState:
         """The true physical state (copies; paper frame, SI units)."""
         return self._core.state(0)
@@ -105,13 +118,6 @@ class QuadrotorEnv(gym.Env):
     @property
     def goal(self):
         return self._core.goals[0]
-
-    def action_to_physical(self, action: np.ndarray) -> np.ndarray:
-        """Actions in [-1, 1] to physical units (motor thrusts; or f, tau, M3 for MARL)."""
-        return self._core.task.action_to_physical(action)
-
-    def physical_to_action(self, physical: np.ndarray) -> np.ndarray:
-        return self._core.task.physical_to_action(physical)
 
     def set_goal(self, **goal: Any) -> np.ndarray:
         """Shift the goal (any of x, v, b1, W); returns the new observation."""

@@ -31,11 +31,6 @@ class Goal:
         return heading_frame(self.b1)
 
 
-def heading_vector(b1) -> np.ndarray:
-    """b1d projected onto the horizontal plane and normalized (heading about gravity)."""
-    return horizontal_heading(as_vector(b1, "goal b1", (1.0, 0.0, 0.0)))
-
-
 def parse_goal(spec: dict | None, current: Goal | None = None) -> Goal:
     """Goal from a dict with any of x, v, b1, W; missing keys keep ``current`` (else rest/e1)."""
     spec = {} if spec is None else dict(spec)
@@ -46,14 +41,13 @@ def parse_goal(spec: dict | None, current: Goal | None = None) -> Goal:
     return Goal(
         x=as_vector(spec.get("x"), "goal x", base.x),
         v=as_vector(spec.get("v"), "goal v", base.v),
-        b1=heading_vector(spec["b1"]) if spec.get("b1") is not None else base.b1.copy(),
+        b1=horizontal_heading(as_vector(spec["b1"], "goal b1", None)) if spec.get("b1") is not None else base.b1.copy(),
         W=as_vector(spec.get("W"), "goal W", base.W),
     )
 
 
 def parse_state(spec: dict, goal: Goal) -> QuadrotorState:
-    """Exact initial state from a dict with any of x, v, R, W; missing keys are at rest at the
-    goal: x = x_d, v = 0, R = I, W = 0."""
+    """Exact initial state from a dict with any of x, v, R, W; missing keys are at rest at the goal."""
     unknown = sorted(set(spec) - set(STATE_KEYS))
     if unknown:
         raise ValueError(f"unknown state key(s) {unknown}; valid: {list(STATE_KEYS)}")
@@ -72,15 +66,10 @@ def parse_state(spec: dict, goal: Goal) -> QuadrotorState:
 
 
 def check_start_in_bounds(state: QuadrotorState, goal: Goal) -> None:
-    """Refuse an exact start outside the flight bounds (``X_LIM``, ``V_LIM``, ``W_LIM``), naming the
-    reset option: the env would call it a crash on the first step (a goal-frame error component
-    at or past its bound).
-
-    :param state: the start (reset option ``state``). :param goal: the goal it is flown to.
-    """
+    """Refuse an exact start ``state`` outside the flight bounds around ``goal`` (a crash on the first step)."""
     G = goal.frame
     errors = (("x", G.T @ (state.x - goal.x), "x_lim"), ("v", G.T @ (state.v - goal.v), "v_lim"), ("W", state.W - goal.W, "W_lim"))
-    for key, error, bound in errors:  # e_x, e_v in the goal frame and e_W as the env computes them
+    for key, error, bound in errors:
         limit = FLIGHT_BOUNDS[bound]
         if np.abs(error).max() >= limit:
             raise ValueError(f"reset option state {key} = {getattr(state, key).tolist()} is outside the flight bounds: its error "
@@ -95,10 +84,5 @@ def sample_state(dist: InitialStateDistribution, goal: Goal, rng: np.random.Gene
     roll, pitch = rng.uniform(-tilt, tilt, 2)
     yaw = rng.uniform(-1.0, 1.0) * np.deg2rad(dist.yaw_error_deg)
     R = goal.frame @ rotation_from_euler(roll, pitch, yaw)
-    return QuadrotorState(
-        x=np.array(x, dtype=float),
-        v=rng.uniform(-dist.velocity, dist.velocity, 3),
-        R=R,
-        W=rng.uniform(-dist.body_rate, dist.body_rate, 3),
-    )
-
+    v = rng.uniform(-dist.velocity, dist.velocity, 3)
+    return QuadrotorState(x=np.array(x, dtype=float), v=v, R=R, W=rng.uniform(-dist.body_rate, dist.body_rate, 3))

@@ -1,8 +1,4 @@
-"""Rewards of the paper on normalized errors, each mapped to [0, 1] per step.
-
-Each reward is a weight table: ``quadratic`` terms penalize ||field||^2, ``linear`` terms
-|field|. The core evaluates every agent's table at once as two matrix products.
-"""
+"""The paper's rewards on normalized errors as weight tables, each mapped to [0, 1] per step."""
 
 from __future__ import annotations
 
@@ -27,7 +23,10 @@ CRASH_PENALTY = 1.0  # the step that leaves the flight bounds earns -CRASH_PENAL
 
 @dataclass(frozen=True)
 class RewardWeights:
-    """r = -sum_q k_q ||q||^2 - sum_l k_l |l|, normalized as max(0, 1 + r / sum k)."""
+    """r = -sum_q k_q ||q||^2 - sum_l k_l |l|, normalized as max(0, 1 + r / sum k).
+
+    :param quadratic: weight of each squared field. :param linear: weight of each absolute field.
+    """
 
     quadratic: dict[str, float]
     linear: dict[str, float]
@@ -65,7 +64,10 @@ def yaw_reward() -> RewardWeights:
 
 
 class RewardMatrix:
-    """Every agent's reward over a feature matrix whose columns are given by ``columns``."""
+    """Every agent's reward over a feature matrix, as two matrix products.
+
+    :param weights: one table per agent. :param columns: each field's columns. :param n_features: the matrix's width.
+    """
 
     def __init__(self, weights: tuple[RewardWeights, ...], columns: dict[str, slice], n_features: int) -> None:
         self.quadratic = np.zeros((n_features, len(weights)))

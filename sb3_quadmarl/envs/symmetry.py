@@ -1,17 +1,9 @@
-"""Mirror symmetries of the joint-action env, beyond the paper: what the symmetry term L_sym of
-:mod:`sb3_quadmarl.common.regularizers` reads.
+"""Mirror symmetries of the joint-action env (beyond the paper), read by the symmetry term L_sym.
 
-Reflect the whole flight through a vertical plane of the goal frame (x' = S x, R' = S R S_b with
-S_b = diag(1, -1, 1), W' = -S_b W; the body is symmetric about its b1-b3 plane): the physics
-maps onto itself, and so does an observation, component by component, with a sign. In the goal
-frame, vectors (e_x, e_Ix, e_v, b1, b3) become S v; rates and moments, which are pseudovectors
-(e_w12, tau), become det(S) S v; signed angles about b3 and yaw rates and moments (e_b1, e_Ib1,
-e_W3, M3) change sign. A mirror that moves the commanded heading b1d = e1 is a symmetry of the
-translation agent only: its observation, action and reward never refer to b1d.
-
-An equivariant policy, pi(g o) = rho(g) pi(o), cannot hold a bias where the state is its own
-mirror image: at the goal it commands tau = 0 and M3 = 0. A learned actor that does not
-(tau_1 = -0.12 at the goal, 19 cm of static offset: docs/results.md) pays for it in L_sym.
+A reflection through a vertical plane S of the goal frame (x' = S x, R' = S R S_b, W' = -S_b W,
+S_b = diag(1, -1, 1)) maps the physics onto itself: vectors become S v, pseudovectors (e_w12, tau)
+det(S) S v, and pseudoscalars (e_b1, e_Ib1, e_W3, M3) change sign. A mirror that moves b1d = e1
+maps the translation agent only.
 """
 
 from __future__ import annotations
@@ -41,12 +33,12 @@ HEADING_FIELDS = frozenset({"b1", "e_b1", "e_Ib1"})  # measured from b1d: only a
 
 @dataclass(frozen=True)
 class Symmetry:
-    """One mirror as signed permutations of the joint observation and action:
-    g(o)[k] = obs_sign[k] o[obs_index[k]], likewise for the action.
+    """One mirror as signed permutations of the joint observation and action: g(o)[k] = obs_sign[k] o[obs_index[k]].
 
     :param name: the mirror (a key of :data:`MIRRORS`). :param S: its 3x3 goal-frame matrix.
-    :param agents: the agents whose observation, action and reward it maps exactly; the
-        other agents' components are left as they are.
+    :param obs_index: :param obs_sign: the observation's permutation and signs.
+    :param action_index: :param action_sign: the action's.
+    :param agents: the agents it maps exactly; the others' components are left as they are.
     """
 
     name: str
@@ -90,14 +82,12 @@ def _maps(layout: ObservationLayout, S: np.ndarray) -> bool:
     return all(name in FIELD_KINDS and (keeps_heading or name not in HEADING_FIELDS) for name, _ in layout.fields)
 
 
-def mirror_symmetries(
-    agents: list[tuple[str, ObservationLayout, list[tuple[str, int]]]], mirrors: dict[str, np.ndarray] = MIRRORS
-) -> tuple[Symmetry, ...]:
+def mirror_symmetries(agents: list[tuple[str, ObservationLayout, list[tuple[str, int]]]], mirrors: dict[str, np.ndarray] = MIRRORS) -> tuple[Symmetry, ...]:
     """The mirrors that map at least one agent onto itself, as joint signed permutations.
 
-    :param agents: per agent in joint order: (name, observation layout, action kinds as
-        (kind, size) blocks). An agent with a field of no known kind (SARL's body-frame
-        attitude R and rates e_W) is mapped by no mirror.
+    :param agents: per agent in joint order: (name, observation layout, action (kind, size) blocks);
+        an agent with a field of no known kind (SARL's R, e_W) is mapped by no mirror.
+    :param mirrors: the mirrors to try, by name.
     """
     out = []
     for name, S in mirrors.items():
@@ -124,7 +114,6 @@ def mirror_symmetries(
 
 
 def mirror_state(S_goal: np.ndarray, x: np.ndarray, v: np.ndarray, R: np.ndarray, W: np.ndarray, goal_frame: np.ndarray, x_d: np.ndarray):
-    """The physical mirror image of a state (world frame) about the goal's vertical plane S_goal:
-    (x', v', R', W') with x' - x_d = S_w (x - x_d), S_w = G S G^T; the one a symmetry's maps describe."""
+    """The mirror image (x', v', R', W') of a world-frame state about the goal's plane S_goal, S_w = G S G^T."""
     S_w = goal_frame @ S_goal @ goal_frame.T
     return x_d + S_w @ (x - x_d), S_w @ v, S_w @ R @ BODY_MIRROR, -BODY_MIRROR @ W

@@ -11,17 +11,14 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.core import QuadrotorCore, check_action
-from sb3_quadmarl.envs.gym_env import step_info
+from sb3_quadmarl.envs.gym_env import TaskViews, step_info
 
 DEFAULT_EPISODE_STEPS = 2000  # 10 s at 200 Hz
 
 
-class QuadrotorVecEnv(VecEnv):
-    """``n_envs`` copies of ``QuadrotorSARL-v0`` / ``QuadrotorMARL-v0`` as one batched VecEnv.
-
-    Same observations, rewards and infos as ``DummyVecEnv`` over the gymnasium env, seeded the
-    same way (env ``k`` uses ``seed + k``), with auto-reset, ``terminal_observation`` and
-    ``TimeLimit.truncated``.
+class QuadrotorVecEnv(TaskViews, VecEnv):
+    """``n_envs`` copies of ``QuadrotorSARL-v0`` / ``QuadrotorMARL-v0`` as one VecEnv, with the
+    observations, rewards, infos, seeding and auto-reset of ``DummyVecEnv`` over the gymnasium env.
 
     :param task: ``"sarl"`` or ``"marl"``.
     :param n_envs: number of vehicles.
@@ -34,11 +31,7 @@ class QuadrotorVecEnv(VecEnv):
         self._core = QuadrotorCore(task, n_envs, self.config)
         t = self._core.task
         self.render_mode = None
-        super().__init__(
-            n_envs,
-            gym.spaces.Box(-1.0, 1.0, (t.obs_dim,), np.float32),
-            gym.spaces.Box(-1.0, 1.0, (t.action_dim,), np.float32),
-        )
+        super().__init__(n_envs, gym.spaces.Box(-1.0, 1.0, (t.obs_dim,), np.float32), gym.spaces.Box(-1.0, 1.0, (t.action_dim,), np.float32))
         self.max_episode_steps = max_episode_steps
         self._rngs = [seeding.np_random(None)[0] for _ in range(n_envs)]
         self._steps = np.zeros(n_envs, dtype=np.int64)
@@ -48,34 +41,8 @@ class QuadrotorVecEnv(VecEnv):
     def core(self) -> QuadrotorCore:
         return self._core
 
-    @property
-    def agents(self):
-        return self._core.task.agents
-
-    @property
-    def nominal_action(self) -> np.ndarray:
-        """The joint nominal action a_bar in action scale (as on the gymnasium env)."""
-        return self._core.task.nominal_action
-
-    @property
-    def symmetries(self):
-        """The env's mirror symmetries (as on the gymnasium env)."""
-        return self._core.task.symmetries
-
-    @property
-    def observation_columns(self) -> dict[str, list[int]]:
-        """Each named observation field's columns (as on the gymnasium env)."""
-        return self._core.task.observation_columns
-
-    def action_to_physical(self, action: np.ndarray) -> np.ndarray:
-        return self._core.task.action_to_physical(action)
-
-    def physical_to_action(self, physical: np.ndarray) -> np.ndarray:
-        return self._core.task.physical_to_action(physical)
-
     def _reset_env(self, k: int, explicit: bool = False) -> None:
-        """Reset env ``k``; seeds and options given to ``seed``/``set_options`` apply only to an
-        explicit :meth:`reset`, never to an auto-reset (as in SB3's DummyVecEnv)."""
+        """Reset env ``k``; seeds and options apply to an ``explicit`` :meth:`reset` only, as in DummyVecEnv."""
         if explicit and self._seeds[k] is not None:
             self._rngs[k] = seeding.np_random(self._seeds[k])[0]
             self._core.backend.seed(k, self._seeds[k])  # the physics' noise too, as the gymnasium env
