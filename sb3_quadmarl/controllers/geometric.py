@@ -57,19 +57,14 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 class GeometricController:
     """Model-based baseline for ``QuadrotorSARL-v0`` and ``QuadrotorMARL-v0``.
 
-    :param env: the env (gymnasium env, its wrappers, or a VecEnv) whose observations it reads;
-        or pass ``config`` and ``task`` instead.
+    :param env: the env (gymnasium env, its wrappers, or a VecEnv) whose observations it reads.
     :param gains: loop gains; the defaults are tuned for the paper's nominal vehicle.
-    :param config: the env's configuration (without ``env``). :param task: ``"sarl"`` or ``"marl"`` (without ``env``).
     """
 
-    def __init__(self, env: Any = None, gains: GeometricGains | None = None, *, config: QuadrotorEnvConfig | None = None, task: str | None = None) -> None:
-        if env is not None:
-            config, task = _env_config_and_task(env)
-        if config is None or task not in TASKS:
-            raise ValueError(f"GeometricController needs an env, or a config and a task in {sorted(TASKS)}")
-        self.config = config
-        self.task: QuadrotorTask = TASKS[task](config)
+    def __init__(self, env: Any, gains: GeometricGains | None = None) -> None:
+        core = env.get_attr("_core")[0] if hasattr(env, "get_attr") else env.unwrapped._core  # VecEnv or gym env
+        self.config: QuadrotorEnvConfig = core.cfg
+        self.task: QuadrotorTask = TASKS[core.task.name](core.cfg)
         self.gains = gains or GeometricGains()
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
@@ -104,7 +99,3 @@ class GeometricController:
         wrench = decoupled_moments(f, np.ascontiguousarray(tau), np.ascontiguousarray(M3), R, np.ascontiguousarray(W), p.J[2, 2])
         return allocate_thrusts(wrench, p.d, p.c_tf, p.T_min, p.T_max)
 
-
-def _env_config_and_task(env: Any) -> tuple[QuadrotorEnvConfig, str]:
-    core = env.get_attr("_core")[0] if hasattr(env, "get_attr") else env.unwrapped._core  # VecEnv or gym env
-    return core.cfg, core.task.name

@@ -1,8 +1,5 @@
-"""Deploy trained agents: export each actor (observation -> action in physical units) as
-TorchScript or ONNX, with a manifest and the standalone observation builder.
-
-``python -m sb3_quadmarl.export`` is the command line; README.md, "Deploy", shows the vehicle side.
-"""
+"""Export each trained actor (observation -> physical action) as TorchScript or ONNX, with a manifest
+and the observation builder (``python -m sb3_quadmarl.export``; README.md, "Deploy")."""
 
 from sb3_quadmarl.deploy.actors import ActionMap, ExportError, PhysicalActor, action_maps, physical_actors
 from sb3_quadmarl.deploy.exporter import export

@@ -38,9 +38,8 @@ class ActionMap:
 
 
 def action_maps(task: QuadrotorTask) -> dict[str, ActionMap]:
-    """Each agent's affine action map, read off the task's own ``action_to_physical``.
+    """Each agent's affine action map, read off the ``task``'s own ``action_to_physical``.
 
-    :param task: the env's task (``TASKS[env.task_name](env.config)``).
     :raises ExportError: when the task's map is not affine per component.
     """
     n = task.action_dim
@@ -76,8 +75,7 @@ class PhysicalActor(nn.Module):
 def agent_networks(model, agents: tuple[AgentSpec, ...]) -> dict[str, nn.Module]:
     """Copies of each agent's trained MLP, by agent name.
 
-    :param model: a loaded MATD3, CAPSTD3 or SB3 TD3 model.
-    :param agents: the env's agent spec (``env.unwrapped.agents``).
+    :param model: a loaded MATD3, CAPSTD3 or TD3 model. :param agents: the env's agent spec.
     :raises ExportError: when the model's agents are not the env's.
     """
     import copy
@@ -101,8 +99,7 @@ def agent_networks(model, agents: tuple[AgentSpec, ...]) -> dict[str, nn.Module]
 def physical_actors(model, task: QuadrotorTask) -> dict[str, PhysicalActor]:
     """Every agent's :class:`PhysicalActor`, by agent name, in joint-action order.
 
-    :param model: a loaded MATD3, CAPSTD3 or SB3 TD3 model.
-    :param task: the env's task (``TASKS[env.task_name](env.config)``).
+    :param model: a loaded MATD3, CAPSTD3 or TD3 model. :param task: the env's task.
     """
     maps = action_maps(task)
     nets = agent_networks(model, task.agents)

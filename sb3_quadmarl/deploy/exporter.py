@@ -1,10 +1,5 @@
-"""Export a trained model: one file per agent, the observation builder and the manifest.
-
-The export is checked before it is kept: the model's actions on sampled observations must come
-back from the written files, in physical units, as ``model.predict`` + ``action_to_physical``
-give them. It is written to a temporary folder beside ``out_dir`` and renamed at the end, so a
-failed export leaves nothing behind.
-"""
+"""Export a trained model: one file per agent, the observation builder and the manifest, checked
+against ``model.predict`` before the temporary folder is renamed to ``out_dir``."""
 
 from __future__ import annotations
 
@@ -75,8 +70,7 @@ def export(source: ExportSource, fmt: str, out_dir: Path) -> Path:
     :param source: the model and the env it was trained in (:func:`~sb3_quadmarl.deploy.sources.load_source`).
     :param fmt: ``"torchscript"`` or ``"onnx"``.
     :param out_dir: the folder to create; it must not exist.
-    :raises ExportError: an existing ``out_dir``, an env without agent spec, a model that does
-        not fit its env, a format whose libraries are missing.
+    :raises ExportError: an existing ``out_dir``, a model that does not fit its env, a missing library.
     """
     out_dir = Path(out_dir)
     if out_dir.exists():

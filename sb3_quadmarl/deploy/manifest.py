@@ -139,12 +139,10 @@ def build_manifest(source: ExportSource, task: QuadrotorTask, cfg: QuadrotorEnvC
     obs_cfg = observation_builder.ObservationConfig(task.name, cfg.alpha, cfg.dt)
     agents = []
     for agent, layout in zip(task.agents, task.layouts):
-        n_obs, n_act = agent.obs_dim, agent.action_dim
         agents.append({
-            "name": agent.name,
-            "file": files[agent.name],
-            "input": {"name": "obs", "shape": ["batch", n_obs], "dtype": "float32"},
-            "output": {"name": "action", "shape": ["batch", n_act], "dtype": "float32", "units": "physical (see action)"},
+            "name": agent.name, "file": files[agent.name],
+            "input": {"name": "obs", "shape": ["batch", agent.obs_dim], "dtype": "float32"},
+            "output": {"name": "action", "shape": ["batch", agent.action_dim], "dtype": "float32", "units": "physical (see action)"},
             "observation": {"joint_slice": [agent.obs_slice.start, agent.obs_slice.stop], "fields": [list(f) for f in layout.fields]},
             "action": {"joint_slice": [agent.action_slice.start, agent.action_slice.stop], **maps[agent.name].to_dict()},
             "network": network_description(networks[agent.name]),

@@ -1,9 +1,5 @@
-"""What to export: a model .zip or an rl_zoo3 run folder, with the env it was trained in.
-
-A run folder (``logs/<algo>/<env>_<id>/``, or any folder with ``<env>/args.yml``) names its
-algorithm, env id and env options; a .zip inside such a folder reads them from there too. A
-bare .zip needs ``env_id`` (and ``env_kwargs`` when it was trained with non-default options).
-"""
+"""What to export: a model .zip or an rl_zoo3 run folder (``<env>/args.yml`` names its algorithm,
+env id and env options), with the env it was trained in."""
 
 from __future__ import annotations
 
@@ -57,8 +53,7 @@ class ExportSource:
     hyperparams: dict[str, Any] | None = None
 
     def make_env(self) -> gym.Env:
-        """The env the model was trained in, for its config, agents and action map; on the ODE
-        physics, since none of them depends on the backend."""
+        """The env the model was trained in (on the ODE physics: config, agents and action map do not depend on it)."""
         import sb3_quadmarl  # noqa: F401  (registers the envs)
 
         kwargs = {k: v for k, v in self.env_kwargs.items() if k not in ("physics", "physics_kwargs")}
@@ -69,10 +64,7 @@ class ExportSource:
 
 
 def read_zoo_yaml(path: Path) -> dict[str, Any]:
-    """An ``args.yml`` / ``config.yml`` that rl_zoo3 saved, as a plain dict.
-
-    :param path: the file.
-    """
+    """An ``args.yml`` / ``config.yml`` that rl_zoo3 saved at ``path``, as a plain dict."""
     try:
         return zoo_files.read_zoo_yaml(path)
     except ValueError as exc:
@@ -80,8 +72,7 @@ def read_zoo_yaml(path: Path) -> dict[str, Any]:
 
 
 def find_run_dir(path: Path) -> Path | None:
-    """The zoo run folder ``path`` is, or the one a .zip lies in (directly, or in the run's
-    ``checkpoint/``): the folder holding ``<env>/args.yml``; else None."""
+    """The zoo run folder ``path`` is or holds the .zip (directly or in ``checkpoint/``); else None."""
     if path.is_dir():
         candidate = path
     else:
@@ -90,10 +81,7 @@ def find_run_dir(path: Path) -> Path | None:
 
 
 def detect_algo(model_path: Path) -> str:
-    """The algorithm a model .zip was saved by, from its policy class's module.
-
-    :param model_path: the .zip.
-    """
+    """The algorithm the model .zip ``model_path`` was saved by, from its policy class's module."""
     try:
         with zipfile.ZipFile(model_path) as archive:
             data = json.loads(archive.read("data"))

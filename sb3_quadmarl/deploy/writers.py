@@ -1,5 +1,4 @@
-"""Write a :class:`~sb3_quadmarl.deploy.actors.PhysicalActor` as TorchScript or ONNX, and run
-an export back (numpy in, numpy out) the way a vehicle would."""
+"""Write a :class:`~sb3_quadmarl.deploy.actors.PhysicalActor` as TorchScript or ONNX, and run an export back."""
 
 from __future__ import annotations
 
@@ -28,11 +27,7 @@ def onnx_available() -> bool:
 
 
 def write_torchscript(actor: PhysicalActor, path: Path, manifest_text: str) -> None:
-    """Script ``actor`` and save it with the manifest as an extra file.
-
-    :param actor: the module to write. :param path: the ``.pt`` file.
-    :param manifest_text: the manifest JSON, embedded so the file describes itself.
-    """
+    """Script ``actor`` and save it to ``path`` with ``manifest_text`` as an extra file."""
     import torch
 
     with warnings.catch_warnings():  # torch 2.13 warns that torch.jit is deprecated; the files still load
@@ -42,11 +37,8 @@ def write_torchscript(actor: PhysicalActor, path: Path, manifest_text: str) -> N
 
 
 def write_onnx(actor: PhysicalActor, obs_dim: int, path: Path, manifest_text: str) -> int:
-    """Export ``actor`` with a dynamic batch axis; returns the ONNX opset used.
-
-    :param actor: the module to write. :param obs_dim: its observation size.
-    :param path: the ``.onnx`` file. :param manifest_text: the manifest JSON, stored as metadata.
-    """
+    """Export ``actor`` (input size ``obs_dim``, a dynamic batch axis) to ``path`` with ``manifest_text``
+    as metadata; returns the ONNX opset used."""
     if not onnx_available():
         raise ExportError('ONNX export needs the export extra: pip install -e ".[export]" (onnx, onnxscript, onnxruntime)')
     import onnx
@@ -79,14 +71,10 @@ def write_actor(actor: PhysicalActor, obs_dim: int, fmt: str, path: Path, manife
     raise ExportError(f"unknown format {fmt!r}; available: {list(FORMATS)}")
 
 
-# ---- running an export -------------------------------------------------------------------------
-
 
 def torchscript_runner(path: Path, threads: int | None = None) -> Callable[[np.ndarray], np.ndarray]:
-    """A function (B, obs_dim) or (obs_dim,) float32 -> physical action, from a ``.pt`` file.
-
-    :param path: the file. :param threads: torch's intra-op threads (process-wide), if given.
-    """
+    """A function (B, obs_dim) or (obs_dim,) float32 -> physical action from the ``.pt`` file ``path``
+    (``threads``: torch's intra-op threads, process-wide)."""
     import torch
 
     if threads is not None:
@@ -104,11 +92,8 @@ def torchscript_runner(path: Path, threads: int | None = None) -> Callable[[np.n
 
 
 def onnx_runner(path: Path, threads: int | None = None) -> Callable[[np.ndarray], np.ndarray]:
-    """A function (B, obs_dim) or (obs_dim,) float32 -> physical action, from an ``.onnx`` file
-    run by ONNX Runtime.
-
-    :param path: the file. :param threads: ONNX Runtime's intra- and inter-op threads, if given.
-    """
+    """A function (B, obs_dim) or (obs_dim,) float32 -> physical action from the ``.onnx`` file ``path``
+    run by ONNX Runtime with ``threads`` intra- and inter-op threads."""
     try:
         import onnxruntime as ort
     except ImportError as exc:

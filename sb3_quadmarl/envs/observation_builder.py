@@ -160,37 +160,25 @@ def clip_unit(a: np.ndarray) -> np.ndarray:
     return np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip costs 3x more on tiny arrays
 
 
-# errors over their bounds, angles over pi, integrals over I_LIM
-FIELDS = {
-    "e_x": lambda err: err.e_x / X_LIM,
-    "e_Ix": lambda err: clip_unit(err.I_x / I_LIM),
-    "e_v": lambda err: err.e_v / V_LIM,
-    "R": lambda err: err.R_rel.transpose(0, 2, 1).reshape(err.R_rel.shape[0], 9),  # columns b1, b2, b3
-    "e_W": lambda err: err.e_W / W_LIM,
-    "e_W3": lambda err: err.e_W[:, 2:3] / W_LIM,
-    "b1": lambda err: err.R_rel[:, :, 0],
-    "b3": lambda err: err.R_rel[:, :, 2],
-    "e_w12": lambda err: err.e_w12 / W_LIM,
-    "e_b1": lambda err: err.e_b1[:, None] / math.pi,
-    "e_Ib1": lambda err: clip_unit(err.I_b1[:, None] / I_LIM),
-    "e_b3": lambda err: err.e_b3[:, None] / math.pi,
+# each field's size, normalization (errors over their bounds, angles over pi, integrals over I_LIM) and meaning
+FIELD_TABLE = {
+    "e_x": (3, lambda err: err.e_x / X_LIM, "G^T (x - x_d) / x_lim"),
+    "e_Ix": (3, lambda err: clip_unit(err.I_x / I_LIM), "leaky integral of e_x [m s] (goal frame) / I_lim, clipped"),
+    "e_v": (3, lambda err: err.e_v / V_LIM, "G^T (v - v_d) / v_lim"),
+    "R": (9, lambda err: err.R_rel.transpose(0, 2, 1).reshape(err.R_rel.shape[0], 9), "G^T R, flattened column by column (b1, b2, b3 in the goal frame)"),
+    "e_W": (3, lambda err: err.e_W / W_LIM, "(Omega - Omega_d) / W_lim (body frame)"),
+    "e_W3": (1, lambda err: err.e_W[:, 2:3] / W_LIM, "(Omega_3 - Omega_d3) / W_lim"),
+    "b1": (3, lambda err: err.R_rel[:, :, 0], "first column of G^T R"),
+    "b3": (3, lambda err: err.R_rel[:, :, 2], "third column of G^T R"),
+    "e_w12": (3, lambda err: err.e_w12 / W_LIM, "(e_W1 b1 + e_W2 b2) / W_lim, b1 and b2 columns of G^T R (the rate of b3)"),
+    "e_b1": (1, lambda err: err.e_b1[:, None] / math.pi, "signed angle from b1c = (I - b3 b3^T) e1 to b1 about b3 (goal frame) / pi"),
+    "e_Ib1": (1, lambda err: clip_unit(err.I_b1[:, None] / I_LIM), "leaky integral of e_b1 [rad s] / I_lim, clipped"),
+    "e_b3": (1, lambda err: err.e_b3[:, None] / math.pi, "angle between b3 and e3 / pi"),
 }
-FIELD_SIZES = {"e_x": 3, "e_Ix": 3, "e_v": 3, "R": 9, "e_W": 3, "e_W3": 1, "b1": 3, "b3": 3, "e_w12": 3, "e_b1": 1, "e_Ib1": 1, "e_b3": 1}
+FIELDS = {name: f for name, (_, f, _) in FIELD_TABLE.items()}
+FIELD_SIZES = {name: n for name, (n, _, _) in FIELD_TABLE.items()}
+FIELD_MEANINGS = {name: m for name, (_, _, m) in FIELD_TABLE.items()}
 BOUNDED_FIELDS = ("e_x", "e_v", "e_W")  # leaving [-1, 1] in any of these is a crash
-FIELD_MEANINGS = {
-    "e_x": "G^T (x - x_d) / x_lim",
-    "e_Ix": "leaky integral of e_x [m s] (goal frame) / I_lim, clipped",
-    "e_v": "G^T (v - v_d) / v_lim",
-    "R": "G^T R, flattened column by column (b1, b2, b3 in the goal frame)",
-    "e_W": "(Omega - Omega_d) / W_lim (body frame)",
-    "e_W3": "(Omega_3 - Omega_d3) / W_lim",
-    "b1": "first column of G^T R",
-    "b3": "third column of G^T R",
-    "e_w12": "(e_W1 b1 + e_W2 b2) / W_lim, b1 and b2 columns of G^T R (the rate of b3)",
-    "e_b1": "signed angle from b1c = (I - b3 b3^T) e1 to b1 about b3 (goal frame) / pi",
-    "e_Ib1": "leaky integral of e_b1 [rad s] / I_lim, clipped",
-    "e_b3": "angle between b3 and e3 / pi",
-}
 
 
 class FeatureMatrix:

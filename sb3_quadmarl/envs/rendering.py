@@ -15,17 +15,10 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 Color = tuple[int, int, int]
-BACKGROUND: Color = (250, 250, 248)
-BOUNDS: Color = (190, 190, 190)
-GRID: Color = (225, 225, 222)
-SHADOW: Color = (200, 200, 198)
-AXIS_COLORS: tuple[Color, Color, Color] = ((214, 39, 40), (44, 160, 44), (31, 119, 180))
-ARM: Color = (60, 60, 60)
-ROTOR: Color = (120, 120, 120)
-FRONT_ROTOR: Color = (214, 39, 40)
-GOAL: Color = (40, 40, 40)
-HEADING: Color = (255, 127, 14)
-CRASH: Color = (200, 0, 0)
+BACKGROUND, BOUNDS, GRID, SHADOW = (250, 250, 248), (190, 190, 190), (225, 225, 222), (200, 200, 198)
+AXIS_COLORS: tuple[Color, Color, Color] = ((214, 39, 40), (44, 160, 44), (31, 119, 180))  # b1, b2, b3
+ARM, ROTOR, FRONT_ROTOR = (60, 60, 60), (120, 120, 120), (214, 39, 40)
+GOAL, HEADING, CRASH = (40, 40, 40), (255, 127, 14), (200, 0, 0)
 ROTOR_RADIUS = 0.12  # m, drawn size of a rotor disc
 AXIS_LENGTH = 0.35  # m, drawn length of each body axis
 HEADING_LENGTH = 0.5  # m, drawn length of the commanded heading arrow

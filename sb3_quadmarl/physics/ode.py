@@ -14,14 +14,10 @@ class ODEBackend(PhysicsBackend):
 
     :param n_envs: number of vehicles.
     :param dt: control period [s] (5 ms for the paper's 200 Hz).
-    :param substeps: RK4 steps per control period (1 is accurate to well below 1 mm/s).
     """
 
-    def __init__(self, n_envs: int, dt: float, substeps: int = 1) -> None:
+    def __init__(self, n_envs: int, dt: float) -> None:
         super().__init__(n_envs, dt)
-        if substeps < 1:
-            raise ValueError(f"substeps must be >= 1, got {substeps}")
-        self.substeps = int(substeps)
         n = n_envs
         self._state = QuadrotorState(np.zeros((n, 3)), np.zeros((n, 3)), np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3)))
         nominal = QuadrotorParams()
@@ -41,7 +37,7 @@ class ODEBackend(PhysicsBackend):
 
     def step(self, thrusts: np.ndarray) -> None:
         s = self._state
-        rk4_step(s.x, s.v, s.R, s.W, thrusts, self._m, self._g, self._d, self._c_tf, self._J, self._J_inv, self.dt, self.substeps)
+        rk4_step(s.x, s.v, s.R, s.W, thrusts, self._m, self._g, self._d, self._c_tf, self._J, self._J_inv, self.dt, 1)
 
     @property
     def state(self) -> QuadrotorState:
