@@ -1,21 +1,22 @@
-"""Figures: learning curves over seeds from zoo logs, and the paper's trajectory figure.
+"""Figures: learning curves over seeds from zoo logs, and the paper's trajectory figure (drawn on
+the Agg canvas, leaving pyplot alone).
 
     python -m sb3_quadmarl.plots curves -f logs --runs matd3:QuadrotorMARL-v0 caps_td3:QuadrotorSARL-v0 -o curves.png
-
-Figures are drawn on matplotlib ``Figure`` objects with the Agg canvas, so this module works
-headless and leaves pyplot's backend (a live window elsewhere in the process) alone.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import re
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sb3_quadmarl import EPISODE_STEPS  # the envs' time limit; the reward of a step is at most 1
+
 CRASH_RETURN = -1.0  # the lowest return: a crash at the first step (reward -crash_penalty)
 CRASH_COLOR = "#c00000"
 
@@ -38,7 +39,7 @@ def ema(values: np.ndarray, weight: float = 0.8) -> np.ndarray:
 
 
 def run_dirs(log_folder: Path, algo: str, env_id: str) -> list[Path]:
-    """The zoo's run folders <log_folder>/<algo>/<env>_<id> (one per seed), in id order.
+    """The zoo's run folders ``<log_folder>/<algo>/<env>_<id>`` (one per seed), in id order.
 
     :param log_folder: the zoo's log folder (``-f``).
     :param algo: algorithm name in the zoo.
@@ -50,35 +51,22 @@ def run_dirs(log_folder: Path, algo: str, env_id: str) -> list[Path]:
 
 
 def _new_figure(width: float, height: float, rows: int = 1, cols: int = 1, **kwargs) -> tuple[Figure, np.ndarray]:
-    """A figure on the Agg canvas and its axes (an array).
-
-    :param width: figure width [in]. :param height: figure height [in].
-    :param rows: rows of axes. :param cols: columns of axes. :param kwargs: for ``Figure.subplots``.
-    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(width, height))
     FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, cols, squeeze=False, **kwargs)
-    return fig, axes
+    return fig, fig.subplots(rows, cols, squeeze=False, **kwargs)
 
 
 def _save(fig: Figure, out: Path) -> Path:
-    """Write ``fig`` to ``out`` (folders made as needed); returns ``out``.
-
-    :param fig: the figure. :param out: the PNG path.
-    """
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)
     return out
 
 
 def _seed_curves(dirs: list[Path], weight: float) -> tuple[np.ndarray, np.ndarray]:
-    """Timesteps and EMA-smoothed mean eval return per seed (seeds, evals), cut to the shortest run.
-
-    :param dirs: zoo run folders, one per seed. :param weight: EMA weight.
-    """
+    """Timesteps and EMA-smoothed mean eval return per seed (seeds, evals), cut to the shortest run."""
     curves = []
     for d in dirs:
         f = d / "evaluations.npz"
@@ -107,10 +95,8 @@ def learning_curves(runs: dict[str, list[Path]], out: Path, weight: float = 0.8,
 
 def draw_learning_curves(runs: dict[str, list[Path]], weight: float = 0.8, title: str = "",
                          max_return: float = float(EPISODE_STEPS)) -> Figure:
-    """Eval return over training: each seed (thin), their mean (thick) and, for two or more
-    seeds, a mean +- 2 sigma band clipped to the returns that exist ([-1, ``max_return``]);
-    ``max_return`` is drawn as a dashed line. Each seed's curve is EMA-smoothed (paper: 0.8).
-    A single seed is labelled "(1 seed)" and has no band.
+    """Eval return over training: each seed's EMA-smoothed curve (thin), their mean (thick) and,
+    for two or more seeds, a mean +- 2 sigma band clipped to [-1, ``max_return``] (dashed).
 
     :param runs: label -> the run folders of that method (one per seed).
     :param weight: EMA weight.
@@ -145,17 +131,15 @@ def draw_learning_curves(runs: dict[str, list[Path]], weight: float = 0.8, title
     return fig
 
 
-def _color_cycle():
-    """matplotlib's colour cycle, repeated for ever."""
+def _color_cycle() -> Iterator[str]:
     from matplotlib import rcParams
 
-    while True:
-        yield from rcParams["axes.prop_cycle"].by_key()["color"]
+    return itertools.cycle(rcParams["axes.prop_cycle"].by_key()["color"])
 
 
 def heading_error(R: np.ndarray) -> np.ndarray:
     """e_b1 [rad] of goal-frame attitudes R (..., 3, 3): the signed angle from b1c = (I - b3 b3^T) e1
-    to b1 about b3, as the envs compute it (wraps at +-180 deg, never folds).
+    to b1 about b3, as the envs compute it.
 
     :param R: attitudes in the goal frame (b1d = e1), columns b1, b2, b3.
     """
@@ -176,7 +160,7 @@ def tilt(R: np.ndarray) -> np.ndarray:
 def trajectory_figure(trajectories: dict[str, dict], out: Path, title: str = "") -> Path:
     """:func:`draw_trajectories` written to the PNG ``out``; returns ``out``.
 
-    :param trajectories: label -> a protocol trajectory (``ProtocolRow.trajectory``).
+    :param trajectories: label -> a protocol trajectory.
     :param out: PNG to write.
     :param title: figure title (default: says what is drawn).
     """
@@ -184,11 +168,10 @@ def trajectory_figure(trajectories: dict[str, dict], out: Path, title: str = "")
 
 
 def draw_trajectories(trajectories: dict[str, dict], title: str = "") -> Figure:
-    """One flight per method: e_x components [cm] (left); |e_x| [cm], the heading error e_b1 [deg]
-    and the tilt of b3 [deg] (right). A flight that crashed ends in a red cross at its crash time.
+    """One flight per method: e_x [cm] (left); |e_x| [cm], e_b1 [deg] and tilt [deg] (right); a
+    crashed flight ends in a red cross.
 
-    :param trajectories: label -> a protocol trajectory (``ProtocolRow.trajectory``: t, e_x, R,
-        optionally e_b1 and crash_t; e_b1 is computed from R where missing).
+    :param trajectories: label -> a protocol trajectory (t, e_x, R, optionally e_b1 and crash_t).
     :param title: figure title (default: says what is drawn).
     """
     fig, axes = _new_figure(10, 7, 3, 2, sharex=True)
@@ -215,8 +198,8 @@ def draw_trajectories(trajectories: dict[str, dict], title: str = "") -> Figure:
         axes[i, 1].set_ylabel(right[i][0])
     for ax in axes.ravel():
         ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("t [s]")
-    axes[-1, 1].set_xlabel("t [s]")
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
     if crashed_any:
         axes[0, 0].plot([], [], marker="x", ms=9, mew=2.5, color=CRASH_COLOR, ls="none", label="crash")
     axes[0, 0].legend(fontsize=8)
@@ -226,7 +209,7 @@ def draw_trajectories(trajectories: dict[str, dict], title: str = "") -> Figure:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sb3_quadmarl.plots curves ...``; returns the exit status.
+    """``python -m sb3_quadmarl.plots curves ...``.
 
     :param argv: command-line arguments, without the program name (default: ``sys.argv[1:]``).
     """

@@ -1,18 +1,9 @@
 """Exact resume: a run's whole training state in ``<run>/checkpoint``, and training that goes on
-from it as if it had never stopped.
+from it as if it had never stopped (seeded, one torch thread: the same bytes).
 
-A checkpoint holds what the model zip leaves out: the replay buffer, the random streams (python,
-numpy, torch and the action space's), the training env mid-episode (every wrapper layer, the
-Monitor's csv so far, the vehicle and its random stream), every callback's counters and
-evaluation history (the eval env included), the TensorBoard folder, and the one gradient step
-still owed. It is written at the end of a rollout, where SB3 has stored the step's transition and
-only its gradient step is left; that step is made first on resume. So a run stopped by Ctrl-C, a
-deadline or a step count, then resumed, gives the bytes of one that never stopped (seeded, one
-torch thread; tests/test_resume.py).
-
-The files are written into ``checkpoint.new`` and swapped in by renames, so a crash while saving
-leaves the previous checkpoint whole. Ctrl-C asks for a checkpoint at the next step boundary; a
-second Ctrl-C interrupts at once, as usual.
+A checkpoint holds what the model zip leaves out (replay buffer, random streams, the training env
+mid-episode, callback state, the TensorBoard folder, the gradient step still owed). It is written
+at the end of a rollout into ``checkpoint.new`` and swapped in by renames.
 """
 
 from __future__ import annotations
@@ -62,8 +53,7 @@ class CheckpointOptions:
         or the stop step.
     :param deadline: ``time.time()`` after which the run checkpoints and stops (None: never).
     :param stop_at_step: step count at which the run checkpoints and stops (None: never).
-    :param on_save: called after each checkpoint is written (a runner records its wall time
-        there, so an invocation that is killed keeps what it trained up to its last checkpoint).
+    :param on_save: called after each checkpoint is written.
     """
 
     save_freq: int = 20_000
@@ -73,10 +63,8 @@ class CheckpointOptions:
 
 
 class TrainingInterrupted(KeyboardInterrupt):
-    """Training stopped at a checkpoint (Ctrl-C, deadline or stop step): the run can resume.
-
-    A KeyboardInterrupt, so that rl_zoo3's own learn loop takes it as a Ctrl-C and saves the model.
-    """
+    """Training stopped at a checkpoint (Ctrl-C, deadline or stop step); a KeyboardInterrupt, so
+    that rl_zoo3's learn loop takes it as a Ctrl-C and saves the model."""
 
     def __init__(self, step: int, reason: str) -> None:
         super().__init__(f"training stopped at step {step} ({reason}); the checkpoint resumes it")
@@ -105,8 +93,7 @@ def checkpoint_info(run_dir: Path) -> dict | None:
 
 
 def _layers(venv: VecEnv) -> list[Any]:
-    """Every layer of a vectorized env, outermost first: VecEnv wrappers, the VecEnv, then each
-    env's gymnasium wrappers down to the env itself."""
+    """Every layer of a vectorized env, outermost first, down to each env itself."""
     layers, obj = [], venv
     while isinstance(obj, VecEnvWrapper):
         layers.append(obj)
@@ -126,8 +113,8 @@ def _monitor_csv(layer: Any) -> Path | None:
 
 
 def env_state(venv: VecEnv) -> list[dict]:
-    """The state of every layer of ``venv`` (attributes, less the links between layers), with each
-    Monitor's csv as written so far."""
+    """The attributes of every layer of ``venv`` (less the links between layers), with each
+    Monitor's csv so far."""
     states = []
     for layer in _layers(venv):
         state = {"type": type(layer).__qualname__, "attrs": {k: v for k, v in vars(layer).items() if k not in LAYER_LINKS}}
@@ -156,20 +143,8 @@ def restore_env_state(venv: VecEnv, states: list[dict]) -> None:
 
 
 def _callback_state(callback: BaseCallback) -> dict:
-    state = {}
-    for key, value in vars(callback).items():
-        if key in CALLBACK_LINKS:
-            continue
-        state[key] = ("venv", env_state(value)) if isinstance(value, VecEnv) else ("value", value)
-    return state
-
-
-def _restore_callback(callback: BaseCallback, state: dict) -> None:
-    for key, (kind, value) in state.items():
-        if kind == "venv":
-            restore_env_state(getattr(callback, key), value)
-        else:
-            setattr(callback, key, value)
+    return {key: ("venv", env_state(value)) if isinstance(value, VecEnv) else ("value", value)
+            for key, value in vars(callback).items() if key not in CALLBACK_LINKS}
 
 
 def _dump(state: dict, path: Path) -> None:
@@ -189,10 +164,10 @@ def save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir
                     reason: str = "periodic") -> Path:
     """Write the whole training state into ``<run_dir>/checkpoint`` (atomically, by renames).
 
-    :param model: the model, at the end of a rollout. :param callbacks: the run's callbacks, in
-        order (a :class:`TrainingCheckpoint` among them is skipped).
-    :param run_dir: the run folder. :param pending_gradient_steps: the gradient steps SB3 still
-        owes the last rollout (made first on resume).
+    :param model: the model, at the end of a rollout.
+    :param callbacks: the run's callbacks, in order (a :class:`TrainingCheckpoint` is skipped).
+    :param run_dir: the run folder.
+    :param pending_gradient_steps: the gradient steps SB3 still owes the last rollout.
     :param reason: why it is written (kept in ``state.json``).
     """
     run_dir = Path(run_dir)
@@ -225,10 +200,12 @@ def save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir
 
 
 def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir: Path) -> None:
-    """Put the checkpoint's state into ``model`` (loaded from its ``model.zip`` and replay buffer,
-    on an env built as the run's) and into the run's callbacks, before ``learn`` goes on with
-    ``reset_num_timesteps=False``. The gradient steps still owed, and the action noise (which
-    ``learn`` resets), are handed to the run's :class:`TrainingCheckpoint`.
+    """Put the checkpoint's state into ``model`` (loaded from its ``model.zip`` and buffer) and the
+    run's callbacks; the gradient steps owed and the action noise go to its :class:`TrainingCheckpoint`.
+
+    :param model: the model, on an env built as the run's.
+    :param callbacks: the run's callbacks, in order.
+    :param run_dir: the run folder.
     """
     folder = checkpoint_dir(run_dir)
     if folder is None:
@@ -240,7 +217,11 @@ def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_
         raise ValueError(f"the run's callbacks are not those of its checkpoint: {[type(cb).__qualname__ for cb in ours]} "
                          f"vs {[kind for kind, _ in saved]}")
     for callback, (_, cb_state) in zip(ours, saved):
-        _restore_callback(callback, cb_state)
+        for key, (kind, value) in cb_state.items():
+            if kind == "venv":
+                restore_env_state(getattr(callback, key), value)
+            else:
+                setattr(callback, key, value)
     restore_env_state(model.get_env(), state["train_env"])
     for name, value in state["model"].items():
         setattr(model, name, value)
@@ -264,8 +245,7 @@ class TrainingCheckpoint(BaseCallback):
 
     :param run_dir: the run folder (the checkpoint goes to ``<run_dir>/checkpoint``).
     :param options: when to checkpoint and stop.
-    :param callbacks: the run's other callbacks, whose state goes into the checkpoint (the list
-        may hold this callback too; it is skipped).
+    :param callbacks: the run's callbacks, whose state goes into the checkpoint (this one is skipped).
     """
 
     def __init__(self, run_dir: str | Path, options: CheckpointOptions | None = None, callbacks: list[BaseCallback] | None = None) -> None:

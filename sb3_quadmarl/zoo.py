@@ -1,14 +1,14 @@
-"""rl_zoo3 integration: our algorithms in the zoo's registry, our classes in its config
-namespace, optuna samplers, and a check of hyperparameter files before anything runs."""
+"""rl_zoo3 integration: our algorithms, config names and optuna samplers in the zoo, its
+experiments checkpointed and resumable, and a check of hyperparameter files before anything runs."""
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterator
 import inspect
 import json
 import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,13 +19,12 @@ import rl_zoo3
 import rl_zoo3.exp_manager
 import rl_zoo3.hyperparams_opt
 import rl_zoo3.train
-from rl_zoo3.utils import StoreDict
 import torch as th
 import yaml
-from stable_baselines3 import TD3
+from rl_zoo3.utils import StoreDict
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 import sb3_quadmarl  # noqa: F401  (registers the envs)
 from sb3_quadmarl import validation
@@ -33,16 +32,15 @@ from sb3_quadmarl.caps_td3 import CAPSTD3, CAPSTD3Policy
 from sb3_quadmarl.common.schedules import SGDRSchedule
 from sb3_quadmarl.envs.config import TIME_LIMIT, QuadrotorEnvConfig
 from sb3_quadmarl.matd3 import MATD3, MATD3Policy
-from sb3_quadmarl.resume import MODEL, CheckpointOptions, TrainingCheckpoint, TrainingInterrupted, checkpoint_dir, remove_checkpoint, restore_checkpoint
+from sb3_quadmarl.resume import MODEL, CheckpointOptions, TrainingCheckpoint, checkpoint_dir, remove_checkpoint, restore_checkpoint
 
+Manager = rl_zoo3.exp_manager.ExperimentManager
 OUR_ALGOS = {"caps_td3": CAPSTD3, "matd3": MATD3}
 CLI_ALGOS = ("caps_td3", "matd3", "td3")
 TASK_OF_ENV = {"QuadrotorSARL-v0": "sarl", "QuadrotorMARL-v0": "marl"}  # env id -> task of the env core
-QUADROTOR_ENVS = tuple(TASK_OF_ENV)
 DEFAULT_ENV = {"matd3": "QuadrotorMARL-v0", "caps_td3": "QuadrotorSARL-v0", "td3": "QuadrotorSARL-v0"}  # for a left-out --env
 DEFAULT_ALGO = {"QuadrotorMARL-v0": "matd3", "QuadrotorSARL-v0": "caps_td3"}  # for a left-out --algo
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "zoo_configs"
-
 # keys the zoo consumes itself (rl_zoo3 2.9 ExperimentManager._preprocess_hyperparams)
 ZOO_KEYS = {
     "n_timesteps", "policy", "policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs", "noise_type",
@@ -51,6 +49,8 @@ ZOO_KEYS = {
 }
 # names usable inside a policy_kwargs string, next to the zoo's own nn, th, np
 CONFIG_NAMESPACE = {"CAPSTD3Policy": CAPSTD3Policy, "MATD3Policy": MATD3Policy, "SGDRSchedule": SGDRSchedule, "AdamW": th.optim.AdamW}
+NO_DEFAULT = inspect.Parameter.empty
+COMMAND_FILE = "train_argv.json"  # in <run>/<env>/, beside the zoo's config.yml and args.yml
 
 
 class ConfigError(ValueError):
@@ -58,15 +58,9 @@ class ConfigError(ValueError):
 
 
 class CheckedStoreDict(StoreDict):
-    """The zoo's ``k:v`` dict action (values are evaluated as Python), naming a value that does
-    not evaluate instead of a NameError traceback."""
+    """The zoo's ``k:v`` dict action, naming a value that does not evaluate as Python."""
 
     def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: list[str], option_string: str | None = None) -> None:
-        """Evaluate each ``key:value`` of ``values`` as the zoo will.
-
-        :param parser: the parser. :param namespace: where the dict goes.
-        :param values: the ``key:value`` words. :param option_string: the flag as given.
-        """
         for word in values:
             key, _, value = word.partition(":")
             try:
@@ -78,8 +72,8 @@ class CheckedStoreDict(StoreDict):
 
 
 def sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
-    """Optuna sampler for CAPS-TD3 / MATD3: learning rate, discount, Polyak tau, exploration
-    noise and the three regularizer weights (the net sizes stay the paper's)."""
+    """Optuna sampler for CAPS-TD3 / MATD3: learning rate, discount, tau, exploration noise and
+    the three regularizer weights."""
     params = {
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
         "one_minus_gamma": trial.suggest_float("one_minus_gamma", 0.003, 0.03, log=True),
@@ -105,8 +99,8 @@ def convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
 
 @dataclass
 class TrainingControl:
-    """How zoo runs in this process checkpoint and resume (train.py sets it from its flags; an
-    ExperimentManager's own ``checkpoint_options`` / ``resume_from`` attributes take precedence).
+    """How zoo runs in this process checkpoint and resume (an ExperimentManager's own
+    ``checkpoint_options`` / ``resume_from`` attributes take precedence).
 
     :param checkpoint: when runs write ``<run>/checkpoint`` (:mod:`sb3_quadmarl.resume`).
     :param resume_from: a run folder to continue in place, from its checkpoint; None starts anew.
@@ -119,37 +113,29 @@ class TrainingControl:
 
 
 CONTROL = TrainingControl()
-LAST_EXPERIMENT: rl_zoo3.exp_manager.ExperimentManager | None = None  # the last one that learned (train.py reads it)
-COMMAND_FILE = "train_argv.json"  # in <run>/<env>/, beside the zoo's config.yml and args.yml
+LAST_EXPERIMENT: Manager | None = None  # the last one that learned (train.py reads it)
 
 
-def _resume_from(exp: rl_zoo3.exp_manager.ExperimentManager) -> Path | None:
+def _resume_from(exp: Manager) -> Path | None:
     run = getattr(exp, "resume_from", CONTROL.resume_from)
     return None if run is None else Path(run)
 
 
-def _off_policy(exp: rl_zoo3.exp_manager.ExperimentManager) -> bool:
-    return issubclass(rl_zoo3.ALGOS[exp.algo], OffPolicyAlgorithm)
-
-
-def _create_callbacks(self: rl_zoo3.exp_manager.ExperimentManager) -> None:
-    """The zoo's callbacks; then the run folder for every ProtocolEvalCallback that has no path
-    of its own (its model lands beside the zoo's ``best_model.zip``), and, for off-policy algorithms, a
-    :class:`~sb3_quadmarl.resume.TrainingCheckpoint` last."""
+def _create_callbacks(self: Manager) -> None:
+    """The zoo's callbacks; a ProtocolEvalCallback without a path saves into the run folder, and
+    off-policy runs get a :class:`~sb3_quadmarl.resume.TrainingCheckpoint` last."""
     from sb3_quadmarl.callbacks import ProtocolEvalCallback
 
     _zoo["create_callbacks"](self)
     for cb in self.callbacks:
         if isinstance(cb, ProtocolEvalCallback) and cb.best_model_save_path is None:
             cb.best_model_save_path = self.save_path
-    if _off_policy(self) and not self.optimize_hyperparameters:
-        options = getattr(self, "checkpoint_options", CONTROL.checkpoint)
-        self.callbacks.append(TrainingCheckpoint(self.save_path, options, self.callbacks))
+    if issubclass(rl_zoo3.ALGOS[self.algo], OffPolicyAlgorithm) and not self.optimize_hyperparameters:
+        self.callbacks.append(TrainingCheckpoint(self.save_path, getattr(self, "checkpoint_options", CONTROL.checkpoint), self.callbacks))
 
 
-def _setup_experiment(self: rl_zoo3.exp_manager.ExperimentManager) -> tuple[Any, dict] | None:
-    """The zoo's setup; to resume, in the run's own folder from its checkpoint (model, replay
-    buffer, then the rest of the training state)."""
+def _setup_experiment(self: Manager) -> tuple[Any, dict] | None:
+    """The zoo's setup; to resume, in the run's own folder from its checkpoint."""
     run = _resume_from(self)
     if run is not None:
         folder = checkpoint_dir(run)
@@ -163,7 +149,7 @@ def _setup_experiment(self: rl_zoo3.exp_manager.ExperimentManager) -> tuple[Any,
     return out
 
 
-def _save_config(self: rl_zoo3.exp_manager.ExperimentManager, saved_hyperparams: dict) -> None:
+def _save_config(self: Manager, saved_hyperparams: dict) -> None:
     """The zoo's config.yml and args.yml, and the command line; a resumed run keeps its own."""
     if _resume_from(self) is not None:
         return
@@ -172,9 +158,9 @@ def _save_config(self: rl_zoo3.exp_manager.ExperimentManager, saved_hyperparams:
         (Path(self.params_path) / COMMAND_FILE).write_text(json.dumps(CONTROL.argv))
 
 
-def _learn(self: rl_zoo3.exp_manager.ExperimentManager, model: BaseAlgorithm) -> None:
-    """The zoo's learn, continuing a resumed run's step count and schedules to its ``-n``; a
-    checkpoint stop (Ctrl-C, deadline, stop step) is kept in ``self.interrupted``."""
+def _learn(self: Manager, model: BaseAlgorithm) -> None:
+    """The zoo's learn, a resumed run going on to its ``-n``; a checkpoint stop (Ctrl-C,
+    deadline, stop step) is kept in ``self.interrupted``."""
     global LAST_EXPERIMENT
     LAST_EXPERIMENT, self.interrupted = self, None
     if not any(isinstance(cb, TrainingCheckpoint) for cb in self.callbacks):
@@ -188,9 +174,7 @@ def _learn(self: rl_zoo3.exp_manager.ExperimentManager, model: BaseAlgorithm) ->
     resumed = _resume_from(self) is not None
     try:
         model.learn(self.n_timesteps - model.num_timesteps if resumed else self.n_timesteps, reset_num_timesteps=not resumed, **kwargs)
-    except TrainingInterrupted as exc:
-        self.interrupted = exc
-    except KeyboardInterrupt as exc:  # a second Ctrl-C: the last checkpoint stands
+    except KeyboardInterrupt as exc:  # a TrainingInterrupted, or a second Ctrl-C: the last checkpoint stands
         self.interrupted = exc
     finally:
         self.callbacks[0].on_training_end()
@@ -200,9 +184,9 @@ def _learn(self: rl_zoo3.exp_manager.ExperimentManager, model: BaseAlgorithm) ->
             pass
 
 
-def _save_trained_model(self: rl_zoo3.exp_manager.ExperimentManager, model: BaseAlgorithm) -> None:
-    """The zoo's final save; if it fails, the model goes to a fallback folder that is printed.
-    A finished run's checkpoint is then removed (the final model supersedes it)."""
+def _save_trained_model(self: Manager, model: BaseAlgorithm) -> None:
+    """The zoo's final save, else a fallback folder that is printed; then a finished run's
+    checkpoint is removed."""
     try:
         _zoo["save_trained_model"](self, model)
     except OSError as exc:
@@ -212,7 +196,6 @@ def _save_trained_model(self: rl_zoo3.exp_manager.ExperimentManager, model: Base
         if hasattr(model, "save_replay_buffer"):
             model.save_replay_buffer(fallback / "replay_buffer.pkl")
         print(f"error: could not save the model to {self.save_path} ({exc}); saved it to {fallback} instead")
-        self.rescued_to = fallback
         return
     if getattr(self, "interrupted", None) is None:
         remove_checkpoint(self.save_path)
@@ -221,20 +204,17 @@ def _save_trained_model(self: rl_zoo3.exp_manager.ExperimentManager, model: Base
 _PATCHES = {"create_callbacks": _create_callbacks, "setup_experiment": _setup_experiment, "_save_config": _save_config,
             "learn": _learn, "save_trained_model": _save_trained_model}
 # the zoo's own methods (kept across re-imports of this module)
-_zoo = {name: getattr(getattr(rl_zoo3.exp_manager.ExperimentManager, name), "zoo_original", getattr(rl_zoo3.exp_manager.ExperimentManager, name))
-        for name in _PATCHES}
+_zoo = {name: getattr(getattr(Manager, name), "zoo_original", getattr(Manager, name)) for name in _PATCHES}
 for _name, _patch in _PATCHES.items():
     _patch.zoo_original = _zoo[_name]
 
 
 def register() -> None:
     """Make rl_zoo3 know our algorithms, config names and samplers, and run its experiments with
-    our callbacks, checkpoints and saved command (idempotent). Importing ``sb3_quadmarl`` or this
-    module does none of it: train.py, evaluate.py, the enjoy/record_video entry points and
-    benchmarks/reproduce.py call it before they hand anything to the zoo."""
+    our callbacks, checkpoints and saved command (idempotent; importing this module does none of it)."""
     rl_zoo3.ALGOS.update(OUR_ALGOS)
     for name, patch in _PATCHES.items():
-        setattr(rl_zoo3.exp_manager.ExperimentManager, name, patch)
+        setattr(Manager, name, patch)
     for module in (rl_zoo3.train, rl_zoo3.exp_manager):
         module.ALGOS = rl_zoo3.ALGOS
     vars(rl_zoo3.exp_manager).update(CONFIG_NAMESPACE)
@@ -251,22 +231,19 @@ def algorithm_class(algo: str) -> type:
     return OUR_ALGOS[algo] if algo in OUR_ALGOS else rl_zoo3.ALGOS[algo]
 
 
-NO_DEFAULT = inspect.Parameter.empty
-
-
 def hyperparam_default(algo: str, key: str) -> Any:
-    """The value ``key`` takes in ``algo`` when a config leaves it out: its default in the
-    nearest ``__init__`` that names it (:func:`_init_parameters`), else :data:`NO_DEFAULT` (a
-    zoo key such as ``env_kwargs``, or a required argument).
+    """The value ``key`` takes in ``algo`` when a config leaves it out, else :data:`NO_DEFAULT`
+    (a zoo key, or a required argument).
 
-    :param algo: a zoo algorithm name. :param key: a hyperparameter.
+    :param algo: a zoo algorithm name.
+    :param key: a hyperparameter.
     """
     return next((p.default for p in _init_parameters(algorithm_class(algo)) if p.name == key), NO_DEFAULT)
 
 
 def _init_parameters(cls: type) -> Iterator[inspect.Parameter]:
-    """The named parameters of ``cls.__init__`` along its MRO, nearest first, past
-    ``*args``/``**kwargs`` forwarding (a class whose ``__init__`` takes no ``**kwargs`` ends it)."""
+    """The named parameters of ``cls.__init__`` along its MRO, nearest first, as far as
+    ``**kwargs`` forwards them."""
     for klass in cls.__mro__:
         init = klass.__dict__.get("__init__")
         if init is None:
@@ -278,20 +255,15 @@ def _init_parameters(cls: type) -> Iterator[inspect.Parameter]:
 
 
 def _accepted_kwargs(cls: type) -> set[str]:
-    """Named parameters of ``cls.__init__`` along its MRO, past ``*args``/``**kwargs`` forwarding."""
     return {p.name for p in _init_parameters(cls)}
 
 
-def _looks_numeric(value: str) -> bool:
-    try:
-        float(value)
-    except ValueError:
-        return False
-    return True
-
-
 def load_config(path: Path, env_id: str) -> dict[str, Any]:
-    """The entry for ``env_id`` (or ``default``) of a zoo YAML file, with clear errors."""
+    """The entry for ``env_id`` (or ``default``) of a zoo YAML file, with clear errors.
+
+    :param path: the zoo config file.
+    :param env_id: the env id.
+    """
     if not path.exists():
         raise ConfigError(f"config file {path} does not exist")
     try:
@@ -309,13 +281,14 @@ def load_config(path: Path, env_id: str) -> dict[str, Any]:
 
 
 def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str) -> None:
-    """Build the env's configuration from ``env_kwargs`` (our envs only), naming bad options:
-    unknown ones, and values out of their range (:data:`sb3_quadmarl.validation.RANGES`).
+    """Build our env's configuration from ``env_kwargs``, naming unknown options and values out
+    of range (:data:`sb3_quadmarl.validation.RANGES`).
 
-    :param env_id: the env id. :param env_kwargs: the env options given. :param where: as for
-        :func:`check_hyperparams`.
+    :param env_id: the env id.
+    :param env_kwargs: the env options given.
+    :param where: what the error names as the source (file and env id).
     """
-    if env_id in QUADROTOR_ENVS and env_kwargs:
+    if env_id in TASK_OF_ENV and env_kwargs:
         try:
             if TIME_LIMIT in env_kwargs:
                 validation.check("env", TIME_LIMIT, env_kwargs[TIME_LIMIT])
@@ -325,10 +298,11 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str)
 
 
 def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> None:
-    """Refuse unknown keys, numbers PyYAML read as strings, values out of their range
-    (:data:`sb3_quadmarl.validation.RANGES`) and bad policy_kwargs, each as one ``ConfigError`` line.
+    """Refuse unknown keys, numbers PyYAML read as strings, values out of range and bad
+    policy_kwargs, each as one ``ConfigError`` line.
 
-    :param algo: a zoo algorithm name. :param hyperparams: the merged config entry and overrides.
+    :param algo: a zoo algorithm name.
+    :param hyperparams: the merged config entry and overrides.
     :param where: what the error names as the source (file and env id).
     """
     cls = algorithm_class(algo)
@@ -339,9 +313,14 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
     if "n_timesteps" not in hyperparams:
         raise ConfigError(f"{where}: 'n_timesteps' is required")
     for key, value in hyperparams.items():
-        if isinstance(value, str) and _looks_numeric(value):
-            raise ConfigError(f"{where}: {key} = {value!r} is read as a string; write it with a decimal point (e.g. 1.0e-4) so YAML reads a number")
-    for key, value in hyperparams.items():  # each value in its range: sb3_quadmarl/validation.py, section "hyperparameter"
+        if isinstance(value, str):
+            try:
+                float(value)
+            except ValueError:
+                pass
+            else:
+                raise ConfigError(f"{where}: {key} = {value!r} is read as a string; write it with a decimal point (e.g. 1.0e-4) so YAML reads a number")
+    for key, value in hyperparams.items():
         try:
             validation.check("hyperparameter", key, value)
         except ValueError as exc:
@@ -362,6 +341,3 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
             bad = sorted(set(kwargs) - allowed)
             if bad:
                 raise ConfigError(f"{where}: unknown policy_kwargs {bad} for {policy_cls.__name__}; accepted: {sorted(allowed)}")
-
-
-__all__ = ["CLI_ALGOS", "CONFIG_DIR", "DEFAULT_ALGO", "DEFAULT_ENV", "ConfigError", "TD3", "check_env_kwargs", "check_hyperparams", "algorithm_class", "load_config", "register"]

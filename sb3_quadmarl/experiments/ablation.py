@@ -1,5 +1,5 @@
-"""The ablation table: each arm of a plan next to the others, mean +- s.d. over its seeds, for
-the final and the protocol-selected models (``ablation.json``, ``ablation.md``)."""
+"""The ablation table: each arm of a plan, mean +- s.d. over its seeds, for the final and the
+protocol-selected models (``ablation.json``, ``ablation.md``)."""
 
 from __future__ import annotations
 
@@ -15,12 +15,8 @@ COLLAPSE_TOLERANCE = 0.25  # a final model more than 25 % worse than the run's b
 
 def _cell(results: list[dict], model: str, physics: str, yaw0: int, key: str) -> list[float | None]:
     """One value per run: ``key`` of the row (physics, psi0) of ``model``, None where missing."""
-    values = []
-    for res in results:
-        rows = res["protocol"].get(model, {}).get(physics, [])
-        row = next((r for r in rows if int(r["yaw0_deg"]) == yaw0), None)
-        values.append(None if row is None else row.get(key))
-    return values
+    rows = [next((r for r in res["protocol"].get(model, {}).get(physics, []) if int(r["yaw0_deg"]) == yaw0), None) for res in results]
+    return [None if row is None else row.get(key) for row in rows]
 
 
 def _crashes(res: dict, model: str) -> int | None:
@@ -36,37 +32,31 @@ def _stats(values: list[float | None]) -> dict:
 
 
 def ablation_rows(results: list[dict]) -> list[dict]:
-    """A row per (arm, method): seeds, wall time, and per model (final, best_protocol) the mean,
-    s.d. (None for one seed) and per-seed values of e_x and e_b1 (training env, 30 deg), e_x in PyBullet at 150 deg,
-    the crashes over every condition, and whether any seed's final model collapsed."""
+    """A row per (arm, method): seeds, wall and CPU hours, and per model (final, best_protocol)
+    the mean, s.d. and per-seed e_x and e_b1 (training env 30 deg, PyBullet 150 deg), crashes and
+    collapsed seeds.
+
+    :param results: the runs' result records.
+    """
     groups: dict[tuple[str, str], list[dict]] = {}
     for res in results:
         groups.setdefault((res.get("arm") or "paper", res["method"]), []).append(res)
     rows = []
     for (arm, method), runs in sorted(groups.items()):
         runs.sort(key=lambda r: r["seed"])
+        cpu_h = [None if r.get("cpu_s") is None else r["cpu_s"] / 3600.0 for r in runs]
         row = {"arm": arm, "method": method, "seeds": [r["seed"] for r in runs], "train_steps": runs[0]["train_steps"],
-               "wall_h": _stats([r.get("wall_s", 0.0) / 3600.0 for r in runs]), "cpu_h": _cpu_hours(runs)}
+               "wall_h": _stats([r.get("wall_s", 0.0) / 3600.0 for r in runs]),
+               "cpu_h": {**_stats([] if None in cpu_h else cpu_h), "per_seed": cpu_h}}  # a mean only over every seed
         for model in ("final", "best_protocol"):
-            row[model] = {
-                "ex_cm_ode_30": _stats(_cell(runs, model, "ode", 30, "ex_cm")),
-                "eb1_deg_ode_30": _stats(_cell(runs, model, "ode", 30, "eb1_deg")),
-                "ex_cm_pybullet_150": _stats(_cell(runs, model, "pybullet", 150, "ex_cm")),
-                "eb1_deg_pybullet_150": _stats(_cell(runs, model, "pybullet", 150, "eb1_deg")),
-                "crashes": [_crashes(r, model) for r in runs],
-            }
+            row[model] = {f"{key}_{physics}_{yaw0}": _stats(_cell(runs, model, physics, yaw0, key))
+                          for physics, yaw0 in (("ode", 30), ("pybullet", 150)) for key in ("ex_cm", "eb1_deg")}
+            row[model]["crashes"] = [_crashes(r, model) for r in runs]
         final, best = row["final"]["ex_cm_ode_30"]["per_seed"], row["best_protocol"]["ex_cm_ode_30"]["per_seed"]
         row["collapsed_seeds"] = [s for s, f, b in zip(row["seeds"], final, best) if f is not None and b is not None and f > (1 + COLLAPSE_TOLERANCE) * b]
         row["best_protocol_steps"] = [r.get("best_protocol_step") for r in runs]
         rows.append(row)
     return rows
-
-
-def _cpu_hours(runs: list[dict]) -> dict:
-    """Training CPU hours per seed; no mean unless every seed has them (runs trained before
-    ``cpu_s`` was recorded have none), so a mean never stands for a subset."""
-    hours = [None if r.get("cpu_s") is None else r["cpu_s"] / 3600.0 for r in runs]
-    return _stats(hours) if None not in hours else {"mean": None, "sd": None, "per_seed": hours}
 
 
 def _fmt(stat: dict, digits: int = 1) -> str:
@@ -82,19 +72,22 @@ def _crash_text(crashes: list[int | None]) -> str:
 
 
 def markdown_ablation(rows: list[dict], arms: list[Arm] | None = None, command: str | None = None) -> str:
-    """The table (mean ± s.d. over seeds), then what each arm is and the command that wrote it."""
+    """The table, then what each arm is and the command that wrote it.
+
+    :param rows: :func:`ablation_rows`' rows.
+    :param arms: the plan's arms (their descriptions are listed).
+    :param command: the command line that wrote the table.
+    """
     lines = [
         "| arm | method | seeds | final ē_x 30° [cm] | final ē_b1 30° [deg] | final ē_x PyBullet 150° | final crashes | "
         "best-protocol ē_x 30° | ē_b1 30° | ē_x PyBullet 150° | crashes | collapsed | wall h / seed | CPU h / seed |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        f, b = r["final"], r["best_protocol"]
-        lines.append(
-            f"| {r['arm']} | {r['method'].upper()} | {len(r['seeds'])} | {_fmt(f['ex_cm_ode_30'], 2)} | {_fmt(f['eb1_deg_ode_30'])} | "
-            f"{_fmt(f['ex_cm_pybullet_150'], 2)} | {_crash_text(f['crashes'])} | {_fmt(b['ex_cm_ode_30'], 2)} | {_fmt(b['eb1_deg_ode_30'])} | "
-            f"{_fmt(b['ex_cm_pybullet_150'], 2)} | {_crash_text(b['crashes'])} | {len(r['collapsed_seeds'])} | {_fmt(r['wall_h'], 2)} | {_fmt(r['cpu_h'], 2)} |"
-        )
+        cells = [f"{_fmt(m['ex_cm_ode_30'], 2)} | {_fmt(m['eb1_deg_ode_30'])} | {_fmt(m['ex_cm_pybullet_150'], 2)} | {_crash_text(m['crashes'])}"
+                 for m in (r["final"], r["best_protocol"])]
+        lines.append(f"| {r['arm']} | {r['method'].upper()} | {len(r['seeds'])} | {cells[0]} | {cells[1]} | "
+                     f"{len(r['collapsed_seeds'])} | {_fmt(r['wall_h'], 2)} | {_fmt(r['cpu_h'], 2)} |")
     if arms:
         lines += ["", "Arms:", ""] + [f"- `{a.name}`: {a.description}" for a in arms]
     if command:
@@ -103,6 +96,13 @@ def markdown_ablation(rows: list[dict], arms: list[Arm] | None = None, command: 
 
 
 def write_ablation(results: list[dict], out: Path, arms: list[Arm] | None = None, command: str | None = None) -> dict[str, Path]:
+    """Write ``ablation.json`` and ``ablation.md`` into ``out``; returns their paths by name.
+
+    :param results: the runs' result records.
+    :param out: the output folder.
+    :param arms: the plan's arms.
+    :param command: the command line that wrote the table.
+    """
     rows = ablation_rows(results)
     (out / "ablation.json").write_text(json.dumps(rows, indent=1))
     (out / "ablation.md").write_text(markdown_ablation(rows, arms, command) + "\n")

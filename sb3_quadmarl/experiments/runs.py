@@ -1,14 +1,7 @@
 """One resumable run: train with rl_zoo3's experiment manager, checkpoint, evaluate.
 
-A run folder is the zoo's layout (``<run>/<env>.zip``, ``best_model.zip``, ``evaluations.npz``,
-``<env>/config.yml``) plus ``checkpoint/`` while training and ``result.json`` once done:
-
-- ``result.json`` present: the run is done and is skipped.
-- ``checkpoint/`` present: training resumes from it exactly (:mod:`sb3_quadmarl.resume`: the
-  whole training state, random streams included), so a run split over several invocations gives the bytes
-  of one that never stopped.
-- neither: the run starts from scratch (a folder left by a run that died before its first
-  checkpoint is moved aside to ``<run>.failed-<time>``, never deleted).
+A run folder is the zoo's layout plus ``checkpoint/`` while training (resumed exactly, see
+:mod:`sb3_quadmarl.resume`) and ``result.json`` once done (the run is then skipped).
 """
 
 from __future__ import annotations
@@ -35,7 +28,7 @@ from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL
 from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
-from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupted, checkpoint_dir, remove_checkpoint  # noqa: F401  (CHECKPOINT: re-exported for the scripts)
+from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupted, checkpoint_dir, remove_checkpoint  # noqa: F401
 
 RESULT = "result.json"
 TRAJECTORIES = "trajectories.json"
@@ -44,8 +37,11 @@ RESTORED = "restored_from"  # in result.json: the published runs.json it was reb
 
 
 def eval_curve(run_dir: Path) -> dict[str, list] | None:
-    """The run's noiseless eval curve from the zoo's ``evaluations.npz``: {"timesteps",
-    "mean_return"} (the mean over each evaluation's episodes), or None before the first one."""
+    """The run's eval curve from the zoo's ``evaluations.npz``: {"timesteps", "mean_return"}, or
+    None before the first evaluation.
+
+    :param run_dir: the run folder.
+    """
     path = run_dir / "evaluations.npz"
     if not path.exists():
         return None
@@ -56,13 +52,19 @@ def eval_curve(run_dir: Path) -> dict[str, list] | None:
 
 
 def best_protocol_step(run_dir: Path) -> int | None:
-    """The step of the run's protocol-selected model, or None if none was kept."""
+    """The step of the run's protocol-selected model, or None if none was kept.
+
+    :param run_dir: the run folder.
+    """
     path = Path(run_dir) / BEST_PROTOCOL_INFO
     return json.loads(path.read_text())["num_timesteps"] if path.exists() else None
 
 
 def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
-    """The method's zoo config with the budget's overrides, as the zoo merges them (checked)."""
+    """The method's zoo config with the run's overrides, as the zoo merges them (checked).
+
+    :param spec: the run.
+    """
     zoo.register()
     hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **overrides(spec)}
     where = f"{spec.method.conf_path} [{spec.method.env}] + method and budget overrides"
@@ -72,11 +74,11 @@ def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
 
 
 def overrides(spec: RunSpec) -> dict[str, Any]:
-    """What the run sets on top of its zoo config: the method's overrides, then the budget's, arm's and command line's."""
+    """What the run sets on top of its zoo config: the method's overrides, then the run's."""
     return {**spec.method.hyperparams, **spec.hyperparams}
 
 
-def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str):
+def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation):
     """rl_zoo3's experiment manager for this run, writing into ``run_dir``."""
     from rl_zoo3.exp_manager import ExperimentManager
 
@@ -87,7 +89,7 @@ def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str
         args, spec.method.algo, spec.method.env, str(run_dir.parent), tensorboard_log=str(run_dir / "tb"),
         n_timesteps=spec.n_timesteps, eval_freq=ev.eval_freq, n_eval_episodes=ev.n_eval_episodes,
         hyperparams=overrides(spec), eval_env_kwargs=evaluation_env_kwargs(env_kwargs),
-        trained_agent=trained_agent, seed=spec.seed, verbose=0, config=str(spec.method.conf_path),
+        trained_agent="", seed=spec.seed, verbose=0, config=str(spec.method.conf_path),
     )
     exp.save_path, exp.params_path = str(run_dir), str(run_dir / spec.method.env)  # one fixed folder per run
     return exp
@@ -95,8 +97,16 @@ def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation, trained_agent: str
 
 def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | None = None, stop_at_step: int | None = None,
               on_checkpoint: Callable[[], None] | None = None) -> bool:
-    """Train (or resume, exactly) one run to ``spec.n_timesteps``; True when the final model is saved.
-    ``on_checkpoint`` is called after each checkpoint is written."""
+    """Train (or resume, exactly) one run to ``spec.n_timesteps``; True when the final model is
+    saved. A folder without a checkpoint is moved aside to ``<run>.failed-<time>`` first.
+
+    :param spec: the run.
+    :param run_dir: its folder.
+    :param ev: the evaluation settings.
+    :param deadline: ``time.time()`` at which training checkpoints and stops (None: never).
+    :param stop_at_step: step at which training checkpoints and stops (None: never).
+    :param on_checkpoint: called after each checkpoint is written.
+    """
     run_dir = Path(run_dir)
     final = run_dir / f"{spec.method.env}.zip"
     if final.exists():
@@ -106,7 +116,7 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | No
         aside = run_dir.with_name(f"{run_dir.name}.failed-{time.strftime('%Y%m%d-%H%M%S')}")
         os.replace(run_dir, aside)
         print(f"{run_dir} had no checkpoint: moved to {aside}, starting over")
-    exp = _experiment(spec, run_dir, ev, "")
+    exp = _experiment(spec, run_dir, ev)
     exp.checkpoint_options = CheckpointOptions(max(ev.checkpoint_freq, 1), deadline, stop_at_step, on_checkpoint)
     exp.resume_from = run_dir if resumed else None
     model, _ = exp.setup_experiment()
@@ -125,21 +135,23 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | No
     return True
 
 
-def protocol_kwargs(physics: str, env_kwargs: dict) -> dict:
-    """``env_kwargs`` flown in ``physics`` as the final protocol flies it (PyBullet: the realistic preset, seed 0)."""
-    kwargs = {**env_kwargs, "physics": physics}
-    if physics == "pybullet":
-        kwargs["physics_kwargs"] = {"preset": "realistic", "seed": 0}
-    return kwargs
-
-
 def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs: dict | None = None, record: bool = False) -> tuple[dict, dict]:
-    """The final protocol of ``policy`` in every physics of ``ev``: rows per physics (dicts) and,
-    with ``record``, the trajectory of ``ev.trajectory_start`` at the largest psi0 per physics."""
+    """The final protocol of ``policy`` in every physics of ``ev`` (PyBullet: the realistic preset,
+    seed 0): rows per physics and, with ``record``, the trajectory at the largest psi0.
+
+    :param policy: a model or controller with ``predict``.
+    :param task: ``sarl`` or ``marl``.
+    :param ev: the evaluation settings.
+    :param env_kwargs: the env options the policy was trained with.
+    :param record: whether to record the trajectory of ``ev.trajectory_start``.
+    """
     config = ProtocolConfig(n_starts=ev.protocol_starts, yaw0_deg=tuple(ev.yaw0_deg))
     rows, trajectories = {}, {}
     for physics in ev.physics:
-        result = run_protocol(policy, task, config, env_kwargs=protocol_kwargs(physics, env_kwargs or {}),
+        kwargs = {**(env_kwargs or {}), "physics": physics}
+        if physics == "pybullet":
+            kwargs["physics_kwargs"] = {"preset": "realistic", "seed": 0}
+        result = run_protocol(policy, task, config, env_kwargs=kwargs,
                               record_start=ev.trajectory_start if record else None)
         rows[physics] = [r.to_dict() for r in result]
         if record:
@@ -161,10 +173,16 @@ def code_version() -> str | None:
 
 def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None] | None = None,
                  cpu_s: float | None = None) -> dict:
-    """Protocol of the final, best-return and best-protocol models in every physics; writes
-    ``result.json`` with ``code`` (this checkout), ``trained_by`` (the code of each training
-    invocation), ``wall_s`` and ``cpu_s`` (the training process's CPU time, which a paused or
-    crowded machine does not inflate; None when an invocation predates its record)."""
+    """Protocol of the final, best-return and best-protocol models in every physics, written to
+    ``result.json`` with the code and training times.
+
+    :param spec: the run.
+    :param run_dir: its folder.
+    :param ev: the evaluation settings.
+    :param wall_s: training wall time over all invocations.
+    :param trained_by: the code version of each training invocation.
+    :param cpu_s: training CPU time (None when an invocation did not record it).
+    """
     import rl_zoo3
 
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
@@ -195,20 +213,52 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
 def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = None, threads: int | None = None,
             stop_at_step: int | None = None) -> dict | None:
     """Do whatever is left of one run (train or resume, then evaluate); its result, or None when
-    it stopped at the deadline and must be resumed later."""
+    it stopped early or another process holds it.
+
+    :param spec: the run.
+    :param root: the runs folder.
+    :param ev: the evaluation settings.
+    :param deadline: ``time.time()`` at which training checkpoints and stops (None: never).
+    :param threads: torch threads (None: leave as is).
+    :param stop_at_step: step at which training checkpoints and stops (None: never).
+    """
     run_dir = Path(root) / spec.name
     if (run_dir / RESULT).exists():
         return json.loads((run_dir / RESULT).read_text())
     with run_lock(Path(root), spec.name) as mine:
         if not mine:  # another process is training this run
             return None
-        return _run_job_locked(spec, run_dir, ev, deadline, threads, stop_at_step)
+        if (run_dir / RESULT).exists():  # finished while we waited for the lock
+            return json.loads((run_dir / RESULT).read_text())
+        if threads:
+            th.set_num_threads(threads)
+        wall_file = run_dir / "wall_s.json"  # training time summed over invocations, and the code each one ran
+        record = json.loads(wall_file.read_text()) if wall_file.exists() else {"wall_s": 0.0, "cpu_s": 0.0}
+        code, start, before = code_version(), time.time(), record["wall_s"]  # the code that trains, not the code at evaluation
+        cpu_start, cpu_before = time.process_time(), record.get("cpu_s")  # None: an earlier invocation did not count it
+        record["code_per_invocation"] = [*record.get("code_per_invocation", []), code]
+
+        def note_wall() -> None:  # at every checkpoint too: a killed invocation keeps its time up to the last one
+            record["wall_s"] = before + time.time() - start
+            record["cpu_s"] = None if cpu_before is None else cpu_before + time.process_time() - cpu_start
+            run_dir.mkdir(parents=True, exist_ok=True)
+            wall_file.write_text(json.dumps(record))
+
+        done = train_run(spec, run_dir, ev, deadline, stop_at_step, note_wall)
+        note_wall()
+        if not done:
+            return None
+        return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_invocation"], record["cpu_s"])
 
 
 @contextmanager
 def run_lock(root: Path, name: str) -> Iterator[bool]:
     """An exclusive, non-blocking lock on run ``name`` (a file in ``<root>/.locks``); yields
-    whether this process holds it. Two invocations on the same runs share the work, never a run."""
+    whether this process holds it.
+
+    :param root: the runs folder.
+    :param name: the run's name.
+    """
     lock = root / ".locks" / name
     lock.parent.mkdir(parents=True, exist_ok=True)
     with open(lock, "w") as handle:
@@ -223,41 +273,19 @@ def run_lock(root: Path, name: str) -> Iterator[bool]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _run_job_locked(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | None, threads: int | None,
-                    stop_at_step: int | None) -> dict | None:
-    if (run_dir / RESULT).exists():  # finished while we waited for the lock
-        return json.loads((run_dir / RESULT).read_text())
-    if threads:
-        th.set_num_threads(threads)
-    wall_file = run_dir / "wall_s.json"  # training time summed over invocations, and the code each one ran
-    record = json.loads(wall_file.read_text()) if wall_file.exists() else {"wall_s": 0.0, "cpu_s": 0.0}
-    code, start, before = code_version(), time.time(), record["wall_s"]  # the code that trains, not the code at evaluation
-    cpu_start, cpu_before = time.process_time(), record.get("cpu_s")  # None: an earlier invocation did not count it
-    record["code_per_invocation"] = [*record.get("code_per_invocation", []), code]
-
-    def note_wall() -> None:  # at every checkpoint too: a killed invocation keeps its time up to the last one
-        record["wall_s"] = before + time.time() - start
-        record["cpu_s"] = None if cpu_before is None else cpu_before + time.process_time() - cpu_start
-        run_dir.mkdir(parents=True, exist_ok=True)
-        wall_file.write_text(json.dumps(record))
-
-    done = train_run(spec, run_dir, ev, deadline, stop_at_step, note_wall)
-    note_wall()
-    if not done:
-        return None
-    return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_invocation"], record["cpu_s"])
-
-
 def json_plain(value: Any) -> Any:
     """``value`` as JSON has it (tuples as lists, OrderedDicts as dicts), for comparing."""
     return json.loads(json.dumps(value))
 
 
 def hyperparam_differences(algo: str, saved: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
-    """Where two resolved configs of ``algo`` would train differently: a key whose values differ,
-    where a key one of them leaves out counts as the algorithm's default
-    (:func:`sb3_quadmarl.zoo.hyperparam_default`). ``n_timesteps`` is left out: a run's steps are
-    its own field."""
+    """Where two resolved configs of ``algo`` would train differently (a left-out key counts as
+    the algorithm's default; ``n_timesteps`` is not compared).
+
+    :param algo: a zoo algorithm name.
+    :param saved: the config a run was trained with.
+    :param wanted: the config asked for.
+    """
     saved, wanted = json_plain(saved), json_plain(wanted)
     out = []
     for key in sorted((set(saved) | set(wanted)) - {"n_timesteps"}):
@@ -270,8 +298,12 @@ def hyperparam_differences(algo: str, saved: dict[str, Any], wanted: dict[str, A
 
 def adoption_problems(spec: RunSpec, source: Path, ev: Evaluation) -> list[str]:
     """Why the finished run in ``source`` is not ``spec``'s run (empty when it is): its method,
-    algorithm, env, seed and steps, its evaluation settings, and its hyperparameters as the zoo
-    saved them (``<env>/config.yml``) against ``spec``'s resolved ones."""
+    algorithm, env, seed, steps, evaluation settings and hyperparameters (``<env>/config.yml``).
+
+    :param spec: the run asked for.
+    :param source: a finished run folder.
+    :param ev: the evaluation settings asked for.
+    """
     source = Path(source)
     if not (source / RESULT).exists():
         return [f"it has no {RESULT} (not a finished run)"]
@@ -292,11 +324,15 @@ def adoption_problems(spec: RunSpec, source: Path, ev: Evaluation) -> list[str]:
 
 
 def adopt_run(spec: RunSpec, source: Path, root: Path, ev: Evaluation) -> dict:
-    """Copy the finished run ``source`` (e.g. an ablation arm's) in as ``spec``'s run under
-    ``root``, so that the same training is not done twice; its result.json then names ``spec``'s
-    arm, recipe and overrides, and keeps the original ones under ``adopted_from``. Refused
-    (``ConfigError``, naming each difference) unless :func:`adoption_problems` finds none; never
-    replaces a run that is there already (adopting the same source again returns its result)."""
+    """Copy the finished run ``source`` in as ``spec``'s run under ``root`` (its own arm, recipe
+    and overrides kept under ``adopted_from``); ``ConfigError`` if :func:`adoption_problems` finds
+    any, or a run is there already (but one adopted from the same source).
+
+    :param spec: the run asked for.
+    :param source: a finished run folder.
+    :param root: the runs folder.
+    :param ev: the evaluation settings asked for.
+    """
     source = Path(source).resolve()
     problems = adoption_problems(spec, source, ev)
     if problems:
