@@ -3,16 +3,15 @@
     python -m sb3_quadmarl.export logs/matd3/QuadrotorMARL-v0_1 --format onnx -o deploy/ctde
     python -m sb3_quadmarl.export model.zip --env QuadrotorSARL-v0 --format torchscript -o deploy/sarl
 
-Writes one file per agent (SARL: one; MARL: translation and yaw), each mapping the agent's
-observation (float32, (batch, obs_dim)) to its action in physical units; observation_builder.py,
-which turns measured (x, v, R, Omega), the goal and the integrator state into those
-observations with numpy alone; and manifest.json (observation layout, scales, integral
-constants, action map, agents, model config, code version). The output folder must not exist.
+Writes one file per agent mapping its observation (float32, (batch, obs_dim)) to its action in
+physical units, observation_builder.py (measured state -> observations, numpy alone) and
+manifest.json (layout, scales, action map, agents, model config, code version) into a new folder.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -39,7 +38,11 @@ def parse_env_kwargs(items: list[str]) -> dict[str, Any]:
     return out
 
 
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+def main(argv: list[str] | None = None) -> int:
+    """``python -m sb3_quadmarl.export ...``; returns the exit status (2 for an export error).
+
+    :param argv: command-line arguments, without the program name (default: ``sys.argv[1:]``).
+    """
     parser = argparse.ArgumentParser(prog="python -m sb3_quadmarl.export", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("model", type=Path, help="a model .zip or a zoo run folder (logs/<algo>/<env>_<id>)")
     parser.add_argument("--format", choices=FORMATS, default="torchscript", help="file format of the actors")
@@ -48,11 +51,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--env", default=None, help="env id the model was trained in (default: the run's; required for a bare .zip)")
     parser.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY:VALUE", help="env options it was trained with (override the run's)")
     parser.add_argument("--load-best", action="store_true", help="in a run folder, export best_model.zip instead of the final model")
-    return parser.parse_args(argv)
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
+    args = parser.parse_args(argv)
     try:
         if args.output.exists():  # before loading anything
             raise ExportError(f"output path {args.output} exists; remove it or choose another (export never overwrites)")
@@ -61,14 +60,12 @@ def main(argv: list[str] | None = None) -> int:
     except ExportError as exc:
         print(f"export: error: {exc}", file=sys.stderr)
         return 2
-    import json
-
     manifest = json.loads(manifest_path.read_text())
     print(f"exported {source.algo} ({source.model_path}) on {source.env_id} as {args.format} to {args.output}/")
     for agent in manifest["agents"]:
         units = ", ".join(f"{c['name']} [{c['unit']}]" for c in agent["action"]["components"])
         print(f"  {agent['file']}: {agent['name']} obs ({agent['input']['shape'][1]},) -> {units}")
-    print(f"  observation_builder.py, manifest.json")
+    print("  observation_builder.py, manifest.json")
     return 0
 
 

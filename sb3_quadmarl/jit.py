@@ -1,17 +1,10 @@
 """numba's on-disk cache, keyed on every source a kernel can inline.
 
-numba stamps a cached kernel with its own file's mtime and size only. ``rk4_step`` inlines
-``thrusts_to_wrench`` from ``mixer.py`` and the SO(3) helpers from ``so3.py``; ``compute_errors``
-is compiled in ``errors.py`` from ``observation_builder.py``. An edit to an inlined function left
-the cached caller as it was, so physics and test results could silently be the old ones.
-
-Here every ``cache=True`` kernel under a registered package root is stamped with a hash of the
-contents of all the Python files in that root's kernel folders: any edit there recompiles every
-kernel of the package once (seconds), and an unedited install keeps using its cache. The
-locators are numba's own (the user's ``NUMBA_CACHE_DIR``, the in-tree ``__pycache__``, the
-user-wide cache), with the stamp replaced; functions outside the roots are cached as numba does.
-Importing this module (``sb3_quadmarl/__init__.py`` does it first) installs them, before any
-kernel is decorated.
+numba stamps a cached kernel with its own file's mtime and size only, so an edit to an inlined
+function (``mixer.py``, ``so3.py``, ``observation_builder.py``) left the cached caller stale. Here
+every ``cache=True`` kernel under a registered package root is stamped with a hash of all the
+Python files in that root's kernel folders, through numba's own locators; importing this module
+(``sb3_quadmarl/__init__.py`` does it first) installs them before any kernel is decorated.
 """
 
 from __future__ import annotations
@@ -23,9 +16,7 @@ from pathlib import Path
 from numba.core import caching
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
-# every folder whose files the package's kernels import (dynamics/ and envs/ hold all of them)
-KERNEL_DIRS = ("dynamics", "envs")
-
+KERNEL_DIRS = ("dynamics", "envs")  # every folder whose files the package's kernels import
 _ROOTS: dict[Path, tuple[str, ...]] = {}
 
 

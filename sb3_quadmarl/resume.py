@@ -273,11 +273,6 @@ class TrainingCheckpoint(BaseCallback):
         self._interrupted = True
         signal.signal(signal.SIGINT, signal.default_int_handler)  # a second Ctrl-C stops at once
 
-    def _restore_handler(self) -> None:
-        if self._previous_handler is not None:
-            signal.signal(signal.SIGINT, self._previous_handler)
-            self._previous_handler = None
-
     def _on_step(self) -> bool:
         return True
 
@@ -296,9 +291,7 @@ class TrainingCheckpoint(BaseCallback):
         freq = self.options.save_freq
         due = freq > 0 and n // freq > self._last_rollout_end // freq
         if due or reason:
-            owed = 0
-            if n > 0 and n > model.learning_starts:
-                owed = model.gradient_steps if model.gradient_steps >= 0 else n - self._last_rollout_end
+            owed = 0 if n <= max(0, model.learning_starts) else model.gradient_steps if model.gradient_steps >= 0 else n - self._last_rollout_end
             try:
                 save_checkpoint(model, self.callbacks, self.run_dir, owed, reason or "periodic")
             except OSError as exc:
@@ -310,8 +303,10 @@ class TrainingCheckpoint(BaseCallback):
                     self.options.on_save()
         self._last_rollout_end = n
         if reason is not None:
-            self._restore_handler()
+            self._on_training_end()
             raise TrainingInterrupted(n, reason)
 
-    def _on_training_end(self) -> None:
-        self._restore_handler()
+    def _on_training_end(self) -> None:  # the previous SIGINT handler back
+        if self._previous_handler is not None:
+            signal.signal(signal.SIGINT, self._previous_handler)
+            self._previous_handler = None

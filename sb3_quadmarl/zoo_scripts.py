@@ -1,10 +1,5 @@
-"""Run one of rl_zoo3's command-line scripts with our algorithms and envs registered.
-
-``python -m rl_zoo3.enjoy --algo matd3 ...`` refuses ``matd3`` before it imports
-``--gym-packages``: the zoo checks ``--algo`` against its registry first. :func:`run_zoo_script`
-registers our algorithms with the zoo (:func:`sb3_quadmarl.zoo.register`), then hands the command
-line to the zoo's script unchanged but for the defaults of :func:`with_defaults`.
-"""
+"""Run one of rl_zoo3's command-line scripts with our algorithms registered (the zoo checks
+``--algo`` before it imports ``--gym-packages``) and our defaults filled in."""
 
 from __future__ import annotations
 
@@ -18,18 +13,10 @@ from sb3_quadmarl.zoo import DEFAULT_ALGO, DEFAULT_ENV
 
 
 def _given(argv: Sequence[str], *flags: str) -> bool:
-    """Whether any of ``flags`` is on the command line (as ``--flag value`` or ``--flag=value``).
-
-    :param argv: the command line. :param flags: the spellings of one flag.
-    """
-    return any(arg in flags or arg.split("=", 1)[0] in flags for arg in argv)
+    return any(arg.split("=", 1)[0] in flags for arg in argv)
 
 
 def _value(argv: Sequence[str], *flags: str) -> str | None:
-    """The value given to the first of ``flags`` found on the command line, if any.
-
-    :param argv: the command line. :param flags: the spellings of one flag.
-    """
     for i, arg in enumerate(argv):
         name, _, inline = arg.partition("=")
         if name in flags:
@@ -38,10 +25,8 @@ def _value(argv: Sequence[str], *flags: str) -> str | None:
 
 
 def with_defaults(argv: Sequence[str], script: str) -> list[str]:
-    """``argv`` with what it leaves out filled in: ``-f logs`` (the zoo's default folder is its
-    own pretrained agents, fetched from a hub), ``--algo`` from ``--env`` (matd3 for
-    QuadrotorMARL-v0, caps_td3 for QuadrotorSARL-v0) and ``--env`` from ``--algo``; for enjoy
-    without a display, ``--no-render``.
+    """``argv`` with what it leaves out filled in: ``-f logs`` (not the zoo's hub agents),
+    ``--algo`` from ``--env`` and ``--env`` from ``--algo``, and for enjoy without a display ``--no-render``.
 
     :param argv: the command line, without the program name.
     :param script: the zoo script it is for (``"enjoy"``, ``"record_video"``).

@@ -1,12 +1,6 @@
-"""The reproduction plan: methods, budgets and evaluation settings read from one YAML file
-(``zoo_configs/reproduce.yml``), expanded into independent runs (one per method and seed).
-
-A recipe is a set of zoo config files, one per method: ``paper`` is the methods' own (the
-paper's recipe); ``recipes:`` names others, and a budget trains one of them (``recipe:``).
-A plan may also name **arms** (a plan file of its own with an ``arms:`` section): variants of the
-recipe, each a set of hyperparameter overrides on top of the budget's (and optionally another
-recipe). Every arm runs every method and seed of the budget, in
-``<runs-dir>/<arm>/<method>_seed<k>``; the same runner trains them all."""
+"""The reproduction plan: methods, recipes (a zoo config per method; ``paper`` is the methods'
+own), budgets, evaluation settings and optional arms (variants of the recipe, each run in
+``<runs-dir>/<arm>/``) read from one YAML file, expanded into one run per method, seed and arm."""
 
 from __future__ import annotations
 
@@ -24,10 +18,14 @@ PLAN_FILE = CONFIG_DIR / "reproduce.yml"
 
 @dataclass(frozen=True)
 class Method:
-    """One training scheme. :param name: ``sarl``, ``dtde`` or ``ctde``. :param algo: zoo
-    algorithm name. :param env: env id. :param conf: zoo config file (relative to ``zoo_configs/``).
-    :param hyperparams: the method's own overrides of every recipe's config (DTDE's ``mode``),
-    applied before the budget's."""
+    """One training scheme.
+
+    :param name: ``sarl``, ``dtde`` or ``ctde``.
+    :param algo: zoo algorithm name.
+    :param env: env id.
+    :param conf: zoo config file (relative to ``zoo_configs/``).
+    :param hyperparams: the method's own overrides of every recipe's config, before the budget's.
+    """
 
     name: str
     algo: str
@@ -37,8 +35,7 @@ class Method:
 
     @property
     def conf_path(self) -> Path:
-        path = Path(self.conf)
-        return path if path.is_absolute() else CONFIG_DIR / path
+        return CONFIG_DIR / self.conf  # an absolute conf stays itself
 
     @property
     def task(self) -> str:
@@ -47,11 +44,16 @@ class Method:
 
 @dataclass(frozen=True)
 class Evaluation:
-    """:param eval_freq: env steps between noise-free evaluations (learning curves).
-    :param n_eval_episodes: episodes per evaluation. :param checkpoint_freq: env steps between
-    resumable checkpoints. :param protocol_starts: starts per psi0 of the final protocol.
-    :param yaw0_deg: initial heading errors. :param physics: backends of the final protocol.
-    :param trajectory_start: protocol start recorded for the trajectory figure."""
+    """How runs are evaluated and checkpointed.
+
+    :param eval_freq: env steps between noise-free evaluations (learning curves).
+    :param n_eval_episodes: episodes per evaluation.
+    :param checkpoint_freq: env steps between resumable checkpoints.
+    :param protocol_starts: starts per psi0 of the final protocol.
+    :param yaw0_deg: initial heading errors of the final protocol.
+    :param physics: backends of the final protocol.
+    :param trajectory_start: protocol start recorded for the trajectory figure.
+    """
 
     eval_freq: int = 10_000
     n_eval_episodes: int = 5
@@ -64,9 +66,13 @@ class Evaluation:
 
 @dataclass(frozen=True)
 class Arm:
-    """One variant of the recipe. :param name: its folder name. :param description: what it
-    changes and why (goes into the ablation table). :param hyperparams: overrides on top of the
-    budget's."""
+    """One variant of the recipe.
+
+    :param name: its folder name.
+    :param description: what it changes (goes into the ablation table).
+    :param hyperparams: overrides on top of the budget's.
+    :param recipe: the recipe it trains (None: the budget's).
+    """
 
     name: str
     description: str = ""
@@ -76,8 +82,15 @@ class Arm:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One training run: a method, a seed, a step budget and hyperparameter overrides (the
-    budget's, then the arm's, then the command line's), optionally of an arm."""
+    """One training run.
+
+    :param method: the method (its ``conf`` the recipe's).
+    :param seed: the seed.
+    :param n_timesteps: env steps to train.
+    :param hyperparams: overrides: the budget's, then the arm's, then the command line's.
+    :param arm: the arm's name (None: no arm).
+    :param recipe: the recipe's name.
+    """
 
     method: Method
     seed: int
@@ -92,7 +105,7 @@ class RunSpec:
 
 
 def run_name(method: str, seed: int, arm: str | None = None) -> str:
-    """A run's folder under the runs folder: ``<method>_seed<k>``, inside ``<arm>/`` for an arm's."""
+    """A run's folder under the runs folder: ``[<arm>/]<method>_seed<k>``."""
     run = f"{method}_seed{seed}"
     return run if arm is None else f"{arm}/{run}"
 
@@ -124,14 +137,21 @@ def load_plan(
     evaluation: dict[str, Any] | None = None,
     arms: list[str] | None = None,
 ) -> Plan:
-    """The runs of ``budget``, optionally narrowed (methods, seeds, arms) or overridden (steps,
-    hyperparameters, evaluation settings). Runs are ordered seed-major, then arm, so that every
-    method and arm has results early."""
+    """The runs of ``budget``, ordered seed-major, then arm (every method and arm has results early).
+
+    :param budget: a budget of the plan file.
+    :param path: the plan file; one other than reproduce.yml without methods and evaluation takes theirs.
+    :param methods: the methods to run (default: all).
+    :param seeds: the seeds to run (default: the budget's).
+    :param n_timesteps: env steps per run (default: the budget's).
+    :param hyperparams: overrides on top of the budget's and the arm's.
+    :param evaluation: overrides of the evaluation settings.
+    :param arms: the arms to run (default: all).
+    """
     if not Path(path).exists():
         raise ConfigError(f"plan file {path} does not exist")
     data = _checked(yaml.safe_load(Path(path).read_text()), {"methods", "recipes", "budgets", "evaluation", "arms"}, str(path))
     if Path(path).resolve() != PLAN_FILE.resolve() and not {"methods", "evaluation"} <= set(data):
-        # a plan of arms trains the reproduction's methods and recipes and evaluates them its way unless it says otherwise
         base = yaml.safe_load(PLAN_FILE.read_text())
         data = {"methods": base["methods"], "recipes": base.get("recipes", {}), "evaluation": base.get("evaluation", {}), **data}
     all_methods = {
@@ -184,7 +204,7 @@ def load_plan(
 
 
 def _recipes(section: Any, methods: dict[str, Method], path: Path) -> dict[str, dict[str, str]]:
-    """Recipe name -> method -> zoo config; ``paper`` is the methods' own configs."""
+    """Recipe name -> method -> zoo config; ``paper`` is the methods' own."""
     recipes = {"paper": {name: m.conf for name, m in methods.items()}}
     if section is None:
         return recipes
@@ -195,7 +215,7 @@ def _recipes(section: Any, methods: dict[str, Method], path: Path) -> dict[str, 
             raise ConfigError(f"{path}: recipe 'paper' is the methods' own configs and cannot be redefined")
         confs = _checked(confs, set(methods), f"{path}: recipes.{name}")
         for method, conf in confs.items():
-            conf_path = Path(conf) if Path(conf).is_absolute() else CONFIG_DIR / conf
+            conf_path = CONFIG_DIR / conf
             if not conf_path.exists():
                 raise ConfigError(f"{path}: recipes.{name}.{method}: config file {conf_path} does not exist")
         recipes[name] = dict(confs)

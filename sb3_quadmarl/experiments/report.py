@@ -10,6 +10,7 @@ import numpy as np
 
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+from sb3_quadmarl.experiments.ablation import COLLAPSE_TOLERANCE, write_ablation
 from sb3_quadmarl.experiments.plan import Arm, Evaluation, run_name
 from sb3_quadmarl.experiments.runs import RESTORED, TRAJECTORIES, evaluate_policy_protocol
 from sb3_quadmarl.plots import learning_curves, trajectory_figure
@@ -24,8 +25,12 @@ PAPER_TABLE = {
 
 
 def table_rows(results: list[dict], model: str = "final") -> list[dict]:
-    """One row per (method, physics, psi0): errors averaged over seeds, crashes summed, with
-    the per-seed values alongside."""
+    """One row per (method, physics, psi0): errors averaged over seeds, crashes summed, with the
+    per-seed values alongside.
+
+    :param results: the runs' result records.
+    :param model: which model's protocol (``final``, ``best``, ``best_protocol``).
+    """
     grouped: dict[tuple, list[tuple[int, dict, int]]] = {}
     for res in results:
         for physics, rows in res["protocol"].get(model, {}).items():
@@ -60,20 +65,19 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
 
 
 def recipe_of(result: dict) -> str:
-    """The recipe a run trained with: its arm of an ablation plan, else its budget's recipe."""
+    """The recipe a run trained with: its arm, else its budget's recipe."""
     if result["method"] == "geometric":
         return "geometric controller"
     return result.get("arm") or result.get("recipe") or "paper"
 
 
 def run_dir_of(result: dict, run_root: Path) -> Path:
-    """Where a result's run lives under the runs folder (``<arm>/`` first for an arm's run)."""
+    """Where a result's run lives under the runs folder ``run_root``."""
     return run_root / run_name(result["method"], result["seed"], result.get("arm"))
 
 
 def geometric_result(ev: Evaluation) -> tuple[dict, dict]:
-    """The geometric controller through the same protocol, as a result record, and its
-    trajectories (SARL env: motor thrusts)."""
+    """The geometric controller through the same protocol: a result record and its trajectories."""
     env = QuadrotorVecEnv("sarl", 1)
     try:
         controller = GeometricController(env)
@@ -95,8 +99,10 @@ def cells_of(rows: list[dict]) -> dict[tuple[str, str, int], dict]:
 
 
 def markdown_table(rows: list[dict]) -> str:
-    """The paper's Table II layout: a line per method (ours, then the paper's), ē_x [cm] and
-    ē_b1 [deg] for each physics and psi0, and our crash counts per condition."""
+    """The paper's Table II layout: a line per method (ours, then the paper's) and our crashes.
+
+    :param rows: :func:`table_rows`' rows.
+    """
     cells = cells_of(rows)
     head = " | ".join(f"{'training env' if p == 'ode' else 'PyBullet'} {y}°: ē_x | ē_b1" for p, y in CONDITIONS)
     lines = [f"| method | | {head} | crashes (per condition) | seeds |", "|---|---|" + "---|---|" * len(CONDITIONS) + "---|---|"]
@@ -116,18 +122,17 @@ def markdown_table(rows: list[dict]) -> str:
 
 
 TARGET_STEPS = 300_000  # a fifth of the paper's 1.5M
-COLLAPSE_TOLERANCE = 0.25  # a final model more than 25 % above its run's best-protocol model has collapsed
 WALL_AIM_H = 1.0  # hours to train one seed on the 2-core machine, two runs side by side
 
 
 def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None) -> list[dict]:
-    """The reproduction issues' targets, checked on table rows: the ordering CTDE <= DTDE < SARL
-    in e_x for every physics and psi0; CTDE within the paper's 5.81 cm / 1.81 deg at 30 deg in the
-    training env and its 10.1 cm / 16.0 deg in PyBullet at 150 deg; no CTDE crash; at most a fifth
-    of the paper's steps; and, given the best-protocol models' rows, no collapse (each CTDE seed's
-    e_x at 30 deg in the training env within 25 % of its best-protocol model's); and the aim of
-    at most 1 h of training per CTDE seed where the rows carry wall times. Each check:
-    {"target", "passed", "detail"}; a check whose methods or conditions were not run is left out."""
+    """The reproduction's targets on table rows, each {"target", "passed", "detail"}: e_x ordered
+    CTDE <= DTDE < SARL, CTDE within the paper's errors, no CTDE crash, at most a fifth of the
+    paper's steps, no collapse and at most 1 h per seed; checks of what was not run are left out.
+
+    :param rows: :func:`table_rows`' rows of the final models.
+    :param best_protocol_rows: those of the best-protocol models (for the collapse check).
+    """
     cells = cells_of(rows)
     checks = []
     for physics, yaw0 in CONDITIONS:
@@ -172,16 +177,22 @@ def markdown_checks(checks: list[dict]) -> str:
     return "\n".join(f"- {'met' if c['passed'] else 'missed'}: {c['target']} ({c['detail']})" for c in checks)
 
 
-def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation, geometric: tuple[dict, dict] | None = None,
-                  arms: list[Arm] | None = None, command: str | None = None) -> dict[str, Path]:
-    """Everything the reproduction publishes, from the finished runs in ``results``: for a plan
-    of arms, each arm's outputs in ``out/<arm>/`` and the ablation table in ``out/``."""
+def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation, arms: list[Arm] | None = None,
+                  command: str | None = None) -> dict[str, Path]:
+    """Everything the reproduction publishes from the finished runs; for a plan of arms, each
+    arm's outputs in ``out/<arm>/`` and the ablation table in ``out/``. Returns the paths by name.
+
+    :param results: the runs' result records.
+    :param run_root: the runs folder.
+    :param out: the output folder.
+    :param ev: the evaluation settings.
+    :param arms: the plan's arms.
+    :param command: the command line that wrote the outputs.
+    """
     out.mkdir(parents=True, exist_ok=True)
-    geometric_res, geo_traj = geometric or geometric_result(ev)
+    geometric_res, geo_traj = geometric_result(ev)
     arm_names = sorted({r["arm"] for r in results if r.get("arm")})
     if arm_names:
-        from sb3_quadmarl.experiments.ablation import write_ablation
-
         written = {}
         for arm in arm_names:
             mine = [r for r in results if r.get("arm") == arm]
@@ -200,15 +211,12 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
         rows = tables[model]
         if not any(r["method"] != "geometric" for r in rows):  # runs made before this model was kept
             continue
-        written[fname] = out / fname
-        written[fname].write_text(json.dumps(rows, indent=1))
-        md = out / fname.replace(".json", ".md")
+        table, md, targets = out / fname, out / fname.replace(".json", ".md"), out / fname.replace("table", "targets")
         checks = target_checks(rows, tables["best_protocol"] if model == "final" else None)  # collapse: final against best
+        table.write_text(json.dumps(rows, indent=1))
         md.write_text(markdown_table(rows) + "\n\nThe reproduction's targets:\n\n" + markdown_checks(checks) + "\n")
-        written[md.name] = md
-        name = fname.replace("table", "targets")
-        written[name] = out / name
-        written[name].write_text(json.dumps(checks, indent=1))
+        targets.write_text(json.dumps(checks, indent=1))
+        written.update({fname: table, md.name: md, targets.name: targets})
     written["runs.json"] = out / "runs.json"
     written["runs.json"].write_text(json.dumps([{k: v for k, v in r.items() if k != RESTORED} for r in results], indent=1))
     by_method: dict[str, list[Path]] = {}

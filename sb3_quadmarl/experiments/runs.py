@@ -43,21 +43,10 @@ def eval_curve(run_dir: Path) -> dict[str, list] | None:
     :param run_dir: the run folder.
     """
     path = run_dir / "evaluations.npz"
-    if not path.exists():
-        return None
-    evals = np.load(path)
-    if not len(evals["timesteps"]):
+    evals = np.load(path) if path.exists() else None
+    if evals is None or not len(evals["timesteps"]):
         return None
     return {"timesteps": evals["timesteps"].tolist(), "mean_return": evals["results"].mean(axis=1).tolist()}
-
-
-def best_protocol_step(run_dir: Path) -> int | None:
-    """The step of the run's protocol-selected model, or None if none was kept.
-
-    :param run_dir: the run folder.
-    """
-    path = Path(run_dir) / BEST_PROTOCOL_INFO
-    return json.loads(path.read_text())["num_timesteps"] if path.exists() else None
 
 
 def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
@@ -201,7 +190,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
         "evaluation": asdict(ev),
         "eval_curve": eval_curve(run_dir),
         "protocol": protocol,
-        "best_protocol_step": best_protocol_step(run_dir),
+        "best_protocol_step": json.loads(info.read_text())["num_timesteps"] if (info := run_dir / BEST_PROTOCOL_INFO).exists() else None,
     }
     (run_dir / TRAJECTORIES).write_text(json.dumps(trajectories))
     tmp = run_dir / f"tmp_{RESULT}"
