@@ -13,16 +13,23 @@ The paper's CTDE recipe (zoo_configs/matd3.yml: critics [512, 512], fp32, one up
 is the first case; ``--cases`` times a subset, with its ratios to the first one named:
 
     python benchmarks/recipe_speed.py --cases "CTDE paper" "CTDE recommended"
+
+``--profile`` instead profiles each case's training (cProfile over ``--steps`` env steps, then
+torch's profiler over a tenth of them) and prints where the time goes, by function and by torch op:
+
+    python benchmarks/recipe_speed.py --profile --cases "CTDE recommended" --steps 2000
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import cProfile
 import io
 import json
 import os
 import platform
+import pstats
 import re
 import tempfile
 import time
@@ -87,6 +94,27 @@ def make(case: str, folder: Path):
     return model.learn(WARMUP + 10)
 
 
+def profile(model, steps: int, top: int = 25) -> dict:
+    """Where ``steps`` env steps of ``model``'s training spend their time: cProfile's functions
+    (own time) and torch's ops (self CPU time, over a tenth of the steps)."""
+    profiler = cProfile.Profile()
+    profiler.enable()
+    model.learn(steps, reset_num_timesteps=False)
+    profiler.disable()
+    stats = pstats.Stats(profiler)
+    total = stats.total_tt
+    rows = sorted(stats.stats.items(), key=lambda kv: -kv[1][2])[:top]  # (file, line, name) -> (cc, nc, tt, ct, callers)
+    functions = [{"function": f"{Path(f).name}:{line}({name})", "calls": nc, "own_s": tt, "own_share": tt / total, "cumulative_s": ct}
+                 for (f, line, name), (cc, nc, tt, ct, _) in rows]
+    with th.profiler.profile(activities=[th.profiler.ProfilerActivity.CPU]) as prof:
+        model.learn(max(steps // 10, 1), reset_num_timesteps=False)
+    events = sorted(prof.key_averages(), key=lambda e: -e.self_cpu_time_total)[:top]
+    torch_total = sum(e.self_cpu_time_total for e in prof.key_averages())
+    ops = [{"op": e.key, "calls": e.count, "self_ms": e.self_cpu_time_total / 1000, "self_share": e.self_cpu_time_total / torch_total}
+           for e in events]
+    return {"steps": steps, "total_s": total, "functions": functions, "torch_ops": ops}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=600, help="env steps per measurement")
@@ -94,6 +122,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (the reproduction's runs: 1)")
     parser.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES), metavar="CASE",
                         help=f"the cases to time (default: all); ratios are to the first one. Available: {list(CASES)}")
+    parser.add_argument("--profile", action="store_true", help="profile each case's training instead of timing it")
     parser.add_argument("--out", type=Path, default=None, help="write the table (and the machine it ran on) here as JSON")
     args = parser.parse_args()
     for flag in ("steps", "repeats", "threads"):
@@ -103,6 +132,25 @@ def main() -> None:
     if missing:
         parser.error(f"zoo_configs/ has no {', '.join(missing)}")
     th.set_num_threads(args.threads)
+    meta = {"date": date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+            "torch": th.__version__, "torch_threads": th.get_num_threads(), "first_case": args.cases[0]}
+    if args.profile:
+        with tempfile.TemporaryDirectory() as tmp:
+            profiles = {}
+            for i, name in enumerate(args.cases):
+                model = make(name, Path(tmp) / str(i))
+                profiles[name] = profile(model, args.steps)
+                model.env.close()
+                print(f"== {name}: {args.steps / profiles[name]['total_s']:.1f} env steps/s under cProfile")
+                for row in profiles[name]["functions"]:
+                    print(f"  {row['own_share']:6.1%} {row['own_s']:8.3f} s {row['calls']:8d}  {row['function']}")
+                print("  torch ops (self CPU):")
+                for row in profiles[name]["torch_ops"]:
+                    print(f"  {row['self_share']:6.1%} {row['self_ms']:9.1f} ms {row['calls']:7d}  {row['op']}")
+        if args.out:
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(json.dumps({"meta": meta, "args": {k: str(v) for k, v in vars(args).items()}, "profiles": profiles}, indent=2))
+        return
     with tempfile.TemporaryDirectory() as tmp:
         models = {name: make(name, Path(tmp) / str(i)) for i, name in enumerate(args.cases)}
         speed: dict[str, list[float]] = {name: [] for name in models}
@@ -121,8 +169,6 @@ def main() -> None:
     for name, row in table.items():
         print(f"{name:42s} {row['env_steps_per_s']:8.1f} {row['ratio_to_first']:8.2f} {row['h_per_300k_steps']:9.2f}")
     if args.out:
-        meta = {"date": date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-                "torch": th.__version__, "torch_threads": th.get_num_threads(), "first_case": args.cases[0]}
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"meta": meta, "args": {k: str(v) for k, v in vars(args).items()}, "results": table}, indent=2))
 

@@ -157,3 +157,13 @@ def test_recipe_speed_times_a_shipped_config_and_a_variant_of_it(tmp_path: Path)
     assert "CTDE paper, critics 128" in out.stdout
     bad = run_script("recipe_speed", "--steps", "0", timeout=120)
     assert bad.returncode == 2 and "--steps must be >= 1, got 0" in bad.stderr
+
+
+def test_recipe_speed_profiles_where_a_recipes_training_spends_its_time(tmp_path: Path) -> None:
+    """--profile: cProfile's functions and torch's ops for each case, their shares of the total."""
+    out = run_script("recipe_speed", "--profile", "--cases", "CTDE recommended", "--steps", "40", "--out", str(tmp_path / "p.json"))
+    assert out.returncode == 0, out.stderr
+    profile = json.loads((tmp_path / "p.json").read_text())["profiles"]["CTDE recommended"]
+    assert profile["steps"] == 40 and profile["total_s"] > 0
+    assert 0 < sum(row["own_share"] for row in profile["functions"]) <= 1.0 + 1e-9
+    assert any("baddbmm" in row["op"] for row in profile["torch_ops"])  # the batched critics' layers
