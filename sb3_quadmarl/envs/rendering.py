@@ -24,6 +24,9 @@ AXIS_LENGTH = 0.35  # m, drawn length of each body axis
 HEADING_LENGTH = 0.5  # m, drawn length of the commanded heading arrow
 NON_INTERACTIVE_BACKENDS = {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
 TO_Z_UP = np.diag([1.0, -1.0, -1.0])  # paper frame (e3 down) -> a z-up frame for the camera
+# the camera: a pinhole looking at the goal from this direction and distance, drawn at SUPERSAMPLE x size
+WIDTH, HEIGHT, SUPERSAMPLE = 400, 400, 2  # px
+AZIMUTH_DEG, ELEVATION_DEG, DISTANCE, FOV_DEG = -50.0, 22.0, 3.9, 45.0  # from e1, above the horizontal, m, vertical
 
 
 def has_display() -> bool:
@@ -31,34 +34,6 @@ def has_display() -> bool:
     if sys.platform.startswith("linux"):
         return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     return True
-
-
-@dataclass(frozen=True)
-class Camera:
-    """A pinhole camera looking at the goal.
-
-    :param width: frame width [px].
-    :param height: frame height [px].
-    :param azimuth_deg: camera direction about the vertical, from e1 [deg].
-    :param elevation_deg: camera height angle above the horizontal [deg].
-    :param distance: distance from the goal [m].
-    :param fov_deg: vertical field of view [deg].
-    :param supersample: draw at this many times the size, then shrink (smooth edges).
-    """
-
-    width: int = 400
-    height: int = 400
-    azimuth_deg: float = -50.0
-    elevation_deg: float = 22.0
-    distance: float = 3.9
-    fov_deg: float = 45.0
-    supersample: int = 2
-
-    def __post_init__(self) -> None:
-        if self.width < 16 or self.height < 16:
-            raise ValueError(f"camera frame must be at least 16 x 16 px, got {self.width} x {self.height}")
-        if not self.distance > 0 or not 0 < self.fov_deg < 180 or self.supersample < 1:
-            raise ValueError("camera distance must be positive, fov_deg in (0, 180) and supersample >= 1")
 
 
 @dataclass
@@ -90,22 +65,17 @@ class Scene:
 
 
 class FrameRenderer:
-    """Draws :class:`Scene` s as ``uint8`` RGB arrays (height, width, 3).
+    """Draws :class:`Scene` s as ``uint8`` RGB arrays (height, width, 3)."""
 
-    :param camera: where the camera looks from, and the frame size.
-    """
-
-    def __init__(self, camera: Camera | None = None) -> None:
-        self.camera = camera or Camera()
-        self._font = _font(max(10, self.camera.height // 30))
-        self._big_font = _font(max(10, self.camera.height // 30) * self.camera.supersample)
+    def __init__(self) -> None:
+        self._font = _font(max(10, HEIGHT // 30))
+        self._big_font = _font(max(10, HEIGHT // 30) * SUPERSAMPLE)
         self._background: tuple[tuple, Image.Image] | None = None  # (goal and bounds, their picture)
 
     def _view(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Camera position and world-to-camera rotation (rows: right, up, forward) looking at ``target`` (z-up)."""
-        c = self.camera
-        az, el = np.deg2rad(c.azimuth_deg), np.deg2rad(c.elevation_deg)
-        eye = target + c.distance * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        az, el = np.deg2rad(AZIMUTH_DEG), np.deg2rad(ELEVATION_DEG)
+        eye = target + DISTANCE * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
         forward = (target - eye) / np.linalg.norm(target - eye)
         right = np.cross(forward, [0.0, 0.0, 1.0])
         right /= np.linalg.norm(right)
@@ -114,17 +84,17 @@ class FrameRenderer:
 
     def _project(self, points: np.ndarray, eye: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Paper-frame points (..., 3) -> pixels (..., 2) on the supersampled canvas, and depth (:meth:`_view`'s eye, rot)."""
-        c, s = self.camera, self.camera.supersample
+        s = SUPERSAMPLE
         cam = (points @ TO_Z_UP.T - eye) @ rot.T
         depth = np.maximum(cam[..., 2], 1e-3)
-        focal = s * c.height / 2 / np.tan(np.deg2rad(c.fov_deg) / 2)
-        px = s * c.width / 2 + focal * cam[..., 0] / depth
-        py = s * c.height / 2 - focal * cam[..., 1] / depth
+        focal = s * HEIGHT / 2 / np.tan(np.deg2rad(FOV_DEG) / 2)
+        px = s * WIDTH / 2 + focal * cam[..., 0] / depth
+        py = s * HEIGHT / 2 - focal * cam[..., 1] / depth
         return np.stack([px, py], axis=-1), depth
 
     def draw(self, scene: Scene) -> np.ndarray:
         """The frame of ``scene``."""
-        s = self.camera.supersample
+        s = SUPERSAMPLE
         eye, rot = self._view(scene.x_goal @ TO_Z_UP.T)
 
         def project(points) -> np.ndarray:
@@ -144,8 +114,8 @@ class FrameRenderer:
         """Bounds, grid and legend, drawn once per goal and bounds and kept."""
         key = (scene.x_goal.tobytes(), scene.R_goal.tobytes(), scene.bounds)
         if self._background is None or self._background[0] != key:
-            c, s = self.camera, self.camera.supersample
-            image = Image.new("RGB", (c.width * s, c.height * s), BACKGROUND)
+            s = SUPERSAMPLE
+            image = Image.new("RGB", (WIDTH * s, HEIGHT * s), BACKGROUND)
             pen = ImageDraw.Draw(image)
             self._draw_bounds(pen, scene, project, s)
             self._draw_legend(pen, s)
@@ -224,7 +194,7 @@ class FrameRenderer:
     def _draw_legend(self, pen: ImageDraw.ImageDraw, s: int) -> None:
         """What each colour is, along the bottom edge (on the supersampled canvas)."""
         font = self._big_font
-        y, x = s * self.camera.height - font.size - 8 * s, 8 * s
+        y, x = s * HEIGHT - font.size - 8 * s, 8 * s
         for label, color in (("b1", AXIS_COLORS[0]), ("b2", AXIS_COLORS[1]), ("b3", AXIS_COLORS[2]), ("b1d (goal heading)", HEADING)):
             pen.text((x, y), label, fill=color, font=font)
             x += int(pen.textlength(label, font=font)) + 12 * s
