@@ -168,7 +168,7 @@ def build_manifest(source: ExportSource, task: QuadrotorTask, cfg: QuadrotorEnvC
                 "alpha": obs_cfg.alpha, "dt": obs_cfg.dt, "scale_and_clip": observation_builder.I_LIM,
                 "start": "zero at reset unless given; carried over (turned into the new goal frame) on a goal shift",
             },
-            "fields": {name: observation_builder.FIELD_MEANINGS[name] for name in fields},
+            "fields": {name: observation_builder.FIELD_TABLE[name][2] for name in fields},
             "crash_bounds": "the env ends an episode when a normalized e_x, e_v or e_W component reaches +-1",
         },
         "downstream": downstream(task, cfg),

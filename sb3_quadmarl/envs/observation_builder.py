@@ -48,26 +48,18 @@ class ObservationLayout:
         return {name: obs[..., sl] for name, sl in self.slices().items()}
 
 
-def sarl_layout() -> ObservationLayout:
-    """o = (e_x, e_Ix, e_v, R, e_W) (paper, SARL) + (e_b1, e_Ib1), as the released code."""
-    return ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("R", 9), ("e_W", 3), ("e_b1", 1), ("e_Ib1", 1)))
-
-
-def translation_layout() -> ObservationLayout:
-    """o1 = (e_x, e_Ix, e_v, b3, e_w12) in R^15 (paper, DTDE structure)."""
-    return ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("b3", 3), ("e_w12", 3)))
-
-
-def yaw_layout() -> ObservationLayout:
-    """o2 = (b1, e_W3) in R^4 (paper, DTDE structure) + (e_b1, e_Ib1), as the released code."""
-    return ObservationLayout((("b1", 3), ("e_W3", 1), ("e_b1", 1), ("e_Ib1", 1)))
-
-
 def agent_layouts(task: str) -> dict[str, ObservationLayout]:
-    """Each agent's layout by name, in joint-observation order, for ``task`` ``"sarl"`` or ``"marl"``."""
+    """Each agent's layout by name, in joint-observation order, for ``task`` ``"sarl"`` or ``"marl"``.
+
+    SARL: o = (e_x, e_Ix, e_v, R, e_W); MARL (DTDE structure): o1 = (e_x, e_Ix, e_v, b3, e_w12) in R^15 and
+    o2 = (b1, e_W3) in R^4 (paper); o and o2 end with (e_b1, e_Ib1), as the released code.
+    """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; available: {list(TASKS)}")
-    return {"sarl": sarl_layout()} if task == "sarl" else {"translation": translation_layout(), "yaw": yaw_layout()}
+    if task == "sarl":
+        return {"sarl": ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("R", 9), ("e_W", 3), ("e_b1", 1), ("e_Ib1", 1)))}
+    return {"translation": ObservationLayout((("e_x", 3), ("e_Ix", 3), ("e_v", 3), ("b3", 3), ("e_w12", 3))),
+            "yaw": ObservationLayout((("b1", 3), ("e_W3", 1), ("e_b1", 1), ("e_Ib1", 1)))}
 
 
 def horizontal_heading(b1d: np.ndarray) -> np.ndarray:
@@ -98,7 +90,7 @@ def carry_integral(I_x: np.ndarray, old_frame: np.ndarray, new_frame: np.ndarray
 
 
 class ErrorState:
-    """Error arrays of ``n`` vehicles in the goal frame (FIELD_MEANINGS), and the integrals I_x, I_b1.
+    """Error arrays of ``n`` vehicles in the goal frame (FIELD_TABLE), and the integrals I_x, I_b1.
 
     :param n: number of vehicles.
     """
@@ -175,28 +167,21 @@ FIELD_TABLE = {
     "e_Ib1": (1, lambda err: clip_unit(err.I_b1[:, None] / I_LIM), "leaky integral of e_b1 [rad s] / I_lim, clipped"),
     "e_b3": (1, lambda err: err.e_b3[:, None] / math.pi, "angle between b3 and e3 / pi"),
 }
-FIELDS = {name: f for name, (_, f, _) in FIELD_TABLE.items()}
-FIELD_SIZES = {name: n for name, (n, _, _) in FIELD_TABLE.items()}
-FIELD_MEANINGS = {name: m for name, (_, _, m) in FIELD_TABLE.items()}
 BOUNDED_FIELDS = ("e_x", "e_v", "e_W")  # leaving [-1, 1] in any of these is a crash
 
 
 class FeatureMatrix:
     """The normalized fields ``names`` side by side in one (N, K) array, clipped to [-1, 1].
 
-    :param names: the fields to compute (keys of :data:`FIELDS`).
+    :param names: the fields to compute (keys of :data:`FIELD_TABLE`).
     :param n: number of vehicles.
     """
 
     def __init__(self, names: tuple[str, ...], n: int) -> None:
-        self.names = names
-        self.columns: dict[str, slice] = {}
-        start = 0
-        for name in names:
-            self.columns[name] = slice(start, start + FIELD_SIZES[name])
-            start += FIELD_SIZES[name]
-        self.values = np.zeros((n, start))
-        self._bounded = np.concatenate([np.arange(start)[self.columns[f]] for f in BOUNDED_FIELDS])
+        layout = ObservationLayout(tuple((name, FIELD_TABLE[name][0]) for name in names))
+        self.names, self.columns = names, layout.slices()
+        self.values = np.zeros((n, layout.size))
+        self._bounded = np.concatenate([np.arange(layout.size)[self.columns[f]] for f in BOUNDED_FIELDS])
 
     def columns_of(self, layouts: tuple[ObservationLayout, ...]) -> np.ndarray:
         """Column indices that make up the concatenated observation of ``layouts``."""
@@ -207,7 +192,7 @@ class FeatureMatrix:
         """Recompute every field from ``err``; returns the (N, K) values."""
         out = self.values
         for name in self.names:
-            out[:, self.columns[name]] = FIELDS[name](err)
+            out[:, self.columns[name]] = FIELD_TABLE[name][1](err)
         return np.minimum(np.maximum(out, -1.0, out=out), 1.0, out=out)
 
     def out_of_bounds(self) -> np.ndarray:
@@ -305,7 +290,7 @@ class ObservationBuilder:
         self._check_ready()
         old = self._frame[0].copy()
         goal = self._goal
-        self._set_goal(goal[0] if x_d is None else x_d, None if b1d is None else b1d, goal[1] if v_d is None else v_d, goal[2] if W_d is None else W_d)
+        self._set_goal(goal[0] if x_d is None else x_d, b1d, goal[1] if v_d is None else v_d, goal[2] if W_d is None else W_d)
         self._err.I_x[0] = carry_integral(self._err.I_x[0], old, self._frame[0])
         return self._refresh(x, v, R, W)
 
