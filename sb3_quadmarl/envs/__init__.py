@@ -14,13 +14,5 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = [
-    "AgentSpec",
-    "InitialStateDistribution",
-    "QuadrotorCore",
-    "QuadrotorEnv",
-    "QuadrotorEnvConfig",
-    "QuadrotorMARLEnv",
-    "QuadrotorSARLEnv",
-    "QuadrotorVecEnv",
-]
+__all__ = ["AgentSpec", "InitialStateDistribution", "QuadrotorCore", "QuadrotorEnv", "QuadrotorEnvConfig", "QuadrotorMARLEnv",
+           "QuadrotorSARLEnv", "QuadrotorVecEnv"]

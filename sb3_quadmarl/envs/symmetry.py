@@ -82,16 +82,15 @@ def _maps(layout: ObservationLayout, S: np.ndarray) -> bool:
     return all(name in FIELD_KINDS and (keeps_heading or name not in HEADING_FIELDS) for name, _ in layout.fields)
 
 
-def mirror_symmetries(agents: list[tuple[str, ObservationLayout, list[tuple[str, int]]]], mirrors: dict[str, np.ndarray] = MIRRORS) -> tuple[Symmetry, ...]:
-    """The mirrors that map at least one agent onto itself, as joint signed permutations.
+def mirror_symmetries(agents: list[tuple[str, ObservationLayout, list[tuple[str, int]]]]) -> tuple[Symmetry, ...]:
+    """The :data:`MIRRORS` that map at least one agent onto itself, as joint signed permutations.
 
     :param agents: per agent in joint order: (name, observation layout, action (kind, size) blocks);
         an agent with a field of no known kind (SARL's R, e_W) is mapped by no mirror.
-    :param mirrors: the mirrors to try, by name.
     """
     out = []
-    for name, S in mirrors.items():
-        obs_index, obs_sign, act_index, act_sign, holds = [], [], [], [], []
+    for name, S in MIRRORS.items():
+        parts, holds = [], []
         obs_start = act_start = 0
         for agent, layout, action_kinds in agents:
             act_size = sum(size for _, size in action_kinds)
@@ -101,15 +100,10 @@ def mirror_symmetries(agents: list[tuple[str, ObservationLayout, list[tuple[str,
                 holds.append(agent)
             else:
                 i, s, a, t = np.arange(layout.size), np.ones(layout.size), np.arange(act_size), np.ones(act_size)
-            obs_index.append(i + obs_start)
-            obs_sign.append(s)
-            act_index.append(a + act_start)
-            act_sign.append(t)
-            obs_start += layout.size
-            act_start += act_size
+            parts.append((i + obs_start, s, a + act_start, t))
+            obs_start, act_start = obs_start + layout.size, act_start + act_size
         if holds:
-            out.append(Symmetry(name, S.copy(), np.concatenate(obs_index), np.concatenate(obs_sign),
-                                np.concatenate(act_index), np.concatenate(act_sign), tuple(holds)))
+            out.append(Symmetry(name, S.copy(), *(np.concatenate(p) for p in zip(*parts)), tuple(holds)))
     return tuple(out)
 
 

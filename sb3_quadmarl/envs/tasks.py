@@ -10,7 +10,6 @@ from numba import njit
 from sb3_quadmarl.dynamics.mixer import allocate_thrusts
 from sb3_quadmarl.dynamics.params import QuadrotorParams
 from sb3_quadmarl.envs.config import QuadrotorEnvConfig
-from sb3_quadmarl.envs.errors import ErrorState
 from sb3_quadmarl.envs.observation_builder import BOUNDED_FIELDS, ObservationLayout, agent_layouts
 from sb3_quadmarl.envs.rewards import RewardWeights, sarl_reward, translation_reward, yaw_reward
 from sb3_quadmarl.envs.symmetry import PSEUDOSCALAR, PSEUDOVECTOR, SCALAR, Symmetry, mirror_symmetries
@@ -72,7 +71,8 @@ def decoupled_moments(f, tau, M3, R, W, J3):
 
 
 class QuadrotorTask:
-    """Base of the two tasks; subclasses set ``layouts``, ``action_dim``, ``agents`` and ``reward_weights``."""
+    """Base of the two tasks; subclasses set ``layouts``, ``action_dim``, ``agents`` and ``reward_weights`` and define
+    ``commanded_thrusts(actions, err, W)`` (motor commands (N, 4) [N]), ``action_to_physical`` and ``physical_to_action``."""
 
     name: str
     layouts: tuple[ObservationLayout, ...]
@@ -114,16 +114,6 @@ class QuadrotorTask:
         """The joint nominal action (concatenation of the agents' a_bar)."""
         return np.concatenate([agent.nominal_action for agent in self.agents])
 
-    def commanded_thrusts(self, actions: np.ndarray, err: ErrorState, W: np.ndarray) -> np.ndarray:
-        """Motor thrust commands (N, 4) [N] for actions (N, action_dim) in [-1, 1]."""
-        raise NotImplementedError
-
-    def action_to_physical(self, action: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
-
-    def physical_to_action(self, physical: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
-
     def _allocate(self, wrench: np.ndarray) -> np.ndarray:
         p = self.cfg.nominal
         return allocate_thrusts(wrench, p.d, p.c_tf, p.T_min, p.T_max)
@@ -144,12 +134,12 @@ class SARLTask(QuadrotorTask):
         hover = _thrust_to_action(np.full(4, cfg.nominal.hover_thrust), self._T_lo, self._T_hi)
         self.agents = (AgentSpec(name, slice(0, layout.size), slice(0, 4), hover),)
 
-    def commanded_thrusts(self, actions, err, W):
-        return _action_to_thrust(actions, self._T_lo, self._T_hi)
-
     def action_to_physical(self, action):
         """Motor thrusts T1..T4 [N]."""
         return _action_to_thrust(action, self._T_lo, self._T_hi)
+
+    def commanded_thrusts(self, actions, err, W):
+        return self.action_to_physical(actions)
 
     def physical_to_action(self, physical):
         return _thrust_to_action(physical, self._T_lo, self._T_hi)

@@ -81,17 +81,6 @@ PRESETS: dict[str, GapModel] = {
 }
 
 
-def gap_model(preset: str = "realistic", **overrides: Any) -> GapModel:
-    """A preset with some fields overridden; unknown presets and fields are named."""
-    if preset not in PRESETS:
-        raise ValueError(f"unknown pybullet preset {preset!r}; available: {sorted(PRESETS)}")
-    valid = {f.name for f in fields(GapModel)}
-    unknown = sorted(set(overrides) - valid)
-    if unknown:
-        raise TypeError(f"unknown pybullet option(s) {unknown}; valid: {sorted(valid)}")
-    return replace(PRESETS[preset], **overrides)
-
-
 def urdf_properties(path: Path = URDF_PATH) -> dict[str, float]:
     """The vehicle constants of the URDF's ``<properties>`` element, by attribute name."""
     return {k: float(v) for k, v in ET.parse(path).getroot().find("properties").attrib.items()}
@@ -130,7 +119,13 @@ class PyBulletBackend(PhysicsBackend):
 
     def __init__(self, n_envs: int, dt: float, preset: str = "realistic", gui: bool = False, seed: int | None = None, **overrides: Any) -> None:
         super().__init__(n_envs, dt)
-        self.gap = gap_model(preset, **overrides)
+        if preset not in PRESETS:
+            raise ValueError(f"unknown pybullet preset {preset!r}; available: {sorted(PRESETS)}")
+        valid = {f.name for f in fields(GapModel)}
+        unknown = sorted(set(overrides) - valid)
+        if unknown:
+            raise TypeError(f"unknown pybullet option(s) {unknown}; valid: {sorted(valid)}")
+        self.gap = replace(PRESETS[preset], **overrides)
         substeps = self.gap.physics_hz * dt
         if abs(substeps - round(substeps)) > 1e-9 or round(substeps) < 1:
             raise ValueError(f"physics_hz={self.gap.physics_hz} must be a multiple of the control rate {1 / dt:g} Hz")
