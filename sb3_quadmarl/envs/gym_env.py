@@ -37,6 +37,16 @@ class TaskViews:
 
     _core: QuadrotorCore
 
+    def _make_core(self, task: str, n_envs: int, kwargs: dict[str, Any]) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+        """Build ``config`` and the core from ``gym.make`` keywords; returns the observation and action spaces."""
+        self.config = QuadrotorEnvConfig.from_kwargs(**kwargs)
+        self._core = QuadrotorCore(task, n_envs, self.config)
+        t = self._core.task
+        return gym.spaces.Box(-1.0, 1.0, (t.obs_dim,), np.float32), gym.spaces.Box(-1.0, 1.0, (t.action_dim,), np.float32)
+
+    def close(self) -> None:
+        self._core.backend.close()
+
     @property
     def agents(self) -> tuple[AgentSpec, ...]:
         """Each agent's observation and action slice and nominal action."""
@@ -89,16 +99,12 @@ class QuadrotorEnv(TaskViews, gym.Env):
         if self._shows_window and kwargs.get("physics") == "pybullet":  # Bullet's GUI is the window
             kwargs = {**kwargs, "physics_kwargs": {**kwargs.get("physics_kwargs", {}), "gui": True}}
         self.render_mode = render_mode
-        self.config = QuadrotorEnvConfig.from_kwargs(**kwargs)
+        self.observation_space, self.action_space = self._make_core(self.task_name, 1, kwargs)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.dt)}
-        self._core = QuadrotorCore(self.task_name, 1, self.config)
         self._steps = 0  # control steps since the last reset (the frame's clock)
         self._crashed = False
         self._renderer: FrameRenderer | None = None
         self._window: HumanWindow | RealTimeClock | None = None
-        task = self._core.task
-        self.observation_space = gym.spaces.Box(-1.0, 1.0, (task.obs_dim,), np.float32)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (task.action_dim,), np.float32)
         self._needs_reset = True
 
     @property
@@ -127,7 +133,7 @@ class QuadrotorEnv(TaskViews, gym.Env):
     def close(self) -> None:
         if isinstance(self._window, HumanWindow):
             self._window.close()
-        self._core.backend.close()
+        super().close()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -9,7 +9,6 @@ import numpy as np
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from sb3_quadmarl.envs.config import QuadrotorEnvConfig
 from sb3_quadmarl.envs.core import QuadrotorCore, check_action
 from sb3_quadmarl.envs.gym_env import TaskViews, step_info
 
@@ -27,15 +26,12 @@ class QuadrotorVecEnv(TaskViews, VecEnv):
     """
 
     def __init__(self, task: str, n_envs: int, max_episode_steps: int = DEFAULT_EPISODE_STEPS, **kwargs: Any) -> None:
-        self.config = QuadrotorEnvConfig.from_kwargs(**kwargs)
-        self._core = QuadrotorCore(task, n_envs, self.config)
-        t = self._core.task
         self.render_mode = None
-        super().__init__(n_envs, gym.spaces.Box(-1.0, 1.0, (t.obs_dim,), np.float32), gym.spaces.Box(-1.0, 1.0, (t.action_dim,), np.float32))
+        super().__init__(n_envs, *self._make_core(task, n_envs, kwargs))
         self.max_episode_steps = max_episode_steps
         self._rngs = [seeding.np_random(None)[0] for _ in range(n_envs)]
         self._steps = np.zeros(n_envs, dtype=np.int64)
-        self._actions = np.zeros((n_envs, t.action_dim))
+        self._actions = np.zeros((n_envs,) + self.action_space.shape)
 
     @property
     def core(self) -> QuadrotorCore:
@@ -76,13 +72,6 @@ class QuadrotorVecEnv(TaskViews, VecEnv):
             obs = self._core.refresh().astype(np.float32)
         return obs, reward.astype(np.float32), dones, infos
 
-    def set_goal(self, k: int, **goal: Any) -> None:
-        """Shift env ``k``'s goal mid-episode."""
-        self._core.set_goal(k, **goal)
-
-    def close(self) -> None:
-        self._core.backend.close()
-
     def _indices(self, indices: VecEnvIndices) -> Sequence[int]:
         return list(self._get_indices(indices))
 
@@ -94,8 +83,6 @@ class QuadrotorVecEnv(TaskViews, VecEnv):
         raise AttributeError(f"QuadrotorVecEnv shares one core between envs; cannot set {attr_name!r} per env")
 
     def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
-        if method_name == "set_goal":
-            return [self.set_goal(k, *method_args, **method_kwargs) for k in self._indices(indices)]
         method = getattr(self, method_name)
         return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
 
