@@ -27,13 +27,9 @@ CHECK_ATOL = 1e-4  # physical units (N, N m); float32 round-off is ~1e-5 at 50 N
 def _checked_env(source: ExportSource) -> QuadrotorEnv:
     env = source.make_env()
     unwrapped = env.unwrapped
-    if getattr(unwrapped, "agents", None) is None:
-        raise ExportError(
-            f"env {source.env_id} has no agent spec (env.unwrapped.agents: each agent's observation and action slice), "
-            "so there is nothing to split the model into and no observation to build; export needs QuadrotorSARL-v0 or QuadrotorMARL-v0"
-        )
     if not isinstance(unwrapped, QuadrotorEnv):
-        raise ExportError(f"env {source.env_id} has an agent spec but is not a quadrotor env; the observation builder knows only those")
+        raise ExportError(f"env {source.env_id} is no quadrotor env, so it has no agent spec to split the model into and no "
+                          "observation builder; export needs QuadrotorSARL-v0 or QuadrotorMARL-v0")
     model = source.model
     for what in ("observation_space", "action_space"):
         mine, theirs = getattr(model, what), getattr(unwrapped, what)

@@ -3,22 +3,14 @@ env id and env options), with the env it was trained in."""
 
 from __future__ import annotations
 
-import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 from sb3_quadmarl.common import zoo_files
+from sb3_quadmarl.common.model_files import saved_algorithm, saved_policy_class
 from sb3_quadmarl.deploy.actors import ExportError
-
-# policy modules of the algorithms that export (their actors are TD3's deterministic ones)
-ALGO_OF_POLICY_MODULE = {
-    "sb3_quadmarl.matd3.policies": "matd3",
-    "sb3_quadmarl.caps_td3.policies": "caps_td3",
-    "stable_baselines3.td3.policies": "td3",
-}
 
 
 def algorithm_classes() -> dict[str, type]:
@@ -81,16 +73,16 @@ def find_run_dir(path: Path) -> Path | None:
 
 
 def detect_algo(model_path: Path) -> str:
-    """The algorithm the model .zip ``model_path`` was saved by, from its policy class's module."""
+    """The exportable algorithm (TD3's family) that saved the model .zip ``model_path``, from its policy class."""
     try:
-        with zipfile.ZipFile(model_path) as archive:
-            data = json.loads(archive.read("data"))
-    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as exc:
-        raise ExportError(f"{model_path} is not a Stable-Baselines3 model .zip ({exc})") from exc
-    module = data.get("policy_class", {}).get("__module__")
-    if module not in ALGO_OF_POLICY_MODULE:
-        raise ExportError(f"{model_path}: policy from {module!r}; exportable policies come from {sorted(ALGO_OF_POLICY_MODULE)} (pass --algo to force one)")
-    return ALGO_OF_POLICY_MODULE[module]
+        policy = saved_policy_class(model_path)
+    except (OSError, ValueError) as exc:
+        raise ExportError(str(exc)) from exc
+    algo = saved_algorithm(policy, algorithm_classes())
+    if algo is None:
+        raise ExportError(f"{model_path}: its policy {policy.__module__}.{policy.__name__} belongs to no exportable algorithm "
+                          f"{sorted(algorithm_classes())} (pass --algo to force one)")
+    return algo
 
 
 def _run_settings(run_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:

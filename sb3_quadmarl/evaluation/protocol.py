@@ -88,15 +88,8 @@ def protocol_steps(config: ProtocolConfig, dt: float) -> int:
     return steps
 
 
-def run_protocol(
-    policy: Predictor,
-    task: str,
-    config: ProtocolConfig = ProtocolConfig(),
-    env_kwargs: dict | None = None,
-    record_start: int | None = None,
-    on_step: Callable[[float, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
-    overrides: dict | None = None,
-) -> list[ProtocolRow]:
+def run_protocol(policy: Predictor, task: str, config: ProtocolConfig = ProtocolConfig(), env_kwargs: dict | None = None,
+                 record_start: int | None = None, on_step: Callable[..., None] | None = None, overrides: dict | None = None) -> list[ProtocolRow]:
     """Fly ``policy`` (SB3's ``predict``) through the protocol in the ``task`` env (``"sarl"`` or ``"marl"``).
 
     :param policy: a model or controller. :param task: the env's task. :param config: the protocol.
@@ -138,14 +131,13 @@ def run_protocol(
                 if on_step is not None:
                     rewards = np.array([info.get("agent_rewards", [r]) for info, r in zip(infos, reward)])
                     on_step(yaw0, t, action, ex[t], eb1[t], rewards)
-                if record_start is not None and alive[record_start] and not dones[record_start]:
-                    traj["t"].append((t + 1) * dt)
-                    traj["e_x"].append(core.true_err.e_x[record_start].tolist())
-                    traj["R"].append(core.true_err.R_rel[record_start].tolist())
-                    traj["e_b1"].append(float(core.true_err.e_b1[record_start]))
-                    traj["thrusts"].append(core.thrusts[record_start].tolist())
-                elif record_start is not None and alive[record_start] and dones[record_start]:
+                if record_start is not None and alive[record_start] and dones[record_start]:
                     traj["crash_t"] = (t + 1) * dt
+                elif record_start is not None and alive[record_start]:
+                    e, k = core.true_err, record_start
+                    for key, value in (("t", (t + 1) * dt), ("e_x", e.e_x[k].tolist()), ("R", e.R_rel[k].tolist()),
+                                       ("e_b1", float(e.e_b1[k])), ("thrusts", core.thrusts[k].tolist())):
+                        traj[key].append(value)
                 alive &= ~dones
             scaled = 2.0 * (thrusts - lo) / (hi - lo) - 1.0
             smooth = [caps_smoothness(scaled[flown[:, k], k], 1.0 / dt) for k in range(n)]

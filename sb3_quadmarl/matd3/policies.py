@@ -204,8 +204,6 @@ class MATD3Policy(CachedTrainingMode, TD3Policy):
         self.action_slices = [tuple(s) for s in action_slices] if action_slices else [(0, get_action_dim(action_space))]
         if len(self.obs_slices) != len(self.action_slices):
             raise ValueError(f"got {len(self.obs_slices)} observation slices but {len(self.action_slices)} action slices")
-        if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         default_widths = [[16, 16], [8, 8]] if len(self.obs_slices) == 2 else [[16, 16]] * len(self.obs_slices)
         self.actor_net_archs = actor_net_archs or default_widths
         if len(self.actor_net_archs) != len(self.obs_slices):
