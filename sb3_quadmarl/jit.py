@@ -64,23 +64,15 @@ class _PackageStamp:
         return super().from_function(py_func, py_file)
 
 
-class PackageUserProvidedLocator(_PackageStamp, caching.UserProvidedCacheLocator):
-    """``NUMBA_CACHE_DIR``, stamped on the package's sources."""
-
-
-class PackageInTreeLocator(_PackageStamp, caching.InTreeCacheLocator):
-    """The package's ``__pycache__`` folders, stamped on the package's sources."""
-
-
-class PackageUserWideLocator(_PackageStamp, caching.UserWideCacheLocator):
-    """The user-wide cache (a read-only install), stamped on the package's sources."""
+# numba's locators of NUMBA_CACHE_DIR, the package's __pycache__ and the user-wide cache, stamped on the package's sources
+LOCATORS = tuple(type(f"Package{base.__name__}", (_PackageStamp, base), {})
+                 for base in (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator, caching.UserWideCacheLocator))
 
 
 def install() -> None:
     """Put the package locators ahead of numba's own (idempotent)."""
-    ours = [PackageUserProvidedLocator, PackageInTreeLocator, PackageUserWideLocator]
-    rest = [cls for cls in caching.CacheImpl._locator_classes if cls not in ours]
-    caching.CacheImpl._locator_classes = [*ours, *rest]
+    rest = [cls for cls in caching.CacheImpl._locator_classes if cls not in LOCATORS]
+    caching.CacheImpl._locator_classes = [*LOCATORS, *rest]
 
 
 register_kernel_package(PACKAGE_ROOT, KERNEL_DIRS)
