@@ -55,14 +55,6 @@ class ExportSource:
             raise ExportError(f"cannot make env {self.env_id!r}: {exc}") from exc
 
 
-def read_zoo_yaml(path: Path) -> dict[str, Any]:
-    """An ``args.yml`` / ``config.yml`` that rl_zoo3 saved at ``path``, as a plain dict."""
-    try:
-        return zoo_files.read_zoo_yaml(path)
-    except ValueError as exc:
-        raise ExportError(str(exc)) from exc
-
-
 def find_run_dir(path: Path) -> Path | None:
     """The zoo run folder ``path`` is or holds the .zip (directly or in ``checkpoint/``); else None."""
     if path.is_dir():
@@ -89,10 +81,11 @@ def _run_settings(run_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     args_files = sorted(run_dir.glob("*/args.yml"))
     if len(args_files) != 1:
         raise ExportError(f"{run_dir}: expected one <env>/args.yml, found {[str(p) for p in args_files]}")
-    args = read_zoo_yaml(args_files[0])
     config_file = args_files[0].parent / "config.yml"
-    config = read_zoo_yaml(config_file) if config_file.exists() else {}
-    return args, config
+    try:
+        return zoo_files.read_zoo_yaml(args_files[0]), zoo_files.read_zoo_yaml(config_file) if config_file.exists() else {}
+    except ValueError as exc:
+        raise ExportError(str(exc)) from exc
 
 
 def _model_in_run(run_dir: Path, env_id: str, best: bool) -> Path:

@@ -26,16 +26,6 @@ def onnx_available() -> bool:
     return True
 
 
-def write_torchscript(actor: PhysicalActor, path: Path, manifest_text: str) -> None:
-    """Script ``actor`` and save it to ``path`` with ``manifest_text`` as an extra file."""
-    import torch
-
-    with warnings.catch_warnings():  # torch 2.13 warns that torch.jit is deprecated; the files still load
-        warnings.simplefilter("ignore", DeprecationWarning)
-        scripted = torch.jit.script(actor)
-        torch.jit.save(scripted, str(path), _extra_files={EMBEDDED_MANIFEST: manifest_text})
-
-
 def write_onnx(actor: PhysicalActor, obs_dim: int, path: Path, manifest_text: str) -> int:
     """Export ``actor`` (input size ``obs_dim``, a dynamic batch axis) to ``path`` with ``manifest_text``
     as metadata; returns the ONNX opset used."""
@@ -63,13 +53,25 @@ def write_actor(actor: PhysicalActor, obs_dim: int, fmt: str, path: Path, manife
     :param actor: the module. :param obs_dim: its observation size. :param fmt: a :data:`FORMATS` entry.
     :param path: the file to write. :param manifest_text: the manifest to embed.
     """
-    if fmt == "torchscript":
-        write_torchscript(actor, path, manifest_text)
-        return {}
+    if fmt not in FORMATS:
+        raise ExportError(f"unknown format {fmt!r}; available: {list(FORMATS)}")
     if fmt == "onnx":
         return {"opset": write_onnx(actor, obs_dim, path, manifest_text)}
-    raise ExportError(f"unknown format {fmt!r}; available: {list(FORMATS)}")
+    import torch
 
+    with warnings.catch_warnings():  # torch 2.13 warns that torch.jit is deprecated; the files still load
+        warnings.simplefilter("ignore", DeprecationWarning)
+        torch.jit.save(torch.jit.script(actor), str(path), _extra_files={EMBEDDED_MANIFEST: manifest_text})
+    return {}
+
+
+def _one_or_batch(run: Callable[[np.ndarray], np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:
+    """``run`` on (B, obs_dim) float32, also taking one observation (obs_dim,)."""
+    def call(obs: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(obs, dtype=np.float32)
+        return run(x[None])[0] if x.ndim == 1 else run(x)
+
+    return call
 
 
 def torchscript_runner(path: Path, threads: int | None = None) -> Callable[[np.ndarray], np.ndarray]:
@@ -83,12 +85,11 @@ def torchscript_runner(path: Path, threads: int | None = None) -> Callable[[np.n
         warnings.simplefilter("ignore", DeprecationWarning)
         module = torch.jit.load(str(path)).eval()
 
-    def run(obs: np.ndarray) -> np.ndarray:
-        x = torch.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))
+    def run(x: np.ndarray) -> np.ndarray:
         with torch.inference_mode():
-            return module(x[None] if x.ndim == 1 else x).numpy()[0 if x.ndim == 1 else slice(None)]
+            return module(torch.from_numpy(x)).numpy()
 
-    return run
+    return _one_or_batch(run)
 
 
 def onnx_runner(path: Path, threads: int | None = None) -> Callable[[np.ndarray], np.ndarray]:
@@ -102,13 +103,7 @@ def onnx_runner(path: Path, threads: int | None = None) -> Callable[[np.ndarray]
     if threads is not None:
         options.intra_op_num_threads = options.inter_op_num_threads = threads
     session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-
-    def run(obs: np.ndarray) -> np.ndarray:
-        x = np.ascontiguousarray(obs, dtype=np.float32)
-        out = session.run(None, {"obs": x[None] if x.ndim == 1 else x})[0]
-        return out[0] if x.ndim == 1 else out
-
-    return run
+    return _one_or_batch(lambda x: session.run(None, {"obs": x})[0])
 
 
 def load_export(folder: Path, threads: int | None = None) -> tuple[dict[str, Any], dict[str, Callable[[np.ndarray], np.ndarray]]]:
