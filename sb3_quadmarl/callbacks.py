@@ -16,11 +16,9 @@ BEST_PROTOCOL_INFO = "best_protocol.json"
 
 
 class ProtocolEvalCallback(BaseCallback):
-    """Every ``eval_freq`` steps, fly the model through a short evaluation protocol and log
-    ``eval/ex_cm``, ``eval/ex_final_cm``, ``eval/eb1_deg`` and ``eval/crashes`` per initial heading
-    error. With ``best_model_save_path``, the model with the lowest final ||e_x|| averaged over the
-    heading errors and no crash is saved there as ``best_protocol_model.zip``, with
-    ``best_protocol.json`` (step, score, rows), which a resumed run reads back.
+    """Every ``eval_freq`` steps, fly the model through a short protocol and log ``eval/*`` per initial heading
+    error; the crash-free model of lowest mean final ||e_x|| goes to ``best_model_save_path`` as
+    ``best_protocol_model.zip`` with ``best_protocol.json`` (step, score, rows), which a resumed run reads back.
 
     :param eval_freq: env steps between evaluations (per training env).
     :param n_starts: starts per heading error.

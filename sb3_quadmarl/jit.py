@@ -1,11 +1,6 @@
-"""numba's on-disk cache, keyed on every source a kernel can inline.
-
-numba stamps a cached kernel with its own file's mtime and size only, so an edit to an inlined
-function (``mixer.py``, ``so3.py``, ``observation_builder.py``) left the cached caller stale. Here
-every ``cache=True`` kernel under a registered package root is stamped with a hash of all the
-Python files in that root's kernel folders, through numba's own locators; importing this module
-(``sb3_quadmarl/__init__.py`` does it first) installs them before any kernel is decorated.
-"""
+"""numba's on-disk cache, keyed on every source a kernel can inline (numba's own stamp is the kernel file's
+mtime and size, so an edit to an inlined ``mixer.py`` left its cached callers stale): each ``cache=True`` kernel
+under a registered root is stamped with a hash of the root's kernel folders. Import it before any kernel."""
 
 from __future__ import annotations
 

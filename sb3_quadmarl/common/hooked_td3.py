@@ -126,6 +126,16 @@ class HookedTD3(TD3):
     def _autocast(self) -> th.autocast:
         return th.autocast(device_type=self.device.type, dtype=th.bfloat16, enabled=self.mixed_precision)
 
+    def _train_step(self, module: th.nn.Module, loss_fn, replay_data: ReplayBufferSamples, losses: list[float]) -> None:
+        """One update of ``module`` on ``loss_fn``'s loss (computed under autocast), logged."""
+        with self._autocast():
+            loss, logs = loss_fn(replay_data)
+        loss = loss.float()
+        losses.append(loss.item())
+        self._optimize(module, loss)
+        for key, value in logs.items():
+            self.logger.record_mean(key, value)
+
     def _optimize(self, module: th.nn.Module, loss: th.Tensor) -> None:
         module.optimizer.zero_grad()
         loss.backward()
@@ -162,22 +172,10 @@ class HookedTD3(TD3):
         for _ in range(gradient_steps):
             self._n_updates += 1
             replay_data = self._prepare_batch(self.replay_buffer.sample(batch_size, env=self._vec_normalize_env))  # type: ignore[union-attr]
-            with self._autocast():
-                critic_loss, critic_logs = self._critic_loss(replay_data)
-            critic_loss = critic_loss.float()
-            critic_losses.append(critic_loss.item())
-            self._optimize(self.critic, critic_loss)
-            for key, value in critic_logs.items():
-                self.logger.record_mean(key, value)
+            self._train_step(self.critic, self._critic_loss, replay_data, critic_losses)
             if self._n_updates % self.policy_delay == 0:
-                with self._autocast():
-                    actor_loss, actor_logs = self._actor_loss(replay_data)
-                actor_loss = actor_loss.float()
-                actor_losses.append(actor_loss.item())
-                self._optimize(self.actor, actor_loss)
+                self._train_step(self.actor, self._actor_loss, replay_data, actor_losses)
                 self._update_targets()
-                for key, value in actor_logs.items():
-                    self.logger.record_mean(key, value)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         if len(actor_losses) > 0:
             self.logger.record("train/actor_loss", np.mean(actor_losses))

@@ -55,8 +55,7 @@ class QuadrotorCore:
         self.goals = [parse_goal(None)] * n
         self.x_d, self.v_d, self.W_d = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
         self.R_goal = np.tile(np.eye(3), (n, 1, 1))
-        self.T_min = np.full((n, 1), cfg.nominal.T_min)
-        self.T_max = np.full((n, 1), cfg.nominal.T_max)
+        self.T_min, self.T_max = np.full((n, 1), cfg.nominal.T_min), np.full((n, 1), cfg.nominal.T_max)
         self.err = ErrorState(n)  # from the sensed state: observations, rewards, crashes
         self.true_err = ErrorState(n) if self.backend.has_sensor_model else self.err  # for metrics
         self._e_x_prev, self._e_b1_prev = np.zeros((n, 3)), np.zeros(n)

@@ -96,15 +96,9 @@ class ErrorState:
     """
 
     def __init__(self, n: int) -> None:
-        self.e_x = np.zeros((n, 3))
-        self.e_v = np.zeros((n, 3))
-        self.e_W = np.zeros((n, 3))
+        self.e_x, self.e_v, self.e_W, self.e_w12, self.I_x = (np.zeros((n, 3)) for _ in range(5))
+        self.e_b1, self.e_b3, self.I_b1 = np.zeros(n), np.zeros(n), np.zeros(n)
         self.R_rel = np.tile(np.eye(3), (n, 1, 1))
-        self.e_w12 = np.zeros((n, 3))
-        self.e_b1 = np.zeros(n)
-        self.e_b3 = np.zeros(n)
-        self.I_x = np.zeros((n, 3))
-        self.I_b1 = np.zeros(n)
 
 
 def compute_errors(x, v, R, W, x_d, v_d, W_d, R_goal, e_x, e_v, e_W, R_rel, e_w12, e_b1, e_b3):

@@ -15,7 +15,7 @@ from torch.nn import functional as F
 from sb3_quadmarl.common.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from sb3_quadmarl.common.hooked_td3 import Logs
 from sb3_quadmarl.common.optim import clip_grad_norm
-from sb3_quadmarl.common.regularized_td3 import RegularizedTD3
+from sb3_quadmarl.common.regularized_td3 import NO_MIRROR, RegularizedTD3
 from sb3_quadmarl.matd3.policies import MATD3Policy, MlpPolicy
 
 
@@ -82,9 +82,8 @@ class MATD3(RegularizedTD3):
         per_agent = []
         for i, (flag, mirrors) in enumerate(zip(flags, self._agent_mirrors())):
             if flag and not mirrors:
-                raise ValueError(
-                    f"equivariant_actor for agent {self.agent_names[i]}, but the env declares no mirror symmetry that holds for it "
-                    "(QuadrotorMARL-v0 has them, unless frame stacking or observation normalization changes its observation): set it false")
+                raise ValueError(f"equivariant_actor for agent {self.agent_names[i]}, but the env declares no mirror symmetry that "
+                                 f"holds for it ({NO_MIRROR}): set it false")
             (o0, o1), (a0, a1) = obs_slices[i], action_slices[i]
             per_agent.append([
                 ((s.obs_index[o0:o1] - o0).tolist(), s.obs_sign[o0:o1].tolist(), (s.action_index[a0:a1] - a0).tolist(), s.action_sign[a0:a1].tolist())
