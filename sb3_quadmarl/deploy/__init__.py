@@ -6,7 +6,5 @@ from sb3_quadmarl.deploy.exporter import export
 from sb3_quadmarl.deploy.sources import ExportSource, load_source
 from sb3_quadmarl.deploy.writers import FORMATS, load_export, onnx_available
 
-__all__ = [
-    "FORMATS", "ActionMap", "ExportError", "ExportSource", "PhysicalActor", "action_maps", "export", "load_export",
-    "load_source", "onnx_available", "physical_actors",
-]
+__all__ = ["FORMATS", "ActionMap", "ExportError", "ExportSource", "PhysicalActor", "action_maps", "export", "load_export",
+           "load_source", "onnx_available", "physical_actors"]

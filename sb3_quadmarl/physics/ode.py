@@ -21,10 +21,7 @@ class ODEBackend(PhysicsBackend):
         n = n_envs
         self._state = QuadrotorState(np.zeros((n, 3)), np.zeros((n, 3)), np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3)))
         nominal = QuadrotorParams()
-        self._m = np.full(n, nominal.m)
-        self._g = np.full(n, nominal.g)
-        self._d = np.full(n, nominal.d)
-        self._c_tf = np.full(n, nominal.c_tf)
+        self._m, self._g, self._d, self._c_tf = (np.full(n, value) for value in (nominal.m, nominal.g, nominal.d, nominal.c_tf))
         self._J = np.tile(nominal.J, (n, 1, 1))
         self._J_inv = np.tile(np.linalg.inv(nominal.J), (n, 1, 1))
 
