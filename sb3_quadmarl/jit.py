@@ -1,11 +1,6 @@
-"""numba's on-disk cache, keyed on every source a kernel can inline.
-
-numba stamps a cached kernel with its own file's mtime and size only, so an edit to an inlined
-function (``mixer.py``, ``so3.py``, ``observation_builder.py``) left the cached caller stale. Here
-every ``cache=True`` kernel under a registered package root is stamped with a hash of all the
-Python files in that root's kernel folders, through numba's own locators; importing this module
-(``sb3_quadmarl/__init__.py`` does it first) installs them before any kernel is decorated.
-"""
+"""numba's on-disk cache, keyed on every source a kernel can inline (numba's own stamp is the kernel file's
+mtime and size, so an edit to an inlined ``mixer.py`` left its cached callers stale): each ``cache=True`` kernel
+under a registered root is stamped with a hash of the root's kernel folders. Import it before any kernel."""
 
 from __future__ import annotations
 
@@ -64,23 +59,15 @@ class _PackageStamp:
         return super().from_function(py_func, py_file)
 
 
-class PackageUserProvidedLocator(_PackageStamp, caching.UserProvidedCacheLocator):
-    """``NUMBA_CACHE_DIR``, stamped on the package's sources."""
-
-
-class PackageInTreeLocator(_PackageStamp, caching.InTreeCacheLocator):
-    """The package's ``__pycache__`` folders, stamped on the package's sources."""
-
-
-class PackageUserWideLocator(_PackageStamp, caching.UserWideCacheLocator):
-    """The user-wide cache (a read-only install), stamped on the package's sources."""
+# numba's locators of NUMBA_CACHE_DIR, the package's __pycache__ and the user-wide cache, stamped on the package's sources
+LOCATORS = tuple(type(f"Package{base.__name__}", (_PackageStamp, base), {})
+                 for base in (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator, caching.UserWideCacheLocator))
 
 
 def install() -> None:
     """Put the package locators ahead of numba's own (idempotent)."""
-    ours = [PackageUserProvidedLocator, PackageInTreeLocator, PackageUserWideLocator]
-    rest = [cls for cls in caching.CacheImpl._locator_classes if cls not in ours]
-    caching.CacheImpl._locator_classes = [*ours, *rest]
+    rest = [cls for cls in caching.CacheImpl._locator_classes if cls not in LOCATORS]
+    caching.CacheImpl._locator_classes = [*LOCATORS, *rest]
 
 
 register_kernel_package(PACKAGE_ROOT, KERNEL_DIRS)

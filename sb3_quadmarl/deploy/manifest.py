@@ -32,9 +32,7 @@ def jsonable(value: Any) -> Any:
         return value
     if isinstance(value, float):
         return value if math.isfinite(value) else repr(value)
-    if isinstance(value, np.generic):
-        return jsonable(value.item())
-    if isinstance(value, np.ndarray):
+    if isinstance(value, (np.generic, np.ndarray)):
         return jsonable(value.tolist())
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}
@@ -168,7 +166,7 @@ def build_manifest(source: ExportSource, task: QuadrotorTask, cfg: QuadrotorEnvC
                 "alpha": obs_cfg.alpha, "dt": obs_cfg.dt, "scale_and_clip": observation_builder.I_LIM,
                 "start": "zero at reset unless given; carried over (turned into the new goal frame) on a goal shift",
             },
-            "fields": {name: observation_builder.FIELD_MEANINGS[name] for name in fields},
+            "fields": {name: observation_builder.FIELD_TABLE[name][2] for name in fields},
             "crash_bounds": "the env ends an episode when a normalized e_x, e_v or e_W component reaches +-1",
         },
         "downstream": downstream(task, cfg),

@@ -3,22 +3,14 @@ env id and env options), with the env it was trained in."""
 
 from __future__ import annotations
 
-import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 from sb3_quadmarl.common import zoo_files
+from sb3_quadmarl.common.model_files import saved_algorithm, saved_policy_class
 from sb3_quadmarl.deploy.actors import ExportError
-
-# policy modules of the algorithms that export (their actors are TD3's deterministic ones)
-ALGO_OF_POLICY_MODULE = {
-    "sb3_quadmarl.matd3.policies": "matd3",
-    "sb3_quadmarl.caps_td3.policies": "caps_td3",
-    "stable_baselines3.td3.policies": "td3",
-}
 
 
 def algorithm_classes() -> dict[str, type]:
@@ -63,14 +55,6 @@ class ExportSource:
             raise ExportError(f"cannot make env {self.env_id!r}: {exc}") from exc
 
 
-def read_zoo_yaml(path: Path) -> dict[str, Any]:
-    """An ``args.yml`` / ``config.yml`` that rl_zoo3 saved at ``path``, as a plain dict."""
-    try:
-        return zoo_files.read_zoo_yaml(path)
-    except ValueError as exc:
-        raise ExportError(str(exc)) from exc
-
-
 def find_run_dir(path: Path) -> Path | None:
     """The zoo run folder ``path`` is or holds the .zip (directly or in ``checkpoint/``); else None."""
     if path.is_dir():
@@ -81,26 +65,27 @@ def find_run_dir(path: Path) -> Path | None:
 
 
 def detect_algo(model_path: Path) -> str:
-    """The algorithm the model .zip ``model_path`` was saved by, from its policy class's module."""
+    """The exportable algorithm (TD3's family) that saved the model .zip ``model_path``, from its policy class."""
     try:
-        with zipfile.ZipFile(model_path) as archive:
-            data = json.loads(archive.read("data"))
-    except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as exc:
-        raise ExportError(f"{model_path} is not a Stable-Baselines3 model .zip ({exc})") from exc
-    module = data.get("policy_class", {}).get("__module__")
-    if module not in ALGO_OF_POLICY_MODULE:
-        raise ExportError(f"{model_path}: policy from {module!r}; exportable policies come from {sorted(ALGO_OF_POLICY_MODULE)} (pass --algo to force one)")
-    return ALGO_OF_POLICY_MODULE[module]
+        policy = saved_policy_class(model_path)
+    except (OSError, ValueError) as exc:
+        raise ExportError(str(exc)) from exc
+    algo = saved_algorithm(policy, algorithm_classes())
+    if algo is None:
+        raise ExportError(f"{model_path}: its policy {policy.__module__}.{policy.__name__} belongs to no exportable algorithm "
+                          f"{sorted(algorithm_classes())} (pass --algo to force one)")
+    return algo
 
 
 def _run_settings(run_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     args_files = sorted(run_dir.glob("*/args.yml"))
     if len(args_files) != 1:
         raise ExportError(f"{run_dir}: expected one <env>/args.yml, found {[str(p) for p in args_files]}")
-    args = read_zoo_yaml(args_files[0])
     config_file = args_files[0].parent / "config.yml"
-    config = read_zoo_yaml(config_file) if config_file.exists() else {}
-    return args, config
+    try:
+        return zoo_files.read_zoo_yaml(args_files[0]), zoo_files.read_zoo_yaml(config_file) if config_file.exists() else {}
+    except ValueError as exc:
+        raise ExportError(str(exc)) from exc
 
 
 def _model_in_run(run_dir: Path, env_id: str, best: bool) -> Path:
