@@ -7,7 +7,6 @@
     python benchmarks/reproduce.py --budget quick --list          # the runs, by index, and their state
     python benchmarks/reproduce.py --budget quick --run-index 4   # one run (a cluster array task)
     python benchmarks/reproduce.py --budget quick --report        # outputs from the runs done so far
-    python benchmarks/reproduce.py --budget recommended --adopt R/<arm>/ctde_seed0   # a finished run of the same training
 
 Resumable: every run checkpoints (model + replay buffer) every `checkpoint_freq` steps and writes
 `result.json` when evaluated; re-running skips finished runs and resumes the others. Runs go to
@@ -15,11 +14,6 @@ Resumable: every run checkpoints (model + replay buffer) every `checkpoint_freq`
 quick, docs/results/<budget> otherwise; <runs-dir>/results when the plan is changed on the
 command line, so a variant never replaces the published outputs). The plan (methods, budgets, evaluation) is
 zoo_configs/reproduce.yml; each method's hyperparameters are its zoo config.
-
-``--adopt`` copies finished runs in (an ablation arm's, say, that the budget's recipe was made
-from) as this plan's runs of the same method and seed, after checking that they trained the same
-resolved hyperparameters (the zoo's saved ``config.yml``), steps and evaluation settings; each
-difference is named and nothing is copied. The result keeps where it came from (``adopted_from``).
 """
 
 from __future__ import annotations
@@ -39,7 +33,7 @@ from rl_zoo3.utils import StoreDict
 
 from sb3_quadmarl import zoo
 from sb3_quadmarl.experiments.plan import PLAN_FILE, Plan, RunSpec, load_plan
-from sb3_quadmarl.experiments.runs import ADOPTED, RESTORED, RESULT, adopt_run, eval_curve, json_plain, run_hyperparams, run_job
+from sb3_quadmarl.experiments.runs import RESTORED, RESULT, eval_curve, json_plain, run_hyperparams, run_job
 from sb3_quadmarl.resume import checkpoint_info
 from sb3_quadmarl.zoo import ConfigError
 
@@ -63,8 +57,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--hours", type=float, default=None, help="checkpoint and stop every run after this long")
     p.add_argument("--run-index", type=int, default=None, help="do only this run (e.g. $SLURM_ARRAY_TASK_ID); no report")
     p.add_argument("--list", action="store_true", help="list the runs and their state, then exit")
-    p.add_argument("--adopt", nargs="+", type=Path, default=None, metavar="RUN_DIR",
-                   help="finished runs to copy in as this plan's runs of the same method and seed (checked to be the same training), then exit")
     p.add_argument("--report", action="store_true", help="write the outputs from the finished runs (no training)")
     return p.parse_args(argv)
 
@@ -92,8 +84,7 @@ def default_out(args: argparse.Namespace, root: Path) -> Path:
 def state_of(run_dir: Path) -> str:
     """done / checkpoint at N steps / not started, with the latest eval return."""
     if (run_dir / RESULT).exists():
-        adopted = json.loads((run_dir / RESULT).read_text()).get(ADOPTED)
-        state = "done" if adopted is None else f"done (adopted from {adopted['run']})"
+        state = "done"
     elif (info := checkpoint_info(run_dir)) is not None:
         state = f"checkpoint at {info['num_timesteps']} steps"
     else:
@@ -143,28 +134,6 @@ def restore_published(runs: list[RunSpec], root: Path, out: Path) -> list[str]:
     return restored
 
 
-def adopt(sources: list[Path], plan: Plan, root: Path) -> int:
-    """Copy each finished run in ``sources`` in as the plan's run of its method and seed
-    (:func:`sb3_quadmarl.experiments.runs.adopt_run`); 2 with the reason on the first refusal."""
-    for source in sources:
-        if not (source / RESULT).exists():
-            print(f"reproduce.py: error: --adopt {source}: no {RESULT} there (not a finished run)", file=sys.stderr)
-            return 2
-        done = json.loads((source / RESULT).read_text())
-        specs = [s for s in plan.runs if (s.method.name, s.seed) == (done.get("method"), done.get("seed"))]
-        if len(specs) != 1:
-            what = "no run" if not specs else f"{len(specs)} runs (narrow it with --arms)"
-            print(f"reproduce.py: error: --adopt {source}: the plan has {what} of method {done.get('method')!r}, seed {done.get('seed')!r}", file=sys.stderr)
-            return 2
-        try:
-            adopt_run(specs[0], source, root, plan.evaluation)
-        except ConfigError as exc:
-            print(f"reproduce.py: error: --adopt: {exc}", file=sys.stderr)
-            return 2
-        print(f"adopted {source} as {root / specs[0].name}")
-    return 0
-
-
 def invocation(argv: list[str] | None) -> str:
     """The command line that ran this, for the outputs that it writes."""
     return shlex.join(["python", "benchmarks/reproduce.py", *(sys.argv[1:] if argv is None else argv)])
@@ -194,8 +163,6 @@ def main(argv: list[str] | None = None) -> int:
     restored = restore_published(plan.runs, root, out)
     if restored:
         print(f"{len(restored)} run(s) restored from the published results in {out}: {', '.join(restored)}")
-    if args.adopt:
-        return adopt(args.adopt, plan, root)
     if args.list:
         for i, spec in enumerate(plan.runs):
             print(f"{i:3d}  {spec.name:30s} {spec.n_timesteps:>8d} steps  {state_of(root / spec.name)}")

@@ -49,7 +49,6 @@ ZOO_KEYS = {
 }
 # names usable inside a policy_kwargs string, next to the zoo's own nn, th, np
 CONFIG_NAMESPACE = {"CAPSTD3Policy": CAPSTD3Policy, "MATD3Policy": MATD3Policy, "SGDRSchedule": SGDRSchedule, "AdamW": th.optim.AdamW}
-NO_DEFAULT = inspect.Parameter.empty
 COMMAND_FILE = "train_argv.json"  # in <run>/<env>/, beside the zoo's config.yml and args.yml
 
 
@@ -229,16 +228,6 @@ def algorithm_class(algo: str) -> type:
     :param algo: a zoo algorithm name; ``KeyError`` for one neither knows.
     """
     return OUR_ALGOS[algo] if algo in OUR_ALGOS else rl_zoo3.ALGOS[algo]
-
-
-def hyperparam_default(algo: str, key: str) -> Any:
-    """The value ``key`` takes in ``algo`` when a config leaves it out, else :data:`NO_DEFAULT`
-    (a zoo key, or a required argument).
-
-    :param algo: a zoo algorithm name.
-    :param key: a hyperparameter.
-    """
-    return next((p.default for p in _init_parameters(algorithm_class(algo)) if p.name == key), NO_DEFAULT)
 
 
 def _init_parameters(cls: type) -> Iterator[inspect.Parameter]:

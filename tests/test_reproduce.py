@@ -11,12 +11,11 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import pytest
 import rl_zoo3
-import yaml
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from sb3_quadmarl.experiments.plan import load_plan
 from sb3_quadmarl.experiments.report import table_rows, target_checks
-from sb3_quadmarl.experiments.runs import ADOPTED, CHECKPOINT, RESTORED, RESULT, adoption_problems, run_job, run_lock
+from sb3_quadmarl.experiments.runs import CHECKPOINT, RESTORED, RESULT, run_job, run_lock
 from sb3_quadmarl.zoo import ConfigError
 
 pytestmark = pytest.mark.slow  # trains models or runs the CLIs end to end
@@ -267,74 +266,3 @@ def test_output_folders_are_checked_before_any_training(tmp_path):
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2 and f"--out {blocker / 'out'}: cannot be created: {blocker} is a file" in proc.stderr
     assert not (tmp_path / "runs").exists()
-
-
-def _reproduce_fails(*args, cwd) -> str:
-    cmd = [sys.executable, str(ROOT / "benchmarks" / "reproduce.py"), *args]
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 2, f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-    return proc.stderr
-
-
-def test_a_finished_run_of_the_same_training_is_adopted_instead_of_trained_again(tmp_path):
-    """A run trained through budget overrides stands in for a recipe's run that resolves to the same
-    hyperparameters (a key one side leaves out counts as its default: mixed_precision False); its
-    files are copied, its result names the recipe it now stands for and where it came from, and a
-    run that differs in a hyperparameter or in the evaluation is refused, naming the difference."""
-    config = yaml.safe_load((ROOT / "zoo_configs" / "matd3.yml").read_text())
-    config["QuadrotorMARL-v0"]["learning_starts"] = 200
-    (tmp_path / "mine.yml").write_text(yaml.safe_dump(config))
-    one = {"n_timesteps": 600, "seeds": [0]}
-    (tmp_path / "plan.yml").write_text(yaml.safe_dump({
-        "recipes": {"mine": {"ctde": str(tmp_path / "mine.yml")}},
-        "budgets": {"overrides": {**one, "hyperparams": {"learning_starts": 200, "mixed_precision": False}},
-                    "recipe": {**one, "recipe": "mine"},
-                    "other": {**one, "hyperparams": {"learning_starts": 300}}}}))
-    tiny = {**TINY_EVAL, "physics": ["ode"]}
-    trained = load_plan("overrides", tmp_path / "plan.yml", methods=["ctde"], evaluation=tiny)
-    source = tmp_path / "ablation" / trained.runs[0].name
-    original = run_job(trained.runs[0], tmp_path / "ablation", trained.evaluation, threads=1)
-
-    recipe = load_plan("recipe", tmp_path / "plan.yml", methods=["ctde"], evaluation=tiny)
-    assert adoption_problems(recipe.runs[0], source, recipe.evaluation) == []
-    wider = load_plan("recipe", tmp_path / "plan.yml", methods=["ctde"], evaluation={**tiny, "protocol_starts": 3})
-    assert adoption_problems(wider.runs[0], source, wider.evaluation) == ["evaluation differs in protocol_starts (2 there, 3 here)"]
-
-    args = ["--plan", "plan.yml", "--methods", "ctde", "--eval", *(f"{k}:{v}" for k, v in TINY_EVAL.items()), "physics:['ode']"]
-    refused = _reproduce_fails("--budget", "other", "--runs-dir", "other", *args, "--adopt", str(source), cwd=tmp_path)
-    assert "learning_starts: 200 there, 300 here" in refused and not (tmp_path / "other" / "ctde_seed0").exists()
-    out = reproduce("--budget", "recipe", "--runs-dir", "runs", *args, "--adopt", str(source), cwd=tmp_path)
-    adopted_dir = tmp_path / "runs" / "ctde_seed0"
-    assert f"as {adopted_dir.relative_to(tmp_path)}" in out
-    result = json.loads((adopted_dir / RESULT).read_text())
-    assert result["recipe"] == "mine" and result["arm"] is None and result["hyperparams"] == {}
-    assert result[ADOPTED] == {"run": str(source.resolve()), "arm": None, "recipe": "paper", "hyperparams": original["hyperparams"]}
-    assert result["protocol"] == original["protocol"] and result["wall_s"] == original["wall_s"]
-    model = "QuadrotorMARL-v0.zip"
-    assert (adopted_dir / model).read_bytes() == (source / model).read_bytes()
-    assert table_rows([result])[0]["recipe"] == "mine"
-    listing = reproduce("--budget", "recipe", "--runs-dir", "runs", *args, "--list", cwd=tmp_path)
-    assert f"done (adopted from {source.resolve()})" in listing
-    reproduce("--budget", "recipe", "--runs-dir", "runs", *args, "--adopt", str(source), cwd=tmp_path)  # again: nothing changes
-    assert json.loads((adopted_dir / RESULT).read_text()) == result
-    (tmp_path / "elsewhere").mkdir()
-    bare = tmp_path / "elsewhere" / "ctde_seed0"
-    bare.mkdir()
-    (bare / RESULT).write_text((source / RESULT).read_text())
-    refused = _reproduce_fails("--budget", "recipe", "--runs-dir", "runs", *args, "--adopt", str(bare), cwd=tmp_path)
-    assert "has no QuadrotorMARL-v0/config.yml" in refused
-
-
-def test_adopt_names_a_folder_that_is_no_finished_run_and_a_run_the_plan_lacks(tmp_path, capsys):
-    adopt = _reproduce_module().adopt
-    plan = load_plan("quick", methods=["ctde"], seeds=[0], n_timesteps=600)
-    unfinished = tmp_path / "unfinished"
-    unfinished.mkdir()
-    assert adopt([unfinished], plan, tmp_path / "runs") == 2
-    assert f"--adopt {unfinished}: no {RESULT} there (not a finished run)" in capsys.readouterr().err
-    other_seed = tmp_path / "other_seed"
-    other_seed.mkdir()
-    (other_seed / RESULT).write_text(json.dumps({"method": "ctde", "seed": 5}))
-    assert adopt([other_seed], plan, tmp_path / "runs") == 2
-    assert "the plan has no run of method 'ctde', seed 5" in capsys.readouterr().err
-    assert not (tmp_path / "runs").exists()  # nothing copied

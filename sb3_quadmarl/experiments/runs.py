@@ -10,20 +10,18 @@ import argparse
 import fcntl
 import json
 import os
-import shutil
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_quadmarl import zoo
-from sb3_quadmarl.common.zoo_files import read_zoo_yaml
 from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL
 from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
@@ -32,7 +30,6 @@ from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupt
 
 RESULT = "result.json"
 TRAJECTORIES = "trajectories.json"
-ADOPTED = "adopted_from"  # in result.json: the finished run this one's files were copied from
 RESTORED = "restored_from"  # in result.json: the published runs.json it was rebuilt from (no model files)
 
 
@@ -63,7 +60,7 @@ def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
 
 
 def overrides(spec: RunSpec) -> dict[str, Any]:
-    """What the run sets on top of its zoo config: the method's overrides, then the run's."""
+    """The method's overrides, then the run's."""
     return {**spec.method.hyperparams, **spec.hyperparams}
 
 
@@ -84,19 +81,8 @@ def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation):
     return exp
 
 
-def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | None = None, stop_at_step: int | None = None,
-              on_checkpoint: Callable[[], None] | None = None) -> bool:
-    """Train (or resume, exactly) one run to ``spec.n_timesteps``; True when the final model is
-    saved. A folder without a checkpoint is moved aside to ``<run>.failed-<time>`` first.
-
-    :param spec: the run.
-    :param run_dir: its folder.
-    :param ev: the evaluation settings.
-    :param deadline: ``time.time()`` at which training checkpoints and stops (None: never).
-    :param stop_at_step: step at which training checkpoints and stops (None: never).
-    :param on_checkpoint: called after each checkpoint is written.
-    """
-    run_dir = Path(run_dir)
+def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, options: CheckpointOptions) -> bool:
+    """Train or resume one run to its steps (True once its final model is saved); a folder without a checkpoint is moved aside."""
     final = run_dir / f"{spec.method.env}.zip"
     if final.exists():
         return True
@@ -106,7 +92,7 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | No
         os.replace(run_dir, aside)
         print(f"{run_dir} had no checkpoint: moved to {aside}, starting over")
     exp = _experiment(spec, run_dir, ev)
-    exp.checkpoint_options = CheckpointOptions(max(ev.checkpoint_freq, 1), deadline, stop_at_step, on_checkpoint)
+    exp.checkpoint_options = options
     exp.resume_from = run_dir if resumed else None
     model, _ = exp.setup_experiment()
     remaining = spec.n_timesteps - model.num_timesteps
@@ -152,9 +138,9 @@ def code_version() -> str | None:
     """The git commit of this checkout (with ``-dirty`` for uncommitted changes), if it is one."""
     import subprocess
 
-    where = Path(__file__).resolve().parent
     try:
-        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=where, capture_output=True, text=True, timeout=10)
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=Path(__file__).resolve().parent,
+                             capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.TimeoutExpired):
         return None
     return out.stdout.strip() or None if out.returncode == 0 else None
@@ -162,16 +148,7 @@ def code_version() -> str | None:
 
 def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None] | None = None,
                  cpu_s: float | None = None) -> dict:
-    """Protocol of the final, best-return and best-protocol models in every physics, written to
-    ``result.json`` with the code and training times.
-
-    :param spec: the run.
-    :param run_dir: its folder.
-    :param ev: the evaluation settings.
-    :param wall_s: training wall time over all invocations.
-    :param trained_by: the code version of each training invocation.
-    :param cpu_s: training CPU time (None when an invocation did not record it).
-    """
+    """The protocol of the final, best-return and best-protocol models, written to ``result.json`` with the training times."""
     import rl_zoo3
 
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
@@ -233,7 +210,7 @@ def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = 
             run_dir.mkdir(parents=True, exist_ok=True)
             wall_file.write_text(json.dumps(record))
 
-        done = train_run(spec, run_dir, ev, deadline, stop_at_step, note_wall)
+        done = train_run(spec, run_dir, ev, CheckpointOptions(max(ev.checkpoint_freq, 1), deadline, stop_at_step, note_wall))
         note_wall()
         if not done:
             return None
@@ -242,12 +219,7 @@ def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = 
 
 @contextmanager
 def run_lock(root: Path, name: str) -> Iterator[bool]:
-    """An exclusive, non-blocking lock on run ``name`` (a file in ``<root>/.locks``); yields
-    whether this process holds it.
-
-    :param root: the runs folder.
-    :param name: the run's name.
-    """
+    """An exclusive, non-blocking lock on run ``name`` (a file in ``<root>/.locks``); yields whether this process holds it."""
     lock = root / ".locks" / name
     lock.parent.mkdir(parents=True, exist_ok=True)
     with open(lock, "w") as handle:
@@ -265,84 +237,3 @@ def run_lock(root: Path, name: str) -> Iterator[bool]:
 def json_plain(value: Any) -> Any:
     """``value`` as JSON has it (tuples as lists, OrderedDicts as dicts), for comparing."""
     return json.loads(json.dumps(value))
-
-
-def hyperparam_differences(algo: str, saved: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
-    """Where two resolved configs of ``algo`` would train differently (a left-out key counts as
-    the algorithm's default; ``n_timesteps`` is not compared).
-
-    :param algo: a zoo algorithm name.
-    :param saved: the config a run was trained with.
-    :param wanted: the config asked for.
-    """
-    saved, wanted = json_plain(saved), json_plain(wanted)
-    out = []
-    for key in sorted((set(saved) | set(wanted)) - {"n_timesteps"}):
-        default = json_plain(d) if (d := zoo.hyperparam_default(algo, key)) is not zoo.NO_DEFAULT else "<no default>"
-        mine, theirs = saved.get(key, default), wanted.get(key, default)
-        if mine != theirs:
-            out.append(f"{key}: {mine!r} there, {theirs!r} here")
-    return out
-
-
-def adoption_problems(spec: RunSpec, source: Path, ev: Evaluation) -> list[str]:
-    """Why the finished run in ``source`` is not ``spec``'s run (empty when it is): its method,
-    algorithm, env, seed, steps, evaluation settings and hyperparameters (``<env>/config.yml``).
-
-    :param spec: the run asked for.
-    :param source: a finished run folder.
-    :param ev: the evaluation settings asked for.
-    """
-    source = Path(source)
-    if not (source / RESULT).exists():
-        return [f"it has no {RESULT} (not a finished run)"]
-    result = json.loads((source / RESULT).read_text())
-    problems = [f"{key} {result.get(key)!r}, not {want!r}" for key, want in (
-        ("method", spec.method.name), ("algo", spec.method.algo), ("env", spec.method.env), ("seed", spec.seed),
-        ("train_steps", spec.n_timesteps)) if result.get(key) != want]
-    if json_plain(result.get("evaluation")) != json_plain(asdict(ev)):
-        theirs = result.get("evaluation") or {}
-        problems.append("evaluation differs in " + ", ".join(
-            f"{k} ({theirs.get(k)!r} there, {v!r} here)" for k, v in json_plain(asdict(ev)).items() if theirs.get(k) != v))
-    config = source / spec.method.env / "config.yml"
-    if not config.exists():
-        problems.append(f"it has no {config.relative_to(source)} (the zoo's record of its hyperparameters)")
-    else:
-        problems += hyperparam_differences(spec.method.algo, read_zoo_yaml(config), run_hyperparams(spec))
-    return problems
-
-
-def adopt_run(spec: RunSpec, source: Path, root: Path, ev: Evaluation) -> dict:
-    """Copy the finished run ``source`` in as ``spec``'s run under ``root`` (its own arm, recipe
-    and overrides kept under ``adopted_from``); ``ConfigError`` if :func:`adoption_problems` finds
-    any, or a run is there already (but one adopted from the same source).
-
-    :param spec: the run asked for.
-    :param source: a finished run folder.
-    :param root: the runs folder.
-    :param ev: the evaluation settings asked for.
-    """
-    source = Path(source).resolve()
-    problems = adoption_problems(spec, source, ev)
-    if problems:
-        raise zoo.ConfigError(f"{source} cannot stand in for {spec.name}: " + "; ".join(problems))
-    dest = Path(root) / spec.name
-    with run_lock(Path(root), spec.name) as mine:
-        if not mine:
-            raise zoo.ConfigError(f"{spec.name} is being trained by another process")
-        if (dest / RESULT).exists():
-            existing = json.loads((dest / RESULT).read_text())
-            if (existing.get(ADOPTED) or {}).get("run") == str(source):
-                return existing
-            raise zoo.ConfigError(f"{dest} has a result already; nothing is replaced")
-        if dest.exists():
-            raise zoo.ConfigError(f"{dest} exists (a run begun here): move it aside to adopt {source}")
-        staging = dest.with_name(f".adopting-{dest.name}")
-        shutil.rmtree(staging, ignore_errors=True)  # a copy an earlier attempt left half done
-        shutil.copytree(source, staging)
-        original = json.loads((staging / RESULT).read_text())
-        result = {**original, "arm": spec.arm, "recipe": spec.recipe, "hyperparams": spec.hyperparams,
-                  ADOPTED: {"run": str(source), **{k: original.get(k) for k in ("arm", "recipe", "hyperparams")}}}
-        (staging / RESULT).write_text(json.dumps(result, indent=1))
-        os.replace(staging, dest)
-    return json.loads((dest / RESULT).read_text())
