@@ -33,7 +33,7 @@ from rl_zoo3.utils import StoreDict
 
 from sb3_quadmarl import zoo
 from sb3_quadmarl.experiments.plan import PLAN_FILE, Plan, RunSpec, load_plan
-from sb3_quadmarl.experiments.runs import RESTORED, RESULT, eval_curve, json_plain, run_hyperparams, run_job
+from sb3_quadmarl.experiments.runs import RESTORED, RESULT, eval_curve, run_hyperparams, run_job
 from sb3_quadmarl.resume import checkpoint_info
 from sb3_quadmarl.zoo import ConfigError
 
@@ -119,7 +119,7 @@ def restore_published(runs: list[RunSpec], root: Path, out: Path) -> list[str]:
         published = out / (spec.arm or "") / "runs.json"
         if (run_dir / RESULT).exists() or not published.exists():
             continue
-        key = (spec.method.name, spec.arm, spec.seed, spec.n_timesteps, json_plain(spec.hyperparams))
+        key = (spec.method.name, spec.arm, spec.seed, spec.n_timesteps, json.loads(json.dumps(spec.hyperparams)))  # as JSON has it
         match = [r for r in json.loads(published.read_text())
                  if (r["method"], r.get("arm"), r["seed"], r["train_steps"], r["hyperparams"]) == key]
         if not match:

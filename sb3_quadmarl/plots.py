@@ -1,5 +1,4 @@
-"""Figures: learning curves over seeds from zoo logs, and the paper's trajectory figure (drawn on
-the Agg canvas, leaving pyplot alone).
+"""Figures: learning curves over seeds from zoo logs, and the paper's trajectory figure (on the Agg canvas, not pyplot).
 
     python -m sb3_quadmarl.plots curves -f logs --runs matd3:QuadrotorMARL-v0 caps_td3:QuadrotorSARL-v0 -o curves.png
 """
@@ -24,12 +23,8 @@ if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn, not with th
     from matplotlib.figure import Figure
 
 
-def ema(values: np.ndarray, weight: float = 0.8) -> np.ndarray:
-    """TensorBoard-style exponential moving average, s_t = w s_{t-1} + (1 - w) x_t.
-
-    :param values: the series.
-    :param weight: the smoothing weight w in [0, 1).
-    """
+def _ema(values: np.ndarray, weight: float) -> np.ndarray:
+    """TensorBoard-style exponential moving average, s_t = w s_{t-1} + (1 - w) x_t."""
     out = np.empty(len(values))
     last = values[0]
     for i, v in enumerate(values):
@@ -73,7 +68,7 @@ def _seed_curves(dirs: list[Path], weight: float) -> tuple[np.ndarray, np.ndarra
         if f.exists():
             data = np.load(f)
             if len(data["timesteps"]):
-                curves.append((data["timesteps"], ema(data["results"].mean(axis=1), weight)))
+                curves.append((data["timesteps"], _ema(data["results"].mean(axis=1), weight)))
     if not curves:
         raise FileNotFoundError(f"no evaluations.npz with results in {[str(d) for d in dirs]}")
     n = min(len(t) for t, _ in curves)
@@ -82,14 +77,7 @@ def _seed_curves(dirs: list[Path], weight: float) -> tuple[np.ndarray, np.ndarra
 
 def learning_curves(runs: dict[str, list[Path]], out: Path, weight: float = 0.8, title: str = "",
                     max_return: float = float(EPISODE_STEPS)) -> Path:
-    """:func:`draw_learning_curves` written to the PNG ``out``; returns ``out``.
-
-    :param runs: label -> the run folders of that method (one per seed).
-    :param out: PNG to write.
-    :param weight: EMA weight.
-    :param title: figure title (default: says what is drawn).
-    :param max_return: the highest return of an eval episode.
-    """
+    """:func:`draw_learning_curves` written to the PNG ``out`` (the other arguments are its own); returns ``out``."""
     return _save(draw_learning_curves(runs, weight, title, max_return), out)
 
 
@@ -105,17 +93,14 @@ def draw_learning_curves(runs: dict[str, list[Path]], weight: float = 0.8, title
     """
     fig, axes = _new_figure(7, 4.5)
     ax = axes[0, 0]
-    colors = _color_cycle()
-    for label, dirs in runs.items():
+    for (label, dirs), color in zip(runs.items(), _color_cycle()):
         steps, values = _seed_curves(dirs, weight)
-        color, n = next(colors), len(values)
         for seed_curve in values:
             ax.plot(steps, seed_curve, color=color, lw=0.8, alpha=0.45)
         mean = values.mean(axis=0)
-        if n == 1:
-            ax.plot(steps, mean, color=color, lw=2, label=f"{label} (1 seed)")
+        ax.plot(steps, mean, color=color, lw=2, label=f"{label} (1 seed)" if len(values) == 1 else f"{label} (mean of {len(values)} seeds)")
+        if len(values) == 1:
             continue
-        ax.plot(steps, mean, color=color, lw=2, label=f"{label} (mean of {n} seeds)")
         band = 2 * values.std(axis=0)
         ax.fill_between(steps, np.clip(mean - band, CRASH_RETURN, max_return), np.clip(mean + band, CRASH_RETURN, max_return),
                         color=color, alpha=0.15, lw=0)
@@ -149,21 +134,13 @@ def heading_error(R: np.ndarray) -> np.ndarray:
     return np.arctan2(np.einsum("...i,...i", np.cross(b1c, b1), b3), np.einsum("...i,...i", b1c, b1))
 
 
-def tilt(R: np.ndarray) -> np.ndarray:
-    """Angle between b3 and e3 [rad] of attitudes R (..., 3, 3).
-
-    :param R: attitudes, columns b1, b2, b3.
-    """
+def _tilt(R: np.ndarray) -> np.ndarray:
+    """Angle between b3 and e3 [rad] of attitudes R (..., 3, 3)."""
     return np.arccos(np.clip(np.asarray(R, dtype=float)[..., 2, 2], -1.0, 1.0))
 
 
 def trajectory_figure(trajectories: dict[str, dict], out: Path, title: str = "") -> Path:
-    """:func:`draw_trajectories` written to the PNG ``out``; returns ``out``.
-
-    :param trajectories: label -> a protocol trajectory.
-    :param out: PNG to write.
-    :param title: figure title (default: says what is drawn).
-    """
+    """:func:`draw_trajectories` written to the PNG ``out`` (the other arguments are its own); returns ``out``."""
     return _save(draw_trajectories(trajectories, title), out)
 
 
@@ -177,7 +154,7 @@ def draw_trajectories(trajectories: dict[str, dict], title: str = "") -> Figure:
     fig, axes = _new_figure(10, 7, 3, 2, sharex=True)
     right = (("|e_x| [cm]", lambda tr: 100 * np.linalg.norm(tr["e_x"], axis=1)),
              ("e_b1 [deg]", lambda tr: np.rad2deg(np.asarray(tr["e_b1"]) if tr.get("e_b1") else heading_error(tr["R"]))),
-             ("tilt ∠(b3, e3) [deg]", lambda tr: np.rad2deg(tilt(tr["R"]))))
+             ("tilt ∠(b3, e3) [deg]", lambda tr: np.rad2deg(_tilt(tr["R"]))))
     crashed_any = False
     for (label, traj), color in zip(trajectories.items(), _color_cycle()):
         t = np.asarray(traj["t"])
@@ -209,10 +186,7 @@ def draw_trajectories(trajectories: dict[str, dict], title: str = "") -> Figure:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m sb3_quadmarl.plots curves ...``.
-
-    :param argv: command-line arguments, without the program name (default: ``sys.argv[1:]``).
-    """
+    """``python -m sb3_quadmarl.plots curves ...`` on ``argv`` (default: ``sys.argv[1:]``)."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="cmd", required=True)
     curves = sub.add_parser("curves", help="learning curves over seeds from zoo logs")

@@ -1,9 +1,6 @@
-"""Exact resume: a run's whole training state in ``<run>/checkpoint``, and training that goes on
-from it as if it had never stopped (seeded, one torch thread: the same bytes).
-
-A checkpoint holds what the model zip leaves out (replay buffer, random streams, the training env
-mid-episode, callback state, the TensorBoard folder, the gradient step still owed). It is written
-at the end of a rollout into ``checkpoint.new`` and swapped in by renames.
+"""Exact resume: a run's whole training state in ``<run>/checkpoint`` (what the model zip leaves out:
+replay buffer, random streams, the env mid-episode, callback state, TensorBoard folder, gradient steps
+owed), and training that goes on from it as if it had never stopped (seeded, one torch thread: the same bytes).
 """
 
 from __future__ import annotations
@@ -49,8 +46,7 @@ LAYER_LINKS = {"env", "venv", "envs", "results_writer"}  # the next layer, and t
 class CheckpointOptions:
     """When a run writes its checkpoint.
 
-    :param save_freq: env steps between checkpoints; 0 keeps only those on Ctrl-C, the deadline
-        or the stop step.
+    :param save_freq: env steps between checkpoints; 0 keeps only those on Ctrl-C, deadline or stop step.
     :param deadline: ``time.time()`` after which the run checkpoints and stops (None: never).
     :param stop_at_step: step count at which the run checkpoints and stops (None: never).
     :param on_save: called after each checkpoint is written.
@@ -63,8 +59,7 @@ class CheckpointOptions:
 
 
 class TrainingInterrupted(KeyboardInterrupt):
-    """Training stopped at a checkpoint (Ctrl-C, deadline or stop step); a KeyboardInterrupt, so
-    that rl_zoo3's learn loop takes it as a Ctrl-C and saves the model."""
+    """Training stopped at a checkpoint (Ctrl-C, deadline or stop step); a KeyboardInterrupt, which rl_zoo3 saves on."""
 
     def __init__(self, step: int, reason: str) -> None:
         super().__init__(f"training stopped at step {step} ({reason}); the checkpoint resumes it")
@@ -112,9 +107,8 @@ def _monitor_csv(layer: Any) -> Path | None:
     return None if writer is None else Path(writer.file_handler.name)
 
 
-def env_state(venv: VecEnv) -> list[dict]:
-    """The attributes of every layer of ``venv`` (less the links between layers), with each
-    Monitor's csv so far."""
+def _env_state(venv: VecEnv) -> list[dict]:
+    """The attributes of every layer of ``venv`` (less the links between layers), with each Monitor's csv so far."""
     states = []
     for layer in _layers(venv):
         state = {"type": type(layer).__qualname__, "attrs": {k: v for k, v in vars(layer).items() if k not in LAYER_LINKS}}
@@ -126,8 +120,8 @@ def env_state(venv: VecEnv) -> list[dict]:
     return states
 
 
-def restore_env_state(venv: VecEnv, states: list[dict]) -> None:
-    """Put ``env_state(venv)``'s result back into an env built the same way, in place."""
+def _restore_env_state(venv: VecEnv, states: list[dict]) -> None:
+    """Put ``_env_state(venv)``'s result back into an env built the same way, in place."""
     layers = _layers(venv)
     kinds = [type(layer).__qualname__ for layer in layers]
     if kinds != [s["type"] for s in states]:
@@ -143,7 +137,7 @@ def restore_env_state(venv: VecEnv, states: list[dict]) -> None:
 
 
 def _callback_state(callback: BaseCallback) -> dict:
-    return {key: ("venv", env_state(value)) if isinstance(value, VecEnv) else ("value", value)
+    return {key: ("venv", _env_state(value)) if isinstance(value, VecEnv) else ("value", value)
             for key, value in vars(callback).items() if key not in CALLBACK_LINKS}
 
 
@@ -160,17 +154,8 @@ def _dump(state: dict, path: Path) -> None:
     path.write_bytes(payload)
 
 
-def save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir: Path, pending_gradient_steps: int,
-                    reason: str = "periodic") -> Path:
-    """Write the whole training state into ``<run_dir>/checkpoint`` (atomically, by renames).
-
-    :param model: the model, at the end of a rollout.
-    :param callbacks: the run's callbacks, in order (a :class:`TrainingCheckpoint` is skipped).
-    :param run_dir: the run folder.
-    :param pending_gradient_steps: the gradient steps SB3 still owes the last rollout.
-    :param reason: why it is written (kept in ``state.json``).
-    """
-    run_dir = Path(run_dir)
+def _save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir: Path, pending_gradient_steps: int, reason: str) -> Path:
+    """Write the whole training state, at the end of a rollout, into ``<run_dir>/checkpoint`` (by renames)."""
     new, final, old = run_dir / f"{CHECKPOINT}.new", run_dir / CHECKPOINT, run_dir / f"{CHECKPOINT}.old"
     shutil.rmtree(new, ignore_errors=True)
     new.mkdir(parents=True)
@@ -182,7 +167,7 @@ def save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir
         "rng": {"python": random.getstate(), "numpy": np.random.get_state(), "torch": th.get_rng_state()},
         "spaces": {"action": model.action_space._np_random, "observation": model.observation_space._np_random},  # not .np_random: it seeds a fresh one
         "model": {name: getattr(model, name) for name in MODEL_ATTRS if hasattr(model, name)},
-        "train_env": env_state(model.get_env()),
+        "train_env": _env_state(model.get_env()),
         "callbacks": [(type(cb).__qualname__, _callback_state(cb)) for cb in callbacks if not isinstance(cb, TrainingCheckpoint)],
         "logger": {"dir": model.logger.get_dir() if model.logger is not None else None,
                    "tensorboard": any(isinstance(f, TensorBoardOutputFormat) for f in formats),
@@ -200,10 +185,10 @@ def save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir
 
 
 def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir: Path) -> None:
-    """Put the checkpoint's state into ``model`` (loaded from its ``model.zip`` and buffer) and the
-    run's callbacks; the gradient steps owed and the action noise go to its :class:`TrainingCheckpoint`.
+    """Put the checkpoint's state into ``model`` (loaded from its ``model.zip`` and buffer, on an env
+    built as the run's) and the run's callbacks; the gradient steps owed go to its :class:`TrainingCheckpoint`.
 
-    :param model: the model, on an env built as the run's.
+    :param model: the model.
     :param callbacks: the run's callbacks, in order.
     :param run_dir: the run folder.
     """
@@ -219,10 +204,10 @@ def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_
     for callback, (_, cb_state) in zip(ours, saved):
         for key, (kind, value) in cb_state.items():
             if kind == "venv":
-                restore_env_state(getattr(callback, key), value)
+                _restore_env_state(getattr(callback, key), value)
             else:
                 setattr(callback, key, value)
-    restore_env_state(model.get_env(), state["train_env"])
+    _restore_env_state(model.get_env(), state["train_env"])
     for name, value in state["model"].items():
         setattr(model, name, value)
     model.action_space._np_random = state["spaces"]["action"]
@@ -235,7 +220,7 @@ def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_
         model.set_logger(configure(log["dir"], ["stdout", "tensorboard"] if log["stdout"] else ["tensorboard"]))
     for callback in callbacks:
         if isinstance(callback, TrainingCheckpoint):
-            # a copy: learn() resets the model's noise in place, which would wipe a correlated noise's memory
+            # a copy: learn() resets the model's noise in place
             callback.owed = (state["pending_gradient_steps"], copy.deepcopy(state["model"].get("action_noise")))
 
 
@@ -293,7 +278,7 @@ class TrainingCheckpoint(BaseCallback):
         if due or reason:
             owed = 0 if n <= max(0, model.learning_starts) else model.gradient_steps if model.gradient_steps >= 0 else n - self._last_rollout_end
             try:
-                save_checkpoint(model, self.callbacks, self.run_dir, owed, reason or "periodic")
+                _save_checkpoint(model, self.callbacks, self.run_dir, owed, reason or "periodic")
             except OSError as exc:
                 if reason is not None:
                     raise

@@ -1,5 +1,5 @@
-"""rl_zoo3 integration: our algorithms, config names and optuna samplers in the zoo, its
-experiments checkpointed and resumable, and a check of hyperparameter files before anything runs."""
+"""rl_zoo3 integration: our algorithms, config names and optuna samplers in the zoo, resumable
+experiments, and a check of hyperparameter files before anything runs."""
 
 from __future__ import annotations
 
@@ -70,9 +70,8 @@ class CheckedStoreDict(StoreDict):
         super().__call__(parser, namespace, values, option_string)
 
 
-def sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
-    """Optuna sampler for CAPS-TD3 / MATD3: learning rate, discount, tau, exploration noise and
-    the three regularizer weights."""
+def _sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
+    """Optuna sampler for CAPS-TD3 / MATD3: learning rate, discount, tau, exploration noise and the regularizer weights."""
     params = {
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
         "one_minus_gamma": trial.suggest_float("one_minus_gamma", 0.003, 0.03, log=True),
@@ -82,13 +81,13 @@ def sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: i
         "lambda_s": trial.suggest_float("lambda_s", 0.0, 1.0),
         "lambda_m": trial.suggest_float("lambda_m", 0.0, 1.0),
     }
-    hyperparams = convert_regularized_td3_params(params)
+    hyperparams = _convert_regularized_td3_params(params)
     hyperparams.pop("noise_type")
     hyperparams["action_noise"] = NormalActionNoise(np.zeros(n_actions), hyperparams.pop("noise_std") * np.ones(n_actions))
     return hyperparams
 
 
-def convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
+def _convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
     """Sampled values -> hyperparameters, as in a config file."""
     out = dict(params)
     out["gamma"] = 1.0 - out.pop("one_minus_gamma")
@@ -98,8 +97,7 @@ def convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
 
 @dataclass
 class TrainingControl:
-    """How zoo runs in this process checkpoint and resume (an ExperimentManager's own
-    ``checkpoint_options`` / ``resume_from`` attributes take precedence).
+    """How zoo runs in this process checkpoint and resume (an ExperimentManager's own attributes take precedence).
 
     :param checkpoint: when runs write ``<run>/checkpoint`` (:mod:`sb3_quadmarl.resume`).
     :param resume_from: a run folder to continue in place, from its checkpoint; None starts anew.
@@ -121,8 +119,7 @@ def _resume_from(exp: Manager) -> Path | None:
 
 
 def _create_callbacks(self: Manager) -> None:
-    """The zoo's callbacks; a ProtocolEvalCallback without a path saves into the run folder, and
-    off-policy runs get a :class:`~sb3_quadmarl.resume.TrainingCheckpoint` last."""
+    """The zoo's callbacks, a ProtocolEvalCallback saving into the run folder, and a TrainingCheckpoint last."""
     from sb3_quadmarl.callbacks import ProtocolEvalCallback
 
     _zoo["create_callbacks"](self)
@@ -158,8 +155,7 @@ def _save_config(self: Manager, saved_hyperparams: dict) -> None:
 
 
 def _learn(self: Manager, model: BaseAlgorithm) -> None:
-    """The zoo's learn, a resumed run going on to its ``-n``; a checkpoint stop (Ctrl-C,
-    deadline, stop step) is kept in ``self.interrupted``."""
+    """The zoo's learn, a resumed run going on to its ``-n``; a checkpoint stop is kept in ``self.interrupted``."""
     global LAST_EXPERIMENT
     LAST_EXPERIMENT, self.interrupted = self, None
     if not any(isinstance(cb, TrainingCheckpoint) for cb in self.callbacks):
@@ -184,8 +180,7 @@ def _learn(self: Manager, model: BaseAlgorithm) -> None:
 
 
 def _save_trained_model(self: Manager, model: BaseAlgorithm) -> None:
-    """The zoo's final save, else a fallback folder that is printed; then a finished run's
-    checkpoint is removed."""
+    """The zoo's final save (else into a printed fallback folder); a finished run's checkpoint is removed."""
     try:
         _zoo["save_trained_model"](self, model)
     except OSError as exc:
@@ -209,8 +204,8 @@ for _name, _patch in _PATCHES.items():
 
 
 def register() -> None:
-    """Make rl_zoo3 know our algorithms, config names and samplers, and run its experiments with
-    our callbacks, checkpoints and saved command (idempotent; importing this module does none of it)."""
+    """Make rl_zoo3 know our algorithms, config names and samplers, and run its experiments with our
+    callbacks, checkpoints and saved command (idempotent; importing this module does none of it)."""
     rl_zoo3.ALGOS.update(OUR_ALGOS)
     for name, patch in _PATCHES.items():
         setattr(Manager, name, patch)
@@ -218,8 +213,8 @@ def register() -> None:
         module.ALGOS = rl_zoo3.ALGOS
     vars(rl_zoo3.exp_manager).update(CONFIG_NAMESPACE)
     for name in OUR_ALGOS:
-        rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER[name] = sample_regularized_td3_params
-        rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER[name] = convert_regularized_td3_params
+        rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER[name] = _sample_regularized_td3_params
+        rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER[name] = _convert_regularized_td3_params
 
 
 def algorithm_class(algo: str) -> type:
@@ -231,8 +226,7 @@ def algorithm_class(algo: str) -> type:
 
 
 def _init_parameters(cls: type) -> Iterator[inspect.Parameter]:
-    """The named parameters of ``cls.__init__`` along its MRO, nearest first, as far as
-    ``**kwargs`` forwards them."""
+    """The named parameters of ``cls.__init__`` along its MRO, nearest first, as far as ``**kwargs`` forwards them."""
     for klass in cls.__mro__:
         init = klass.__dict__.get("__init__")
         if init is None:

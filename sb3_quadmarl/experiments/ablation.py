@@ -21,7 +21,7 @@ def _cell(results: list[dict], model: str, physics: str, yaw0: int, key: str) ->
 
 def _crashes(res: dict, model: str) -> int | None:
     rows = [r for rows in res["protocol"].get(model, {}).values() for r in rows]
-    return None if not rows else int(sum(r["crashes"] for r in rows))
+    return int(sum(r["crashes"] for r in rows)) if rows else None
 
 
 def _stats(values: list[float | None]) -> dict:
@@ -32,12 +32,7 @@ def _stats(values: list[float | None]) -> dict:
 
 
 def ablation_rows(results: list[dict]) -> list[dict]:
-    """A row per (arm, method): seeds, wall and CPU hours, and per model (final, best_protocol)
-    the mean, s.d. and per-seed e_x and e_b1 (training env 30 deg, PyBullet 150 deg), crashes and
-    collapsed seeds.
-
-    :param results: the runs' result records.
-    """
+    """A row per (arm, method): seeds, hours, per model the e_x and e_b1 stats, crashes and collapsed seeds."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for res in results:
         groups.setdefault((res.get("arm") or "paper", res["method"]), []).append(res)
@@ -72,12 +67,7 @@ def _crash_text(crashes: list[int | None]) -> str:
 
 
 def markdown_ablation(rows: list[dict], arms: list[Arm] | None = None, command: str | None = None) -> str:
-    """The table, then what each arm is and the command that wrote it.
-
-    :param rows: :func:`ablation_rows`' rows.
-    :param arms: the plan's arms (their descriptions are listed).
-    :param command: the command line that wrote the table.
-    """
+    """The table, then what each arm is and the command that wrote it."""
     lines = [
         "| arm | method | seeds | final ē_x 30° [cm] | final ē_b1 30° [deg] | final ē_x PyBullet 150° | final crashes | "
         "best-protocol ē_x 30° | ē_b1 30° | ē_x PyBullet 150° | crashes | collapsed | wall h / seed | CPU h / seed |",
@@ -96,14 +86,8 @@ def markdown_ablation(rows: list[dict], arms: list[Arm] | None = None, command: 
 
 
 def write_ablation(results: list[dict], out: Path, arms: list[Arm] | None = None, command: str | None = None) -> dict[str, Path]:
-    """Write ``ablation.json`` and ``ablation.md`` into ``out``; returns their paths by name.
-
-    :param results: the runs' result records.
-    :param out: the output folder.
-    :param arms: the plan's arms.
-    :param command: the command line that wrote the table.
-    """
+    """Write ``ablation.json`` and ``ablation.md`` into ``out``; returns their paths by name."""
     rows = ablation_rows(results)
     (out / "ablation.json").write_text(json.dumps(rows, indent=1))
     (out / "ablation.md").write_text(markdown_ablation(rows, arms, command) + "\n")
-    return {"ablation.json": out / "ablation.json", "ablation.md": out / "ablation.md"}
+    return {name: out / name for name in ("ablation.json", "ablation.md")}

@@ -164,9 +164,7 @@ def load_plan(
     b = _checked(budgets[budget], {"n_timesteps", "seeds", "hyperparams", "recipe"}, f"{path}: budgets.{budget}")
     eval_keys = {f.name for f in fields(Evaluation)}
     ev = {**_checked(data.get("evaluation", {}), eval_keys, f"{path}: evaluation"), **_checked(evaluation or {}, eval_keys, "evaluation override")}
-    for key in ("yaw0_deg", "physics"):
-        if key in ev:
-            ev[key] = tuple(ev[key])
+    ev.update({key: tuple(ev[key]) for key in ("yaw0_deg", "physics") if key in ev})
     unknown_physics = sorted(set(ev.get("physics", ())) - set(backend_names()))
     if unknown_physics:  # found now, not after hours of training
         raise ConfigError(f"evaluation: unknown physics backend(s) {unknown_physics}; available: {backend_names()}")
@@ -176,10 +174,9 @@ def load_plan(
             raise ConfigError(f"unknown method {name!r}; choose from {list(all_methods)}")
     steps = int(n_timesteps if n_timesteps is not None else b["n_timesteps"])
     all_arms = _arms(data.get("arms"), path)
-    if arms is not None:
-        for name in arms:
-            if name not in {a.name for a in all_arms}:
-                raise ConfigError(f"unknown arm {name!r}; {path} has {[a.name for a in all_arms]}")
+    for name in arms or []:
+        if name not in {a.name for a in all_arms}:
+            raise ConfigError(f"unknown arm {name!r}; {path} has {[a.name for a in all_arms]}")
     chosen_arms = [a for a in all_arms if arms is None or a.name in arms] or [None]
 
     def overrides(arm: Arm | None) -> dict[str, Any]:

@@ -35,13 +35,13 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
     for res in results:
         for physics, rows in res["protocol"].get(model, {}).items():
             for row in rows:
-                key = (res["method"], physics, int(row["yaw0_deg"]))
-                grouped.setdefault(key, []).append((res["seed"], row, res["train_steps"]))
+                grouped.setdefault((res["method"], physics, int(row["yaw0_deg"])), []).append((res["seed"], row, res["train_steps"]))
     walls = {(res["method"], res["seed"]): res.get("wall_s", 0.0) / 3600.0 for res in results}
     cpus = {(res["method"], res["seed"]): None if res.get("cpu_s") is None else res["cpu_s"] / 3600.0 for res in results}
-    recipes = {res["method"]: recipe_of(res) for res in results}
+    recipes = {res["method"]: "geometric controller" if res["method"] == "geometric" else res.get("arm") or res.get("recipe") or "paper"
+               for res in results}  # a run's arm, else its budget's recipe
     out = []
-    for (method, physics, yaw0), items in sorted(grouped.items(), key=lambda kv: (METHOD_ORDER.index(kv[0][0]), kv[0][1], kv[0][2])):
+    for (method, physics, yaw0), items in sorted(grouped.items(), key=lambda kv: (METHOD_ORDER.index(kv[0][0]), *kv[0][1:])):
         items.sort(key=lambda it: it[0])
         rows = [r for _, r, _ in items]
         out.append({
@@ -64,20 +64,13 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
     return out
 
 
-def recipe_of(result: dict) -> str:
-    """The recipe a run trained with: its arm, else its budget's recipe."""
-    if result["method"] == "geometric":
-        return "geometric controller"
-    return result.get("arm") or result.get("recipe") or "paper"
-
-
 def run_dir_of(result: dict, run_root: Path) -> Path:
     """Where a result's run lives under the runs folder ``run_root``."""
     return run_root / run_name(result["method"], result["seed"], result.get("arm"))
 
 
 def geometric_result(ev: Evaluation) -> tuple[dict, dict]:
-    """The geometric controller through the same protocol: a result record and its trajectories."""
+    """The geometric controller's result record and trajectories through the same protocol."""
     env = QuadrotorVecEnv("sarl", 1)
     try:
         controller = GeometricController(env)
@@ -99,10 +92,7 @@ def cells_of(rows: list[dict]) -> dict[tuple[str, str, int], dict]:
 
 
 def markdown_table(rows: list[dict]) -> str:
-    """The paper's Table II layout: a line per method (ours, then the paper's) and our crashes.
-
-    :param rows: :func:`table_rows`' rows.
-    """
+    """The paper's Table II layout: a line per method (ours, then the paper's) and our crashes."""
     cells = cells_of(rows)
     head = " | ".join(f"{'training env' if p == 'ode' else 'PyBullet'} {y}°: ē_x | ē_b1" for p, y in CONDITIONS)
     lines = [f"| method | | {head} | crashes (per condition) | seeds |", "|---|---|" + "---|---|" * len(CONDITIONS) + "---|---|"]
@@ -126,9 +116,9 @@ WALL_AIM_H = 1.0  # hours to train one seed on the 2-core machine, two runs side
 
 
 def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None) -> list[dict]:
-    """The reproduction's targets on table rows, each {"target", "passed", "detail"}: e_x ordered
-    CTDE <= DTDE < SARL, CTDE within the paper's errors, no CTDE crash, at most a fifth of the
-    paper's steps, no collapse and at most 1 h per seed; checks of what was not run are left out.
+    """The reproduction's targets, each {"target", "passed", "detail"}: e_x ordered CTDE <= DTDE < SARL,
+    CTDE within the paper's errors, no CTDE crash, at most a fifth of the paper's steps, no collapse and
+    at most 1 h per seed; checks of what was not run are left out.
 
     :param rows: :func:`table_rows`' rows of the final models.
     :param best_protocol_rows: those of the best-protocol models (for the collapse check).

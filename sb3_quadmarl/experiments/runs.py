@@ -146,8 +146,7 @@ def code_version() -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
-def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None] | None = None,
-                 cpu_s: float | None = None) -> dict:
+def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None], cpu_s: float | None) -> dict:
     """The protocol of the final, best-return and best-protocol models, written to ``result.json`` with the training times."""
     import rl_zoo3
 
@@ -163,10 +162,8 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
         trajectories.update(traj)
     result = {
         "method": spec.method.name, "arm": spec.arm, "recipe": spec.recipe, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
-        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "cpu_s": cpu_s, "code": code_version(), "trained_by": trained_by or [],
-        "evaluation": asdict(ev),
-        "eval_curve": eval_curve(run_dir),
-        "protocol": protocol,
+        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "cpu_s": cpu_s, "code": code_version(), "trained_by": trained_by,
+        "evaluation": asdict(ev), "eval_curve": eval_curve(run_dir), "protocol": protocol,
         "best_protocol_step": json.loads(info.read_text())["num_timesteps"] if (info := run_dir / BEST_PROTOCOL_INFO).exists() else None,
     }
     (run_dir / TRAJECTORIES).write_text(json.dumps(trajectories))
@@ -228,12 +225,4 @@ def run_lock(root: Path, name: str) -> Iterator[bool]:
         except BlockingIOError:
             yield False
             return
-        try:
-            yield True
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
-def json_plain(value: Any) -> Any:
-    """``value`` as JSON has it (tuples as lists, OrderedDicts as dicts), for comparing."""
-    return json.loads(json.dumps(value))
+        yield True  # closing the file releases the lock
