@@ -83,8 +83,7 @@ def learning_curves(runs: dict[str, list[Path]], out: Path, weight: float = 0.8,
 
 def draw_learning_curves(runs: dict[str, list[Path]], weight: float = 0.8, title: str = "",
                          max_return: float = float(EPISODE_STEPS)) -> Figure:
-    """Eval return over training: each seed's EMA-smoothed curve (thin), their mean (thick) and,
-    for two or more seeds, a mean +- 2 sigma band clipped to [-1, ``max_return``] (dashed).
+    """Eval return over training: each seed's EMA-smoothed curve (thin), their mean (thick), a 2 sigma band clipped to the returns.
 
     :param runs: label -> the run folders of that method (one per seed).
     :param weight: EMA weight.
@@ -123,8 +122,7 @@ def _color_cycle() -> Iterator[str]:
 
 
 def heading_error(R: np.ndarray) -> np.ndarray:
-    """e_b1 [rad] of goal-frame attitudes R (..., 3, 3): the signed angle from b1c = (I - b3 b3^T) e1
-    to b1 about b3, as the envs compute it.
+    """e_b1 [rad] of goal-frame attitudes R (..., 3, 3): the signed angle from b1c = (I - b3 b3^T) e1 to b1 about b3.
 
     :param R: attitudes in the goal frame (b1d = e1), columns b1, b2, b3.
     """
@@ -145,8 +143,7 @@ def trajectory_figure(trajectories: dict[str, dict], out: Path, title: str = "")
 
 
 def draw_trajectories(trajectories: dict[str, dict], title: str = "") -> Figure:
-    """One flight per method: e_x [cm] (left); |e_x| [cm], e_b1 [deg] and tilt [deg] (right); a
-    crashed flight ends in a red cross.
+    """One flight per method: e_x [cm] (left); |e_x| [cm], e_b1 [deg] and tilt [deg] (right); a crash ends in a red cross.
 
     :param trajectories: label -> a protocol trajectory (t, e_x, R, optionally e_b1 and crash_t).
     :param title: figure title (default: says what is drawn).

@@ -185,8 +185,7 @@ def _save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_di
 
 
 def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir: Path) -> None:
-    """Put the checkpoint's state into ``model`` (loaded from its ``model.zip`` and buffer, on an env
-    built as the run's) and the run's callbacks; the gradient steps owed go to its :class:`TrainingCheckpoint`.
+    """Put the checkpoint's state into ``model`` (loaded from its ``model.zip`` and buffer) and the run's callbacks.
 
     :param model: the model.
     :param callbacks: the run's callbacks, in order.
@@ -225,8 +224,7 @@ def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_
 
 
 class TrainingCheckpoint(BaseCallback):
-    """Checkpoint the run every ``save_freq`` steps, and checkpoint and stop on Ctrl-C, at the
-    deadline or at the stop step (raising :class:`TrainingInterrupted`).
+    """Checkpoint the run every ``save_freq`` steps; checkpoint and stop on Ctrl-C, deadline or stop step (:class:`TrainingInterrupted`).
 
     :param run_dir: the run folder (the checkpoint goes to ``<run_dir>/checkpoint``).
     :param options: when to checkpoint and stop.

@@ -4,11 +4,11 @@ experiments, and a check of hyperparameter files before anything runs."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import inspect
 import json
 import tempfile
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,11 +42,8 @@ DEFAULT_ENV = {"matd3": "QuadrotorMARL-v0", "caps_td3": "QuadrotorSARL-v0", "td3
 DEFAULT_ALGO = {"QuadrotorMARL-v0": "matd3", "QuadrotorSARL-v0": "caps_td3"}  # for a left-out --algo
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "zoo_configs"
 # keys the zoo consumes itself (rl_zoo3 2.9 ExperimentManager._preprocess_hyperparams)
-ZOO_KEYS = {
-    "n_timesteps", "policy", "policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs", "noise_type",
-    "noise_std", "n_envs", "normalize", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback",
-    "env_kwargs", "monitor_kwargs",
-}
+ZOO_KEYS = {"n_timesteps", "policy", "policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs", "noise_type", "noise_std", "n_envs",
+            "normalize", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback", "env_kwargs", "monitor_kwargs"}
 # names usable inside a policy_kwargs string, next to the zoo's own nn, th, np
 CONFIG_NAMESPACE = {"CAPSTD3Policy": CAPSTD3Policy, "MATD3Policy": MATD3Policy, "SGDRSchedule": SGDRSchedule, "AdamW": th.optim.AdamW}
 COMMAND_FILE = "train_argv.json"  # in <run>/<env>/, beside the zoo's config.yml and args.yml
@@ -173,10 +170,8 @@ def _learn(self: Manager, model: BaseAlgorithm) -> None:
         self.interrupted = exc
     finally:
         self.callbacks[0].on_training_end()
-        try:
+        with contextlib.suppress(EOFError):
             model.env.close()
-        except EOFError:
-            pass
 
 
 def _save_trained_model(self: Manager, model: BaseAlgorithm) -> None:
@@ -209,8 +204,6 @@ def register() -> None:
     rl_zoo3.ALGOS.update(OUR_ALGOS)
     for name, patch in _PATCHES.items():
         setattr(Manager, name, patch)
-    for module in (rl_zoo3.train, rl_zoo3.exp_manager):
-        module.ALGOS = rl_zoo3.ALGOS
     vars(rl_zoo3.exp_manager).update(CONFIG_NAMESPACE)
     for name in OUR_ALGOS:
         rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER[name] = _sample_regularized_td3_params
@@ -225,20 +218,17 @@ def algorithm_class(algo: str) -> type:
     return OUR_ALGOS[algo] if algo in OUR_ALGOS else rl_zoo3.ALGOS[algo]
 
 
-def _init_parameters(cls: type) -> Iterator[inspect.Parameter]:
-    """The named parameters of ``cls.__init__`` along its MRO, nearest first, as far as ``**kwargs`` forwards them."""
-    for klass in cls.__mro__:
-        init = klass.__dict__.get("__init__")
-        if init is None:
-            continue
-        params = inspect.signature(init).parameters.values()
-        yield from (p for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self")
-        if not any(p.kind == p.VAR_KEYWORD for p in params):
-            return
-
-
 def _accepted_kwargs(cls: type) -> set[str]:
-    return {p.name for p in _init_parameters(cls)}
+    """The named parameters of ``cls.__init__`` along its MRO, as far as ``**kwargs`` forwards them."""
+    names: set[str] = set()
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass):
+            continue
+        params = inspect.signature(vars(klass)["__init__"]).parameters.values()
+        names |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"}
+        if not any(p.kind == p.VAR_KEYWORD for p in params):
+            break
+    return names
 
 
 def load_config(path: Path, env_id: str) -> dict[str, Any]:
@@ -264,8 +254,7 @@ def load_config(path: Path, env_id: str) -> dict[str, Any]:
 
 
 def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str) -> None:
-    """Build our env's configuration from ``env_kwargs``, naming unknown options and values out
-    of range (:data:`sb3_quadmarl.validation.RANGES`).
+    """Build our env's configuration from ``env_kwargs``, naming unknown options and values out of range.
 
     :param env_id: the env id.
     :param env_kwargs: the env options given.
@@ -281,8 +270,7 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str)
 
 
 def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> None:
-    """Refuse unknown keys, numbers PyYAML read as strings, values out of range and bad
-    policy_kwargs, each as one ``ConfigError`` line.
+    """Refuse unknown keys, numbers read as strings, values out of range and bad policy_kwargs (one ``ConfigError`` line).
 
     :param algo: a zoo algorithm name.
     :param hyperparams: the merged config entry and overrides.

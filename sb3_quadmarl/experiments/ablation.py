@@ -57,9 +57,7 @@ def ablation_rows(results: list[dict]) -> list[dict]:
 def _fmt(stat: dict, digits: int = 1) -> str:
     if stat["mean"] is None:
         return "–"
-    if stat["sd"] is None:  # one seed: no spread to give
-        return f"{stat['mean']:.{digits}f}"
-    return f"{stat['mean']:.{digits}f} ± {stat['sd']:.{digits}f}"
+    return f"{stat['mean']:.{digits}f}" + ("" if stat["sd"] is None else f" ± {stat['sd']:.{digits}f}")  # one seed: no spread
 
 
 def _crash_text(crashes: list[int | None]) -> str:

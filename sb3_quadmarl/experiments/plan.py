@@ -1,6 +1,5 @@
-"""The reproduction plan: methods, recipes (a zoo config per method; ``paper`` is the methods'
-own), budgets, evaluation settings and optional arms (variants of the recipe, each run in
-``<runs-dir>/<arm>/``) read from one YAML file, expanded into one run per method, seed and arm."""
+"""The reproduction plan: methods, recipes (a zoo config per method), budgets, evaluation settings and
+arms (variants of the recipe, run in ``<runs-dir>/<arm>/``), expanded into one run per method, seed and arm."""
 
 from __future__ import annotations
 
@@ -106,8 +105,7 @@ class RunSpec:
 
 def run_name(method: str, seed: int, arm: str | None = None) -> str:
     """A run's folder under the runs folder: ``[<arm>/]<method>_seed<k>``."""
-    run = f"{method}_seed{seed}"
-    return run if arm is None else f"{arm}/{run}"
+    return f"{method}_seed{seed}" if arm is None else f"{arm}/{method}_seed{seed}"
 
 
 @dataclass(frozen=True)

@@ -25,8 +25,7 @@ PAPER_TABLE = {
 
 
 def table_rows(results: list[dict], model: str = "final") -> list[dict]:
-    """One row per (method, physics, psi0): errors averaged over seeds, crashes summed, with the
-    per-seed values alongside.
+    """One row per (method, physics, psi0): errors averaged over seeds, crashes summed, per-seed values alongside.
 
     :param results: the runs' result records.
     :param model: which model's protocol (``final``, ``best``, ``best_protocol``).
@@ -64,8 +63,7 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
     return out
 
 
-def run_dir_of(result: dict, run_root: Path) -> Path:
-    """Where a result's run lives under the runs folder ``run_root``."""
+def _run_dir(result: dict, run_root: Path) -> Path:
     return run_root / run_name(result["method"], result["seed"], result.get("arm"))
 
 
@@ -77,8 +75,7 @@ def geometric_result(ev: Evaluation) -> tuple[dict, dict]:
     finally:
         env.close()
     rows, trajectories = evaluate_policy_protocol(controller, "sarl", ev, record=True)
-    protocol = {which: rows for which, _ in MODELS}
-    return {"method": "geometric", "seed": 0, "train_steps": 0, "protocol": protocol}, trajectories
+    return {"method": "geometric", "seed": 0, "train_steps": 0, "protocol": {which: rows for which, _ in MODELS}}, trajectories
 
 
 CONDITIONS = (("ode", 30), ("ode", 150), ("pybullet", 30), ("pybullet", 150))
@@ -86,14 +83,13 @@ CONDITIONS = (("ode", 30), ("ode", 150), ("pybullet", 30), ("pybullet", 150))
 MODELS = (("final", "table.json"), ("best", "table_best.json"), ("best_protocol", "table_best_protocol.json"))
 
 
-def cells_of(rows: list[dict]) -> dict[tuple[str, str, int], dict]:
-    """Table rows by (method, physics, psi0)."""
+def _cells(rows: list[dict]) -> dict[tuple[str, str, int], dict]:
     return {(r["method"], r["physics"], r["yaw0_deg"]): r for r in rows}
 
 
 def markdown_table(rows: list[dict]) -> str:
     """The paper's Table II layout: a line per method (ours, then the paper's) and our crashes."""
-    cells = cells_of(rows)
+    cells = _cells(rows)
     head = " | ".join(f"{'training env' if p == 'ode' else 'PyBullet'} {y}°: ē_x | ē_b1" for p, y in CONDITIONS)
     lines = [f"| method | | {head} | crashes (per condition) | seeds |", "|---|---|" + "---|---|" * len(CONDITIONS) + "---|---|"]
     for method in METHOD_ORDER:
@@ -123,7 +119,7 @@ def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None
     :param rows: :func:`table_rows`' rows of the final models.
     :param best_protocol_rows: those of the best-protocol models (for the collapse check).
     """
-    cells = cells_of(rows)
+    cells = _cells(rows)
     checks = []
     for physics, yaw0 in CONDITIONS:
         sarl, dtde, ctde = (cells.get((m, physics, yaw0)) for m in ("sarl", "dtde", "ctde"))
@@ -146,7 +142,7 @@ def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None
                    "detail": f"{crashes} of {sum(r['n_starts'] for r in ctde)} starts crashed"})
     steps = max(r["train_steps"] for r in ctde)
     checks.append({"target": f"CTDE trained at most {TARGET_STEPS} steps", "passed": steps <= TARGET_STEPS, "detail": f"{steps} steps"})
-    best = cells_of(best_protocol_rows or []).get(("ctde", "ode", 30))
+    best = _cells(best_protocol_rows or []).get(("ctde", "ode", 30))
     final = cells.get(("ctde", "ode", 30))
     if best and final:
         best_of = dict(zip(best["seed_ids"], best["ex_cm_per_seed"]))
@@ -169,8 +165,7 @@ def markdown_checks(checks: list[dict]) -> str:
 
 def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation, arms: list[Arm] | None = None,
                   command: str | None = None) -> dict[str, Path]:
-    """Everything the reproduction publishes from the finished runs; for a plan of arms, each
-    arm's outputs in ``out/<arm>/`` and the ablation table in ``out/``. Returns the paths by name.
+    """Write the reproduction's outputs (with arms: each arm's in ``out/<arm>/``, the ablation table in ``out/``); their paths by name.
 
     :param results: the runs' result records.
     :param run_root: the runs folder.
@@ -179,17 +174,13 @@ def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation
     :param arms: the plan's arms.
     :param command: the command line that wrote the outputs.
     """
-    out.mkdir(parents=True, exist_ok=True)
-    geometric_res, geo_traj = geometric_result(ev)
+    geometric = geometric_result(ev)
     arm_names = sorted({r["arm"] for r in results if r.get("arm")})
-    if arm_names:
-        written = {}
-        for arm in arm_names:
-            mine = [r for r in results if r.get("arm") == arm]
-            written.update({f"{arm}/{k}": v for k, v in _write_tables(mine, run_root, out / arm, ev, geometric_res, geo_traj).items()})
-        written.update(write_ablation(results, out, arms, command))
-        return written
-    return _write_tables(results, run_root, out, ev, geometric_res, geo_traj)
+    if not arm_names:
+        return _write_tables(results, run_root, out, ev, *geometric)
+    written = {f"{arm}/{k}": v for arm in arm_names
+               for k, v in _write_tables([r for r in results if r.get("arm") == arm], run_root, out / arm, ev, *geometric).items()}
+    return {**written, **write_ablation(results, out, arms, command)}
 
 
 def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation, geometric_res: dict, geo_traj: dict) -> dict[str, Path]:
@@ -211,7 +202,7 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
     written["runs.json"].write_text(json.dumps([{k: v for k, v in r.items() if k != RESTORED} for r in results], indent=1))
     by_method: dict[str, list[Path]] = {}
     for r in sorted(results, key=lambda r: (METHOD_ORDER.index(r["method"]), r["seed"])):
-        by_method.setdefault(r["method"].upper(), []).append(run_dir_of(r, run_root))
+        by_method.setdefault(r["method"].upper(), []).append(_run_dir(r, run_root))
     if by_method:
         written["learning_curves.png"] = learning_curves(by_method, out / "learning_curves.png")
     for physics in ev.physics:  # the lowest seed of each method, the same start, psi0 = max
@@ -220,7 +211,7 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
             mine = sorted((r for r in results if r["method"] == method), key=lambda r: r["seed"])
             if not mine:
                 continue
-            path = run_dir_of(mine[0], run_root) / TRAJECTORIES
+            path = _run_dir(mine[0], run_root) / TRAJECTORIES
             if not path.exists():  # a run restored from published results has none
                 lacking = True
                 continue

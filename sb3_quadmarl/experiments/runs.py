@@ -1,8 +1,5 @@
-"""One resumable run: train with rl_zoo3's experiment manager, checkpoint, evaluate.
-
-A run folder is the zoo's layout plus ``checkpoint/`` while training (resumed exactly, see
-:mod:`sb3_quadmarl.resume`) and ``result.json`` once done (the run is then skipped).
-"""
+"""One resumable run: train with rl_zoo3's experiment manager, checkpoint, evaluate. A run folder is the
+zoo's layout plus ``checkpoint/`` while training and ``result.json`` once done (the run is then skipped)."""
 
 from __future__ import annotations
 
@@ -34,8 +31,7 @@ RESTORED = "restored_from"  # in result.json: the published runs.json it was reb
 
 
 def eval_curve(run_dir: Path) -> dict[str, list] | None:
-    """The run's eval curve from the zoo's ``evaluations.npz``: {"timesteps", "mean_return"}, or
-    None before the first evaluation.
+    """The run's eval curve from the zoo's ``evaluations.npz``: {"timesteps", "mean_return"}, None before the first.
 
     :param run_dir: the run folder.
     """
@@ -111,8 +107,7 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, options: CheckpointO
 
 
 def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs: dict | None = None, record: bool = False) -> tuple[dict, dict]:
-    """The final protocol of ``policy`` in every physics of ``ev`` (PyBullet: the realistic preset,
-    seed 0): rows per physics and, with ``record``, the trajectory at the largest psi0.
+    """The protocol rows of ``policy`` per physics of ``ev`` (PyBullet: realistic preset, seed 0), and the trajectories.
 
     :param policy: a model or controller with ``predict``.
     :param task: ``sarl`` or ``marl``.
@@ -175,8 +170,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
 
 def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = None, threads: int | None = None,
             stop_at_step: int | None = None) -> dict | None:
-    """Do whatever is left of one run (train or resume, then evaluate); its result, or None when
-    it stopped early or another process holds it.
+    """Train or resume one run, then evaluate it; its result, or None when it stopped early or another process holds it.
 
     :param spec: the run.
     :param root: the runs folder.
