@@ -69,16 +69,12 @@ class CheckedStoreDict(StoreDict):
 
 def _sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
     """Optuna sampler for CAPS-TD3 / MATD3: learning rate, discount, tau, exploration noise and the regularizer weights."""
-    params = {
+    hyperparams = _convert_regularized_td3_params({
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
         "one_minus_gamma": trial.suggest_float("one_minus_gamma", 0.003, 0.03, log=True),
-        "tau": trial.suggest_float("tau", 0.001, 0.02, log=True),
-        "noise_std": trial.suggest_float("noise_std", 0.05, 0.5),
-        "lambda_t": trial.suggest_float("lambda_t", 0.0, 1.0),
-        "lambda_s": trial.suggest_float("lambda_s", 0.0, 1.0),
-        "lambda_m": trial.suggest_float("lambda_m", 0.0, 1.0),
-    }
-    hyperparams = _convert_regularized_td3_params(params)
+        "tau": trial.suggest_float("tau", 0.001, 0.02, log=True), "noise_std": trial.suggest_float("noise_std", 0.05, 0.5),
+        **{name: trial.suggest_float(name, 0.0, 1.0) for name in ("lambda_t", "lambda_s", "lambda_m")},
+    })
     hyperparams.pop("noise_type")
     hyperparams["action_noise"] = NormalActionNoise(np.zeros(n_actions), hyperparams.pop("noise_std") * np.ones(n_actions))
     return hyperparams

@@ -42,23 +42,15 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
     out = []
     for (method, physics, yaw0), items in sorted(grouped.items(), key=lambda kv: (METHOD_ORDER.index(kv[0][0]), *kv[0][1:])):
         items.sort(key=lambda it: it[0])
-        rows = [r for _, r, _ in items]
+        rows, seeds = [r for _, r, _ in items], [s for s, _, _ in items]
         out.append({
             "method": method, "physics": physics, "yaw0_deg": yaw0,
-            "ex_cm": float(np.mean([r["ex_cm"] for r in rows])),
-            "eb1_deg": float(np.mean([r["eb1_deg"] for r in rows])),
-            "crashes": int(sum(r["crashes"] for r in rows)),
-            "n_starts": int(sum(r["n_starts"] for r in rows)),
-            "train_steps": int(items[0][2]),
-            "seeds": len(rows),
-            "seed_ids": [s for s, _, _ in items],
-            "ex_cm_per_seed": [r["ex_cm"] for r in rows],
-            "eb1_deg_per_seed": [r["eb1_deg"] for r in rows],
-            "crashes_per_seed": [r["crashes"] for r in rows],
-            "smoothness": float(np.mean([r["smoothness"] for r in rows])),
-            "recipe": recipes[method],
-            "wall_h_per_seed": [walls[(method, s)] for s, _, _ in items],
-            "cpu_h_per_seed": [cpus[(method, s)] for s, _, _ in items],
+            "ex_cm": float(np.mean([r["ex_cm"] for r in rows])), "eb1_deg": float(np.mean([r["eb1_deg"] for r in rows])),
+            "crashes": int(sum(r["crashes"] for r in rows)), "n_starts": int(sum(r["n_starts"] for r in rows)),
+            "train_steps": int(items[0][2]), "seeds": len(rows), "seed_ids": seeds,
+            "ex_cm_per_seed": [r["ex_cm"] for r in rows], "eb1_deg_per_seed": [r["eb1_deg"] for r in rows],
+            "crashes_per_seed": [r["crashes"] for r in rows], "smoothness": float(np.mean([r["smoothness"] for r in rows])),
+            "recipe": recipes[method], "wall_h_per_seed": [walls[(method, s)] for s in seeds], "cpu_h_per_seed": [cpus[(method, s)] for s in seeds],
         })
     return out
 
@@ -119,43 +111,38 @@ def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None
     :param rows: :func:`table_rows`' rows of the final models.
     :param best_protocol_rows: those of the best-protocol models (for the collapse check).
     """
-    cells = _cells(rows)
-    checks = []
+    cells, checks = _cells(rows), []
+
+    def check(target: str, passed: bool, detail: str) -> None:
+        checks.append({"target": target, "passed": passed, "detail": detail})
+
     for physics, yaw0 in CONDITIONS:
         sarl, dtde, ctde = (cells.get((m, physics, yaw0)) for m in ("sarl", "dtde", "ctde"))
         if sarl and dtde and ctde:
-            checks.append({"target": f"e_x: CTDE <= DTDE < SARL ({physics}, {yaw0} deg)",
-                           "passed": ctde["ex_cm"] <= dtde["ex_cm"] < sarl["ex_cm"],
-                           "detail": f"CTDE {ctde['ex_cm']:.2f}, DTDE {dtde['ex_cm']:.2f}, SARL {sarl['ex_cm']:.2f} cm"})
+            check(f"e_x: CTDE <= DTDE < SARL ({physics}, {yaw0} deg)", ctde["ex_cm"] <= dtde["ex_cm"] < sarl["ex_cm"],
+                  f"CTDE {ctde['ex_cm']:.2f}, DTDE {dtde['ex_cm']:.2f}, SARL {sarl['ex_cm']:.2f} cm")
     ctde = [r for r in rows if r["method"] == "ctde"]
     if not ctde:
         return checks
     for physics, yaw0, where in (("ode", 30, "training env"), ("pybullet", 150, "PyBullet")):
         ex_paper, eb1_paper = PAPER_TABLE["ctde"][(physics, yaw0)]
-        row = cells.get(("ctde", physics, yaw0))
-        if row:
-            checks.append({"target": f"CTDE, {where}, {yaw0} deg: e_x <= {ex_paper} cm and e_b1 <= {eb1_paper} deg",
-                           "passed": row["ex_cm"] <= ex_paper and row["eb1_deg"] <= eb1_paper,
-                           "detail": f"{row['ex_cm']:.2f} cm, {row['eb1_deg']:.2f} deg"})
+        if row := cells.get(("ctde", physics, yaw0)):
+            check(f"CTDE, {where}, {yaw0} deg: e_x <= {ex_paper} cm and e_b1 <= {eb1_paper} deg",
+                  row["ex_cm"] <= ex_paper and row["eb1_deg"] <= eb1_paper, f"{row['ex_cm']:.2f} cm, {row['eb1_deg']:.2f} deg")
     crashes = sum(r["crashes"] for r in ctde)
-    checks.append({"target": "no CTDE crash in any condition", "passed": crashes == 0,
-                   "detail": f"{crashes} of {sum(r['n_starts'] for r in ctde)} starts crashed"})
+    check("no CTDE crash in any condition", crashes == 0, f"{crashes} of {sum(r['n_starts'] for r in ctde)} starts crashed")
     steps = max(r["train_steps"] for r in ctde)
-    checks.append({"target": f"CTDE trained at most {TARGET_STEPS} steps", "passed": steps <= TARGET_STEPS, "detail": f"{steps} steps"})
-    best = _cells(best_protocol_rows or []).get(("ctde", "ode", 30))
-    final = cells.get(("ctde", "ode", 30))
+    check(f"CTDE trained at most {TARGET_STEPS} steps", steps <= TARGET_STEPS, f"{steps} steps")
+    best, final = _cells(best_protocol_rows or []).get(("ctde", "ode", 30)), cells.get(("ctde", "ode", 30))
     if best and final:
         best_of = dict(zip(best["seed_ids"], best["ex_cm_per_seed"]))
         pairs = [(s, ex, best_of[s]) for s, ex in zip(final["seed_ids"], final["ex_cm_per_seed"]) if s in best_of]
-        checks.append({"target": f"no CTDE collapse: each seed's final e_x (training env, 30 deg) within "
-                                 f"{COLLAPSE_TOLERANCE:.0%} of its best-protocol model's",
-                       "passed": all(ex <= (1 + COLLAPSE_TOLERANCE) * b for _, ex, b in pairs),
-                       "detail": ", ".join(f"seed {s}: {ex:.2f} against {b:.2f} cm ({ex / b:.2f}x)" for s, ex, b in pairs)})
-    walls = ctde[0].get("wall_h_per_seed")
-    if walls:
-        checks.append({"target": f"CTDE trains one seed in at most {WALL_AIM_H:g} h (the aim)",
-                       "passed": max(walls) <= WALL_AIM_H,
-                       "detail": ", ".join(f"seed {s}: {h:.2f} h" for s, h in zip(ctde[0]["seed_ids"], walls))})
+        check(f"no CTDE collapse: each seed's final e_x (training env, 30 deg) within {COLLAPSE_TOLERANCE:.0%} of its best-protocol model's",
+              all(ex <= (1 + COLLAPSE_TOLERANCE) * b for _, ex, b in pairs),
+              ", ".join(f"seed {s}: {ex:.2f} against {b:.2f} cm ({ex / b:.2f}x)" for s, ex, b in pairs))
+    if walls := ctde[0].get("wall_h_per_seed"):
+        check(f"CTDE trains one seed in at most {WALL_AIM_H:g} h (the aim)", max(walls) <= WALL_AIM_H,
+              ", ".join(f"seed {s}: {h:.2f} h" for s, h in zip(ctde[0]["seed_ids"], walls)))
     return checks
 
 
