@@ -154,7 +154,7 @@ def _dump(state: dict, path: Path) -> None:
     path.write_bytes(payload)
 
 
-def _save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir: Path, pending_gradient_steps: int, reason: str) -> Path:
+def _save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir: Path, pending_gradient_steps: int, reason: str) -> None:
     """Write the whole training state, at the end of a rollout, into ``<run_dir>/checkpoint`` (by renames)."""
     new, final, old = run_dir / f"{CHECKPOINT}.new", run_dir / CHECKPOINT, run_dir / f"{CHECKPOINT}.old"
     shutil.rmtree(new, ignore_errors=True)
@@ -181,7 +181,6 @@ def _save_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_di
         os.replace(final, old)
     os.replace(new, final)
     shutil.rmtree(old, ignore_errors=True)
-    return final
 
 
 def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_dir: Path) -> None:

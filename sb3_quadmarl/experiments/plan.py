@@ -125,16 +125,9 @@ def _checked(section: dict, allowed: set[str], where: str) -> dict:
     return section
 
 
-def load_plan(
-    budget: str,
-    path: Path = PLAN_FILE,
-    methods: list[str] | None = None,
-    seeds: list[int] | None = None,
-    n_timesteps: int | None = None,
-    hyperparams: dict[str, Any] | None = None,
-    evaluation: dict[str, Any] | None = None,
-    arms: list[str] | None = None,
-) -> Plan:
+def load_plan(budget: str, path: Path = PLAN_FILE, methods: list[str] | None = None, seeds: list[int] | None = None,
+              n_timesteps: int | None = None, hyperparams: dict[str, Any] | None = None, evaluation: dict[str, Any] | None = None,
+              arms: list[str] | None = None) -> Plan:
     """The runs of ``budget``, ordered seed-major, then arm (every method and arm has results early).
 
     :param budget: a budget of the plan file.
@@ -163,18 +156,15 @@ def load_plan(
     eval_keys = {f.name for f in fields(Evaluation)}
     ev = {**_checked(data.get("evaluation", {}), eval_keys, f"{path}: evaluation"), **_checked(evaluation or {}, eval_keys, "evaluation override")}
     ev.update({key: tuple(ev[key]) for key in ("yaw0_deg", "physics") if key in ev})
-    unknown_physics = sorted(set(ev.get("physics", ())) - set(backend_names()))
-    if unknown_physics:  # found now, not after hours of training
+    if unknown_physics := sorted(set(ev.get("physics", ())) - set(backend_names())):  # found now, not after hours of training
         raise ConfigError(f"evaluation: unknown physics backend(s) {unknown_physics}; available: {backend_names()}")
     chosen = list(all_methods) if methods is None else methods
-    for name in chosen:
-        if name not in all_methods:
-            raise ConfigError(f"unknown method {name!r}; choose from {list(all_methods)}")
+    if unknown := [name for name in chosen if name not in all_methods]:
+        raise ConfigError(f"unknown method {unknown[0]!r}; choose from {list(all_methods)}")
     steps = int(n_timesteps if n_timesteps is not None else b["n_timesteps"])
     all_arms = _arms(data.get("arms"), path)
-    for name in arms or []:
-        if name not in {a.name for a in all_arms}:
-            raise ConfigError(f"unknown arm {name!r}; {path} has {[a.name for a in all_arms]}")
+    if unknown := [name for name in arms or [] if name not in {a.name for a in all_arms}]:
+        raise ConfigError(f"unknown arm {unknown[0]!r}; {path} has {[a.name for a in all_arms]}")
     chosen_arms = [a for a in all_arms if arms is None or a.name in arms] or [None]
 
     def overrides(arm: Arm | None) -> dict[str, Any]:
@@ -201,29 +191,24 @@ def load_plan(
 def _recipes(section: Any, methods: dict[str, Method], path: Path) -> dict[str, dict[str, str]]:
     """Recipe name -> method -> zoo config; ``paper`` is the methods' own."""
     recipes = {"paper": {name: m.conf for name, m in methods.items()}}
-    if section is None:
-        return recipes
-    if not isinstance(section, dict):
+    if section is not None and not isinstance(section, dict):
         raise ConfigError(f"{path}: recipes must map a recipe name to a config file per method")
-    for name, confs in section.items():
+    for name, confs in (section or {}).items():
         if name == "paper":
             raise ConfigError(f"{path}: recipe 'paper' is the methods' own configs and cannot be redefined")
         confs = _checked(confs, set(methods), f"{path}: recipes.{name}")
         for method, conf in confs.items():
-            conf_path = CONFIG_DIR / conf
-            if not conf_path.exists():
-                raise ConfigError(f"{path}: recipes.{name}.{method}: config file {conf_path} does not exist")
+            if not (CONFIG_DIR / conf).exists():
+                raise ConfigError(f"{path}: recipes.{name}.{method}: config file {CONFIG_DIR / conf} does not exist")
         recipes[name] = dict(confs)
     return recipes
 
 
 def _arms(section: Any, path: Path) -> list[Arm]:
-    if section is None:
-        return []
-    if not isinstance(section, dict):
+    if section is not None and not isinstance(section, dict):
         raise ConfigError(f"{path}: arms must be a mapping of arm name to its settings")
     out = []
-    for name, arm in section.items():
+    for name, arm in (section or {}).items():
         if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
             raise ConfigError(f"{path}: arm name {name!r} must be letters, digits, '_' or '-' (it names a folder)")
         arm = _checked(arm or {}, {"description", "hyperparams", "recipe"}, f"{path}: arms.{name}")

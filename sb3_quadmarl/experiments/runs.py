@@ -48,37 +48,15 @@ def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
     :param spec: the run.
     """
     zoo.register()
-    hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **overrides(spec)}
+    hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **spec.method.hyperparams, **spec.hyperparams}
     where = f"{spec.method.conf_path} [{spec.method.env}] + method and budget overrides"
     zoo.check_hyperparams(spec.method.algo, hyperparams, where)
     zoo.check_env_kwargs(spec.method.env, hyperparams.get("env_kwargs"), where)
     return hyperparams
 
 
-def overrides(spec: RunSpec) -> dict[str, Any]:
-    """The method's overrides, then the run's."""
-    return {**spec.method.hyperparams, **spec.hyperparams}
-
-
-def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation):
-    """rl_zoo3's experiment manager for this run, writing into ``run_dir``."""
-    from rl_zoo3.exp_manager import ExperimentManager
-
-    env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
-    args = argparse.Namespace(method=spec.method.name, algo=spec.method.algo, env=spec.method.env, seed=spec.seed,
-                              n_timesteps=spec.n_timesteps, conf_file=str(spec.method.conf_path), hyperparams=overrides(spec))
-    exp = ExperimentManager(
-        args, spec.method.algo, spec.method.env, str(run_dir.parent), tensorboard_log=str(run_dir / "tb"),
-        n_timesteps=spec.n_timesteps, eval_freq=ev.eval_freq, n_eval_episodes=ev.n_eval_episodes,
-        hyperparams=overrides(spec), eval_env_kwargs=evaluation_env_kwargs(env_kwargs),
-        trained_agent="", seed=spec.seed, verbose=0, config=str(spec.method.conf_path),
-    )
-    exp.save_path, exp.params_path = str(run_dir), str(run_dir / spec.method.env)  # one fixed folder per run
-    return exp
-
-
 def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, options: CheckpointOptions) -> bool:
-    """Train or resume one run to its steps (True once its final model is saved); a folder without a checkpoint is moved aside."""
+    """Train or resume one run with rl_zoo3's experiment manager (True once its final model is saved)."""
     final = run_dir / f"{spec.method.env}.zip"
     if final.exists():
         return True
@@ -87,9 +65,19 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, options: CheckpointO
         aside = run_dir.with_name(f"{run_dir.name}.failed-{time.strftime('%Y%m%d-%H%M%S')}")
         os.replace(run_dir, aside)
         print(f"{run_dir} had no checkpoint: moved to {aside}, starting over")
-    exp = _experiment(spec, run_dir, ev)
-    exp.checkpoint_options = options
-    exp.resume_from = run_dir if resumed else None
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    hyperparams = {**spec.method.hyperparams, **spec.hyperparams}
+    args = argparse.Namespace(method=spec.method.name, algo=spec.method.algo, env=spec.method.env, seed=spec.seed,
+                              n_timesteps=spec.n_timesteps, conf_file=str(spec.method.conf_path), hyperparams=hyperparams)
+    exp = ExperimentManager(
+        args, spec.method.algo, spec.method.env, str(run_dir.parent), tensorboard_log=str(run_dir / "tb"),
+        n_timesteps=spec.n_timesteps, eval_freq=ev.eval_freq, n_eval_episodes=ev.n_eval_episodes, hyperparams=hyperparams,
+        eval_env_kwargs=evaluation_env_kwargs(run_hyperparams(spec).get("env_kwargs") or {}),
+        trained_agent="", seed=spec.seed, verbose=0, config=str(spec.method.conf_path),
+    )
+    exp.save_path, exp.params_path = str(run_dir), str(run_dir / spec.method.env)  # one fixed folder per run
+    exp.checkpoint_options, exp.resume_from = options, run_dir if resumed else None
     model, _ = exp.setup_experiment()
     remaining = spec.n_timesteps - model.num_timesteps
     if remaining > 0:
@@ -131,14 +119,9 @@ def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs:
 
 def code_version() -> str | None:
     """The git commit of this checkout (with ``-dirty`` for uncommitted changes), if it is one."""
-    import subprocess
+    from sb3_quadmarl.deploy.manifest import code_version as versions
 
-    try:
-        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=Path(__file__).resolve().parent,
-                             capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
+    return versions()["git"]
 
 
 def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None], cpu_s: float | None) -> dict:
@@ -203,9 +186,7 @@ def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = 
 
         done = train_run(spec, run_dir, ev, CheckpointOptions(max(ev.checkpoint_freq, 1), deadline, stop_at_step, note_wall))
         note_wall()
-        if not done:
-            return None
-        return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_invocation"], record["cpu_s"])
+        return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_invocation"], record["cpu_s"]) if done else None
 
 
 @contextmanager
