@@ -68,11 +68,8 @@ class TrainingInterrupted(KeyboardInterrupt):
 
 def checkpoint_dir(run_dir: Path) -> Path | None:
     """The run's complete checkpoint folder (the previous one if a save was cut off), or None."""
-    run_dir = Path(run_dir)
-    for folder in (run_dir / CHECKPOINT, run_dir / f"{CHECKPOINT}.old"):
-        if all((folder / name).exists() for name in (INFO, MODEL, STATE)):
-            return folder
-    return None
+    folders = (Path(run_dir) / CHECKPOINT, Path(run_dir) / f"{CHECKPOINT}.old")
+    return next((folder for folder in folders if all((folder / name).exists() for name in (INFO, MODEL, STATE))), None)
 
 
 def remove_checkpoint(run_dir: Path) -> None:

@@ -155,10 +155,8 @@ def _learn(self: Manager, model: BaseAlgorithm) -> None:
         _zoo["learn"](self, model)
         return
     kwargs: dict[str, Any] = {"callback": self.callbacks}
-    if self.log_interval > -1:
-        kwargs["log_interval"] = self.log_interval
-    elif self.log_interval < -1:
-        kwargs["log_interval"] = None
+    if self.log_interval != -1:  # the zoo's rule: -1 is the algorithm's default, below it no logging
+        kwargs["log_interval"] = self.log_interval if self.log_interval > -1 else None
     resumed = _resume_from(self) is not None
     try:
         model.learn(self.n_timesteps - model.num_timesteps if resumed else self.n_timesteps, reset_num_timesteps=not resumed, **kwargs)

@@ -35,8 +35,7 @@ def eval_curve(run_dir: Path) -> dict[str, list] | None:
 
     :param run_dir: the run folder.
     """
-    path = run_dir / "evaluations.npz"
-    evals = np.load(path) if path.exists() else None
+    evals = np.load(path) if (path := run_dir / "evaluations.npz").exists() else None
     if evals is None or not len(evals["timesteps"]):
         return None
     return {"timesteps": evals["timesteps"].tolist(), "mean_return": evals["results"].mean(axis=1).tolist()}
