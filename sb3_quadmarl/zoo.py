@@ -1,14 +1,14 @@
-"""rl_zoo3 integration: our algorithms, config names and optuna samplers in the zoo, its
-experiments checkpointed and resumable, and a check of hyperparameter files before anything runs."""
+"""rl_zoo3 integration: our algorithms, config names and optuna samplers in the zoo, resumable
+experiments, and a check of hyperparameter files before anything runs."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import inspect
 import json
 import tempfile
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,14 +42,10 @@ DEFAULT_ENV = {"matd3": "QuadrotorMARL-v0", "caps_td3": "QuadrotorSARL-v0", "td3
 DEFAULT_ALGO = {"QuadrotorMARL-v0": "matd3", "QuadrotorSARL-v0": "caps_td3"}  # for a left-out --algo
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "zoo_configs"
 # keys the zoo consumes itself (rl_zoo3 2.9 ExperimentManager._preprocess_hyperparams)
-ZOO_KEYS = {
-    "n_timesteps", "policy", "policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs", "noise_type",
-    "noise_std", "n_envs", "normalize", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback",
-    "env_kwargs", "monitor_kwargs",
-}
+ZOO_KEYS = {"n_timesteps", "policy", "policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs", "noise_type", "noise_std", "n_envs",
+            "normalize", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback", "env_kwargs", "monitor_kwargs"}
 # names usable inside a policy_kwargs string, next to the zoo's own nn, th, np
 CONFIG_NAMESPACE = {"CAPSTD3Policy": CAPSTD3Policy, "MATD3Policy": MATD3Policy, "SGDRSchedule": SGDRSchedule, "AdamW": th.optim.AdamW}
-NO_DEFAULT = inspect.Parameter.empty
 COMMAND_FILE = "train_argv.json"  # in <run>/<env>/, beside the zoo's config.yml and args.yml
 
 
@@ -71,25 +67,20 @@ class CheckedStoreDict(StoreDict):
         super().__call__(parser, namespace, values, option_string)
 
 
-def sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
-    """Optuna sampler for CAPS-TD3 / MATD3: learning rate, discount, tau, exploration noise and
-    the three regularizer weights."""
-    params = {
+def _sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
+    """Optuna sampler for CAPS-TD3 / MATD3: learning rate, discount, tau, exploration noise and the regularizer weights."""
+    hyperparams = _convert_regularized_td3_params({
         "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
         "one_minus_gamma": trial.suggest_float("one_minus_gamma", 0.003, 0.03, log=True),
-        "tau": trial.suggest_float("tau", 0.001, 0.02, log=True),
-        "noise_std": trial.suggest_float("noise_std", 0.05, 0.5),
-        "lambda_t": trial.suggest_float("lambda_t", 0.0, 1.0),
-        "lambda_s": trial.suggest_float("lambda_s", 0.0, 1.0),
-        "lambda_m": trial.suggest_float("lambda_m", 0.0, 1.0),
-    }
-    hyperparams = convert_regularized_td3_params(params)
+        "tau": trial.suggest_float("tau", 0.001, 0.02, log=True), "noise_std": trial.suggest_float("noise_std", 0.05, 0.5),
+        **{name: trial.suggest_float(name, 0.0, 1.0) for name in ("lambda_t", "lambda_s", "lambda_m")},
+    })
     hyperparams.pop("noise_type")
     hyperparams["action_noise"] = NormalActionNoise(np.zeros(n_actions), hyperparams.pop("noise_std") * np.ones(n_actions))
     return hyperparams
 
 
-def convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
+def _convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
     """Sampled values -> hyperparameters, as in a config file."""
     out = dict(params)
     out["gamma"] = 1.0 - out.pop("one_minus_gamma")
@@ -99,8 +90,7 @@ def convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
 
 @dataclass
 class TrainingControl:
-    """How zoo runs in this process checkpoint and resume (an ExperimentManager's own
-    ``checkpoint_options`` / ``resume_from`` attributes take precedence).
+    """How zoo runs in this process checkpoint and resume (an ExperimentManager's own attributes take precedence).
 
     :param checkpoint: when runs write ``<run>/checkpoint`` (:mod:`sb3_quadmarl.resume`).
     :param resume_from: a run folder to continue in place, from its checkpoint; None starts anew.
@@ -122,8 +112,7 @@ def _resume_from(exp: Manager) -> Path | None:
 
 
 def _create_callbacks(self: Manager) -> None:
-    """The zoo's callbacks; a ProtocolEvalCallback without a path saves into the run folder, and
-    off-policy runs get a :class:`~sb3_quadmarl.resume.TrainingCheckpoint` last."""
+    """The zoo's callbacks, a ProtocolEvalCallback saving into the run folder, and a TrainingCheckpoint last."""
     from sb3_quadmarl.callbacks import ProtocolEvalCallback
 
     _zoo["create_callbacks"](self)
@@ -159,18 +148,15 @@ def _save_config(self: Manager, saved_hyperparams: dict) -> None:
 
 
 def _learn(self: Manager, model: BaseAlgorithm) -> None:
-    """The zoo's learn, a resumed run going on to its ``-n``; a checkpoint stop (Ctrl-C,
-    deadline, stop step) is kept in ``self.interrupted``."""
+    """The zoo's learn, a resumed run going on to its ``-n``; a checkpoint stop is kept in ``self.interrupted``."""
     global LAST_EXPERIMENT
     LAST_EXPERIMENT, self.interrupted = self, None
     if not any(isinstance(cb, TrainingCheckpoint) for cb in self.callbacks):
         _zoo["learn"](self, model)
         return
     kwargs: dict[str, Any] = {"callback": self.callbacks}
-    if self.log_interval > -1:
-        kwargs["log_interval"] = self.log_interval
-    elif self.log_interval < -1:
-        kwargs["log_interval"] = None
+    if self.log_interval != -1:  # the zoo's rule: -1 is the algorithm's default, below it no logging
+        kwargs["log_interval"] = self.log_interval if self.log_interval > -1 else None
     resumed = _resume_from(self) is not None
     try:
         model.learn(self.n_timesteps - model.num_timesteps if resumed else self.n_timesteps, reset_num_timesteps=not resumed, **kwargs)
@@ -178,15 +164,12 @@ def _learn(self: Manager, model: BaseAlgorithm) -> None:
         self.interrupted = exc
     finally:
         self.callbacks[0].on_training_end()
-        try:
+        with contextlib.suppress(EOFError):
             model.env.close()
-        except EOFError:
-            pass
 
 
 def _save_trained_model(self: Manager, model: BaseAlgorithm) -> None:
-    """The zoo's final save, else a fallback folder that is printed; then a finished run's
-    checkpoint is removed."""
+    """The zoo's final save (else into a printed fallback folder); a finished run's checkpoint is removed."""
     try:
         _zoo["save_trained_model"](self, model)
     except OSError as exc:
@@ -210,17 +193,15 @@ for _name, _patch in _PATCHES.items():
 
 
 def register() -> None:
-    """Make rl_zoo3 know our algorithms, config names and samplers, and run its experiments with
-    our callbacks, checkpoints and saved command (idempotent; importing this module does none of it)."""
+    """Make rl_zoo3 know our algorithms, config names and samplers, and run its experiments with our
+    callbacks, checkpoints and saved command (idempotent; importing this module does none of it)."""
     rl_zoo3.ALGOS.update(OUR_ALGOS)
     for name, patch in _PATCHES.items():
         setattr(Manager, name, patch)
-    for module in (rl_zoo3.train, rl_zoo3.exp_manager):
-        module.ALGOS = rl_zoo3.ALGOS
     vars(rl_zoo3.exp_manager).update(CONFIG_NAMESPACE)
     for name in OUR_ALGOS:
-        rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER[name] = sample_regularized_td3_params
-        rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER[name] = convert_regularized_td3_params
+        rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER[name] = _sample_regularized_td3_params
+        rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER[name] = _convert_regularized_td3_params
 
 
 def algorithm_class(algo: str) -> type:
@@ -231,31 +212,17 @@ def algorithm_class(algo: str) -> type:
     return OUR_ALGOS[algo] if algo in OUR_ALGOS else rl_zoo3.ALGOS[algo]
 
 
-def hyperparam_default(algo: str, key: str) -> Any:
-    """The value ``key`` takes in ``algo`` when a config leaves it out, else :data:`NO_DEFAULT`
-    (a zoo key, or a required argument).
-
-    :param algo: a zoo algorithm name.
-    :param key: a hyperparameter.
-    """
-    return next((p.default for p in _init_parameters(algorithm_class(algo)) if p.name == key), NO_DEFAULT)
-
-
-def _init_parameters(cls: type) -> Iterator[inspect.Parameter]:
-    """The named parameters of ``cls.__init__`` along its MRO, nearest first, as far as
-    ``**kwargs`` forwards them."""
-    for klass in cls.__mro__:
-        init = klass.__dict__.get("__init__")
-        if init is None:
-            continue
-        params = inspect.signature(init).parameters.values()
-        yield from (p for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self")
-        if not any(p.kind == p.VAR_KEYWORD for p in params):
-            return
-
-
 def _accepted_kwargs(cls: type) -> set[str]:
-    return {p.name for p in _init_parameters(cls)}
+    """The named parameters of ``cls.__init__`` along its MRO, as far as ``**kwargs`` forwards them."""
+    names: set[str] = set()
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass):
+            continue
+        params = inspect.signature(vars(klass)["__init__"]).parameters.values()
+        names |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"}
+        if not any(p.kind == p.VAR_KEYWORD for p in params):
+            break
+    return names
 
 
 def load_config(path: Path, env_id: str) -> dict[str, Any]:
@@ -281,8 +248,7 @@ def load_config(path: Path, env_id: str) -> dict[str, Any]:
 
 
 def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str) -> None:
-    """Build our env's configuration from ``env_kwargs``, naming unknown options and values out
-    of range (:data:`sb3_quadmarl.validation.RANGES`).
+    """Build our env's configuration from ``env_kwargs``, naming unknown options and values out of range.
 
     :param env_id: the env id.
     :param env_kwargs: the env options given.
@@ -298,8 +264,7 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None, where: str)
 
 
 def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> None:
-    """Refuse unknown keys, numbers PyYAML read as strings, values out of range and bad
-    policy_kwargs, each as one ``ConfigError`` line.
+    """Refuse unknown keys, numbers read as strings, values out of range and bad policy_kwargs (one ``ConfigError`` line).
 
     :param algo: a zoo algorithm name.
     :param hyperparams: the merged config entry and overrides.

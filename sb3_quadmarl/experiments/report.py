@@ -25,8 +25,7 @@ PAPER_TABLE = {
 
 
 def table_rows(results: list[dict], model: str = "final") -> list[dict]:
-    """One row per (method, physics, psi0): errors averaged over seeds, crashes summed, with the
-    per-seed values alongside.
+    """One row per (method, physics, psi0): errors averaged over seeds, crashes summed, per-seed values alongside.
 
     :param results: the runs' result records.
     :param model: which model's protocol (``final``, ``best``, ``best_protocol``).
@@ -35,57 +34,40 @@ def table_rows(results: list[dict], model: str = "final") -> list[dict]:
     for res in results:
         for physics, rows in res["protocol"].get(model, {}).items():
             for row in rows:
-                key = (res["method"], physics, int(row["yaw0_deg"]))
-                grouped.setdefault(key, []).append((res["seed"], row, res["train_steps"]))
+                grouped.setdefault((res["method"], physics, int(row["yaw0_deg"])), []).append((res["seed"], row, res["train_steps"]))
     walls = {(res["method"], res["seed"]): res.get("wall_s", 0.0) / 3600.0 for res in results}
     cpus = {(res["method"], res["seed"]): None if res.get("cpu_s") is None else res["cpu_s"] / 3600.0 for res in results}
-    recipes = {res["method"]: recipe_of(res) for res in results}
+    recipes = {res["method"]: "geometric controller" if res["method"] == "geometric" else res.get("arm") or res.get("recipe") or "paper"
+               for res in results}  # a run's arm, else its budget's recipe
     out = []
-    for (method, physics, yaw0), items in sorted(grouped.items(), key=lambda kv: (METHOD_ORDER.index(kv[0][0]), kv[0][1], kv[0][2])):
+    for (method, physics, yaw0), items in sorted(grouped.items(), key=lambda kv: (METHOD_ORDER.index(kv[0][0]), *kv[0][1:])):
         items.sort(key=lambda it: it[0])
-        rows = [r for _, r, _ in items]
+        rows, seeds = [r for _, r, _ in items], [s for s, _, _ in items]
         out.append({
             "method": method, "physics": physics, "yaw0_deg": yaw0,
-            "ex_cm": float(np.mean([r["ex_cm"] for r in rows])),
-            "eb1_deg": float(np.mean([r["eb1_deg"] for r in rows])),
-            "crashes": int(sum(r["crashes"] for r in rows)),
-            "n_starts": int(sum(r["n_starts"] for r in rows)),
-            "train_steps": int(items[0][2]),
-            "seeds": len(rows),
-            "seed_ids": [s for s, _, _ in items],
-            "ex_cm_per_seed": [r["ex_cm"] for r in rows],
-            "eb1_deg_per_seed": [r["eb1_deg"] for r in rows],
-            "crashes_per_seed": [r["crashes"] for r in rows],
-            "smoothness": float(np.mean([r["smoothness"] for r in rows])),
-            "recipe": recipes[method],
-            "wall_h_per_seed": [walls[(method, s)] for s, _, _ in items],
-            "cpu_h_per_seed": [cpus[(method, s)] for s, _, _ in items],
+            "ex_cm": float(np.mean([r["ex_cm"] for r in rows])), "eb1_deg": float(np.mean([r["eb1_deg"] for r in rows])),
+            "crashes": int(sum(r["crashes"] for r in rows)), "n_starts": int(sum(r["n_starts"] for r in rows)),
+            "train_steps": int(items[0][2]), "seeds": len(rows), "seed_ids": seeds,
+            "ex_cm_per_seed": [r["ex_cm"] for r in rows], "eb1_deg_per_seed": [r["eb1_deg"] for r in rows],
+            "crashes_per_seed": [r["crashes"] for r in rows], "smoothness": float(np.mean([r["smoothness"] for r in rows])),
+            "recipe": recipes[method], "wall_h_per_seed": [walls[(method, s)] for s in seeds], "cpu_h_per_seed": [cpus[(method, s)] for s in seeds],
         })
     return out
 
 
-def recipe_of(result: dict) -> str:
-    """The recipe a run trained with: its arm, else its budget's recipe."""
-    if result["method"] == "geometric":
-        return "geometric controller"
-    return result.get("arm") or result.get("recipe") or "paper"
-
-
-def run_dir_of(result: dict, run_root: Path) -> Path:
-    """Where a result's run lives under the runs folder ``run_root``."""
+def _run_dir(result: dict, run_root: Path) -> Path:
     return run_root / run_name(result["method"], result["seed"], result.get("arm"))
 
 
 def geometric_result(ev: Evaluation) -> tuple[dict, dict]:
-    """The geometric controller through the same protocol: a result record and its trajectories."""
+    """The geometric controller's result record and trajectories through the same protocol."""
     env = QuadrotorVecEnv("sarl", 1)
     try:
         controller = GeometricController(env)
     finally:
         env.close()
     rows, trajectories = evaluate_policy_protocol(controller, "sarl", ev, record=True)
-    protocol = {which: rows for which, _ in MODELS}
-    return {"method": "geometric", "seed": 0, "train_steps": 0, "protocol": protocol}, trajectories
+    return {"method": "geometric", "seed": 0, "train_steps": 0, "protocol": {which: rows for which, _ in MODELS}}, trajectories
 
 
 CONDITIONS = (("ode", 30), ("ode", 150), ("pybullet", 30), ("pybullet", 150))
@@ -93,17 +75,13 @@ CONDITIONS = (("ode", 30), ("ode", 150), ("pybullet", 30), ("pybullet", 150))
 MODELS = (("final", "table.json"), ("best", "table_best.json"), ("best_protocol", "table_best_protocol.json"))
 
 
-def cells_of(rows: list[dict]) -> dict[tuple[str, str, int], dict]:
-    """Table rows by (method, physics, psi0)."""
+def _cells(rows: list[dict]) -> dict[tuple[str, str, int], dict]:
     return {(r["method"], r["physics"], r["yaw0_deg"]): r for r in rows}
 
 
 def markdown_table(rows: list[dict]) -> str:
-    """The paper's Table II layout: a line per method (ours, then the paper's) and our crashes.
-
-    :param rows: :func:`table_rows`' rows.
-    """
-    cells = cells_of(rows)
+    """The paper's Table II layout: a line per method (ours, then the paper's) and our crashes."""
+    cells = _cells(rows)
     head = " | ".join(f"{'training env' if p == 'ode' else 'PyBullet'} {y}°: ē_x | ē_b1" for p, y in CONDITIONS)
     lines = [f"| method | | {head} | crashes (per condition) | seeds |", "|---|---|" + "---|---|" * len(CONDITIONS) + "---|---|"]
     for method in METHOD_ORDER:
@@ -126,50 +104,45 @@ WALL_AIM_H = 1.0  # hours to train one seed on the 2-core machine, two runs side
 
 
 def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None) -> list[dict]:
-    """The reproduction's targets on table rows, each {"target", "passed", "detail"}: e_x ordered
-    CTDE <= DTDE < SARL, CTDE within the paper's errors, no CTDE crash, at most a fifth of the
-    paper's steps, no collapse and at most 1 h per seed; checks of what was not run are left out.
+    """The reproduction's targets, each {"target", "passed", "detail"}: e_x ordered CTDE <= DTDE < SARL,
+    CTDE within the paper's errors, no CTDE crash, at most a fifth of the paper's steps, no collapse and
+    at most 1 h per seed; checks of what was not run are left out.
 
     :param rows: :func:`table_rows`' rows of the final models.
     :param best_protocol_rows: those of the best-protocol models (for the collapse check).
     """
-    cells = cells_of(rows)
-    checks = []
+    cells, checks = _cells(rows), []
+
+    def check(target: str, passed: bool, detail: str) -> None:
+        checks.append({"target": target, "passed": passed, "detail": detail})
+
     for physics, yaw0 in CONDITIONS:
         sarl, dtde, ctde = (cells.get((m, physics, yaw0)) for m in ("sarl", "dtde", "ctde"))
         if sarl and dtde and ctde:
-            checks.append({"target": f"e_x: CTDE <= DTDE < SARL ({physics}, {yaw0} deg)",
-                           "passed": ctde["ex_cm"] <= dtde["ex_cm"] < sarl["ex_cm"],
-                           "detail": f"CTDE {ctde['ex_cm']:.2f}, DTDE {dtde['ex_cm']:.2f}, SARL {sarl['ex_cm']:.2f} cm"})
+            check(f"e_x: CTDE <= DTDE < SARL ({physics}, {yaw0} deg)", ctde["ex_cm"] <= dtde["ex_cm"] < sarl["ex_cm"],
+                  f"CTDE {ctde['ex_cm']:.2f}, DTDE {dtde['ex_cm']:.2f}, SARL {sarl['ex_cm']:.2f} cm")
     ctde = [r for r in rows if r["method"] == "ctde"]
     if not ctde:
         return checks
     for physics, yaw0, where in (("ode", 30, "training env"), ("pybullet", 150, "PyBullet")):
         ex_paper, eb1_paper = PAPER_TABLE["ctde"][(physics, yaw0)]
-        row = cells.get(("ctde", physics, yaw0))
-        if row:
-            checks.append({"target": f"CTDE, {where}, {yaw0} deg: e_x <= {ex_paper} cm and e_b1 <= {eb1_paper} deg",
-                           "passed": row["ex_cm"] <= ex_paper and row["eb1_deg"] <= eb1_paper,
-                           "detail": f"{row['ex_cm']:.2f} cm, {row['eb1_deg']:.2f} deg"})
+        if row := cells.get(("ctde", physics, yaw0)):
+            check(f"CTDE, {where}, {yaw0} deg: e_x <= {ex_paper} cm and e_b1 <= {eb1_paper} deg",
+                  row["ex_cm"] <= ex_paper and row["eb1_deg"] <= eb1_paper, f"{row['ex_cm']:.2f} cm, {row['eb1_deg']:.2f} deg")
     crashes = sum(r["crashes"] for r in ctde)
-    checks.append({"target": "no CTDE crash in any condition", "passed": crashes == 0,
-                   "detail": f"{crashes} of {sum(r['n_starts'] for r in ctde)} starts crashed"})
+    check("no CTDE crash in any condition", crashes == 0, f"{crashes} of {sum(r['n_starts'] for r in ctde)} starts crashed")
     steps = max(r["train_steps"] for r in ctde)
-    checks.append({"target": f"CTDE trained at most {TARGET_STEPS} steps", "passed": steps <= TARGET_STEPS, "detail": f"{steps} steps"})
-    best = cells_of(best_protocol_rows or []).get(("ctde", "ode", 30))
-    final = cells.get(("ctde", "ode", 30))
+    check(f"CTDE trained at most {TARGET_STEPS} steps", steps <= TARGET_STEPS, f"{steps} steps")
+    best, final = _cells(best_protocol_rows or []).get(("ctde", "ode", 30)), cells.get(("ctde", "ode", 30))
     if best and final:
         best_of = dict(zip(best["seed_ids"], best["ex_cm_per_seed"]))
         pairs = [(s, ex, best_of[s]) for s, ex in zip(final["seed_ids"], final["ex_cm_per_seed"]) if s in best_of]
-        checks.append({"target": f"no CTDE collapse: each seed's final e_x (training env, 30 deg) within "
-                                 f"{COLLAPSE_TOLERANCE:.0%} of its best-protocol model's",
-                       "passed": all(ex <= (1 + COLLAPSE_TOLERANCE) * b for _, ex, b in pairs),
-                       "detail": ", ".join(f"seed {s}: {ex:.2f} against {b:.2f} cm ({ex / b:.2f}x)" for s, ex, b in pairs)})
-    walls = ctde[0].get("wall_h_per_seed")
-    if walls:
-        checks.append({"target": f"CTDE trains one seed in at most {WALL_AIM_H:g} h (the aim)",
-                       "passed": max(walls) <= WALL_AIM_H,
-                       "detail": ", ".join(f"seed {s}: {h:.2f} h" for s, h in zip(ctde[0]["seed_ids"], walls))})
+        check(f"no CTDE collapse: each seed's final e_x (training env, 30 deg) within {COLLAPSE_TOLERANCE:.0%} of its best-protocol model's",
+              all(ex <= (1 + COLLAPSE_TOLERANCE) * b for _, ex, b in pairs),
+              ", ".join(f"seed {s}: {ex:.2f} against {b:.2f} cm ({ex / b:.2f}x)" for s, ex, b in pairs))
+    if walls := ctde[0].get("wall_h_per_seed"):
+        check(f"CTDE trains one seed in at most {WALL_AIM_H:g} h (the aim)", max(walls) <= WALL_AIM_H,
+              ", ".join(f"seed {s}: {h:.2f} h" for s, h in zip(ctde[0]["seed_ids"], walls)))
     return checks
 
 
@@ -179,8 +152,7 @@ def markdown_checks(checks: list[dict]) -> str:
 
 def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation, arms: list[Arm] | None = None,
                   command: str | None = None) -> dict[str, Path]:
-    """Everything the reproduction publishes from the finished runs; for a plan of arms, each
-    arm's outputs in ``out/<arm>/`` and the ablation table in ``out/``. Returns the paths by name.
+    """Write the reproduction's outputs (with arms: each arm's in ``out/<arm>/``, the ablation table in ``out/``); their paths by name.
 
     :param results: the runs' result records.
     :param run_root: the runs folder.
@@ -189,17 +161,13 @@ def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation
     :param arms: the plan's arms.
     :param command: the command line that wrote the outputs.
     """
-    out.mkdir(parents=True, exist_ok=True)
-    geometric_res, geo_traj = geometric_result(ev)
+    geometric = geometric_result(ev)
     arm_names = sorted({r["arm"] for r in results if r.get("arm")})
-    if arm_names:
-        written = {}
-        for arm in arm_names:
-            mine = [r for r in results if r.get("arm") == arm]
-            written.update({f"{arm}/{k}": v for k, v in _write_tables(mine, run_root, out / arm, ev, geometric_res, geo_traj).items()})
-        written.update(write_ablation(results, out, arms, command))
-        return written
-    return _write_tables(results, run_root, out, ev, geometric_res, geo_traj)
+    if not arm_names:
+        return _write_tables(results, run_root, out, ev, *geometric)
+    written = {f"{arm}/{k}": v for arm in arm_names
+               for k, v in _write_tables([r for r in results if r.get("arm") == arm], run_root, out / arm, ev, *geometric).items()}
+    return {**written, **write_ablation(results, out, arms, command)}
 
 
 def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation, geometric_res: dict, geo_traj: dict) -> dict[str, Path]:
@@ -221,7 +189,7 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
     written["runs.json"].write_text(json.dumps([{k: v for k, v in r.items() if k != RESTORED} for r in results], indent=1))
     by_method: dict[str, list[Path]] = {}
     for r in sorted(results, key=lambda r: (METHOD_ORDER.index(r["method"]), r["seed"])):
-        by_method.setdefault(r["method"].upper(), []).append(run_dir_of(r, run_root))
+        by_method.setdefault(r["method"].upper(), []).append(_run_dir(r, run_root))
     if by_method:
         written["learning_curves.png"] = learning_curves(by_method, out / "learning_curves.png")
     for physics in ev.physics:  # the lowest seed of each method, the same start, psi0 = max
@@ -230,7 +198,7 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
             mine = sorted((r for r in results if r["method"] == method), key=lambda r: r["seed"])
             if not mine:
                 continue
-            path = run_dir_of(mine[0], run_root) / TRAJECTORIES
+            path = _run_dir(mine[0], run_root) / TRAJECTORIES
             if not path.exists():  # a run restored from published results has none
                 lacking = True
                 continue

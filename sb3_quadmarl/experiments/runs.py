@@ -1,8 +1,5 @@
-"""One resumable run: train with rl_zoo3's experiment manager, checkpoint, evaluate.
-
-A run folder is the zoo's layout plus ``checkpoint/`` while training (resumed exactly, see
-:mod:`sb3_quadmarl.resume`) and ``result.json`` once done (the run is then skipped).
-"""
+"""One resumable run: train with rl_zoo3's experiment manager, checkpoint, evaluate. A run folder is the
+zoo's layout plus ``checkpoint/`` while training and ``result.json`` once done (the run is then skipped)."""
 
 from __future__ import annotations
 
@@ -10,20 +7,18 @@ import argparse
 import fcntl
 import json
 import os
-import shutil
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_quadmarl import zoo
-from sb3_quadmarl.common.zoo_files import read_zoo_yaml
 from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL
 from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
@@ -32,18 +27,15 @@ from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupt
 
 RESULT = "result.json"
 TRAJECTORIES = "trajectories.json"
-ADOPTED = "adopted_from"  # in result.json: the finished run this one's files were copied from
 RESTORED = "restored_from"  # in result.json: the published runs.json it was rebuilt from (no model files)
 
 
 def eval_curve(run_dir: Path) -> dict[str, list] | None:
-    """The run's eval curve from the zoo's ``evaluations.npz``: {"timesteps", "mean_return"}, or
-    None before the first evaluation.
+    """The run's eval curve from the zoo's ``evaluations.npz``: {"timesteps", "mean_return"}, None before the first.
 
     :param run_dir: the run folder.
     """
-    path = run_dir / "evaluations.npz"
-    evals = np.load(path) if path.exists() else None
+    evals = np.load(path) if (path := run_dir / "evaluations.npz").exists() else None
     if evals is None or not len(evals["timesteps"]):
         return None
     return {"timesteps": evals["timesteps"].tolist(), "mean_return": evals["results"].mean(axis=1).tolist()}
@@ -55,48 +47,15 @@ def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
     :param spec: the run.
     """
     zoo.register()
-    hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **overrides(spec)}
+    hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **spec.method.hyperparams, **spec.hyperparams}
     where = f"{spec.method.conf_path} [{spec.method.env}] + method and budget overrides"
     zoo.check_hyperparams(spec.method.algo, hyperparams, where)
     zoo.check_env_kwargs(spec.method.env, hyperparams.get("env_kwargs"), where)
     return hyperparams
 
 
-def overrides(spec: RunSpec) -> dict[str, Any]:
-    """What the run sets on top of its zoo config: the method's overrides, then the run's."""
-    return {**spec.method.hyperparams, **spec.hyperparams}
-
-
-def _experiment(spec: RunSpec, run_dir: Path, ev: Evaluation):
-    """rl_zoo3's experiment manager for this run, writing into ``run_dir``."""
-    from rl_zoo3.exp_manager import ExperimentManager
-
-    env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
-    args = argparse.Namespace(method=spec.method.name, algo=spec.method.algo, env=spec.method.env, seed=spec.seed,
-                              n_timesteps=spec.n_timesteps, conf_file=str(spec.method.conf_path), hyperparams=overrides(spec))
-    exp = ExperimentManager(
-        args, spec.method.algo, spec.method.env, str(run_dir.parent), tensorboard_log=str(run_dir / "tb"),
-        n_timesteps=spec.n_timesteps, eval_freq=ev.eval_freq, n_eval_episodes=ev.n_eval_episodes,
-        hyperparams=overrides(spec), eval_env_kwargs=evaluation_env_kwargs(env_kwargs),
-        trained_agent="", seed=spec.seed, verbose=0, config=str(spec.method.conf_path),
-    )
-    exp.save_path, exp.params_path = str(run_dir), str(run_dir / spec.method.env)  # one fixed folder per run
-    return exp
-
-
-def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | None = None, stop_at_step: int | None = None,
-              on_checkpoint: Callable[[], None] | None = None) -> bool:
-    """Train (or resume, exactly) one run to ``spec.n_timesteps``; True when the final model is
-    saved. A folder without a checkpoint is moved aside to ``<run>.failed-<time>`` first.
-
-    :param spec: the run.
-    :param run_dir: its folder.
-    :param ev: the evaluation settings.
-    :param deadline: ``time.time()`` at which training checkpoints and stops (None: never).
-    :param stop_at_step: step at which training checkpoints and stops (None: never).
-    :param on_checkpoint: called after each checkpoint is written.
-    """
-    run_dir = Path(run_dir)
+def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, options: CheckpointOptions) -> bool:
+    """Train or resume one run with rl_zoo3's experiment manager (True once its final model is saved)."""
     final = run_dir / f"{spec.method.env}.zip"
     if final.exists():
         return True
@@ -105,9 +64,19 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | No
         aside = run_dir.with_name(f"{run_dir.name}.failed-{time.strftime('%Y%m%d-%H%M%S')}")
         os.replace(run_dir, aside)
         print(f"{run_dir} had no checkpoint: moved to {aside}, starting over")
-    exp = _experiment(spec, run_dir, ev)
-    exp.checkpoint_options = CheckpointOptions(max(ev.checkpoint_freq, 1), deadline, stop_at_step, on_checkpoint)
-    exp.resume_from = run_dir if resumed else None
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    hyperparams = {**spec.method.hyperparams, **spec.hyperparams}
+    args = argparse.Namespace(method=spec.method.name, algo=spec.method.algo, env=spec.method.env, seed=spec.seed,
+                              n_timesteps=spec.n_timesteps, conf_file=str(spec.method.conf_path), hyperparams=hyperparams)
+    exp = ExperimentManager(
+        args, spec.method.algo, spec.method.env, str(run_dir.parent), tensorboard_log=str(run_dir / "tb"),
+        n_timesteps=spec.n_timesteps, eval_freq=ev.eval_freq, n_eval_episodes=ev.n_eval_episodes, hyperparams=hyperparams,
+        eval_env_kwargs=evaluation_env_kwargs(run_hyperparams(spec).get("env_kwargs") or {}),
+        trained_agent="", seed=spec.seed, verbose=0, config=str(spec.method.conf_path),
+    )
+    exp.save_path, exp.params_path = str(run_dir), str(run_dir / spec.method.env)  # one fixed folder per run
+    exp.checkpoint_options, exp.resume_from = options, run_dir if resumed else None
     model, _ = exp.setup_experiment()
     remaining = spec.n_timesteps - model.num_timesteps
     if remaining > 0:
@@ -125,8 +94,7 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, deadline: float | No
 
 
 def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs: dict | None = None, record: bool = False) -> tuple[dict, dict]:
-    """The final protocol of ``policy`` in every physics of ``ev`` (PyBullet: the realistic preset,
-    seed 0): rows per physics and, with ``record``, the trajectory at the largest psi0.
+    """The protocol rows of ``policy`` per physics of ``ev`` (PyBullet: realistic preset, seed 0), and the trajectories.
 
     :param policy: a model or controller with ``predict``.
     :param task: ``sarl`` or ``marl``.
@@ -150,28 +118,13 @@ def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs:
 
 def code_version() -> str | None:
     """The git commit of this checkout (with ``-dirty`` for uncommitted changes), if it is one."""
-    import subprocess
+    from sb3_quadmarl.deploy.manifest import code_version as versions
 
-    where = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=where, capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
+    return versions()["git"]
 
 
-def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None] | None = None,
-                 cpu_s: float | None = None) -> dict:
-    """Protocol of the final, best-return and best-protocol models in every physics, written to
-    ``result.json`` with the code and training times.
-
-    :param spec: the run.
-    :param run_dir: its folder.
-    :param ev: the evaluation settings.
-    :param wall_s: training wall time over all invocations.
-    :param trained_by: the code version of each training invocation.
-    :param cpu_s: training CPU time (None when an invocation did not record it).
-    """
+def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, trained_by: list[str | None], cpu_s: float | None) -> dict:
+    """The protocol of the final, best-return and best-protocol models, written to ``result.json`` with the training times."""
     import rl_zoo3
 
     env_kwargs = run_hyperparams(spec).get("env_kwargs") or {}
@@ -186,10 +139,8 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
         trajectories.update(traj)
     result = {
         "method": spec.method.name, "arm": spec.arm, "recipe": spec.recipe, "algo": spec.method.algo, "env": spec.method.env, "seed": spec.seed,
-        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "cpu_s": cpu_s, "code": code_version(), "trained_by": trained_by or [],
-        "evaluation": asdict(ev),
-        "eval_curve": eval_curve(run_dir),
-        "protocol": protocol,
+        "train_steps": spec.n_timesteps, "hyperparams": spec.hyperparams, "wall_s": wall_s, "cpu_s": cpu_s, "code": code_version(), "trained_by": trained_by,
+        "evaluation": asdict(ev), "eval_curve": eval_curve(run_dir), "protocol": protocol,
         "best_protocol_step": json.loads(info.read_text())["num_timesteps"] if (info := run_dir / BEST_PROTOCOL_INFO).exists() else None,
     }
     (run_dir / TRAJECTORIES).write_text(json.dumps(trajectories))
@@ -201,8 +152,7 @@ def evaluate_run(spec: RunSpec, run_dir: Path, ev: Evaluation, wall_s: float, tr
 
 def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = None, threads: int | None = None,
             stop_at_step: int | None = None) -> dict | None:
-    """Do whatever is left of one run (train or resume, then evaluate); its result, or None when
-    it stopped early or another process holds it.
+    """Train or resume one run, then evaluate it; its result, or None when it stopped early or another process holds it.
 
     :param spec: the run.
     :param root: the runs folder.
@@ -233,21 +183,14 @@ def run_job(spec: RunSpec, root: Path, ev: Evaluation, deadline: float | None = 
             run_dir.mkdir(parents=True, exist_ok=True)
             wall_file.write_text(json.dumps(record))
 
-        done = train_run(spec, run_dir, ev, deadline, stop_at_step, note_wall)
+        done = train_run(spec, run_dir, ev, CheckpointOptions(max(ev.checkpoint_freq, 1), deadline, stop_at_step, note_wall))
         note_wall()
-        if not done:
-            return None
-        return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_invocation"], record["cpu_s"])
+        return evaluate_run(spec, run_dir, ev, record["wall_s"], record["code_per_invocation"], record["cpu_s"]) if done else None
 
 
 @contextmanager
 def run_lock(root: Path, name: str) -> Iterator[bool]:
-    """An exclusive, non-blocking lock on run ``name`` (a file in ``<root>/.locks``); yields
-    whether this process holds it.
-
-    :param root: the runs folder.
-    :param name: the run's name.
-    """
+    """An exclusive, non-blocking lock on run ``name`` (a file in ``<root>/.locks``); yields whether this process holds it."""
     lock = root / ".locks" / name
     lock.parent.mkdir(parents=True, exist_ok=True)
     with open(lock, "w") as handle:
@@ -256,93 +199,4 @@ def run_lock(root: Path, name: str) -> Iterator[bool]:
         except BlockingIOError:
             yield False
             return
-        try:
-            yield True
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
-def json_plain(value: Any) -> Any:
-    """``value`` as JSON has it (tuples as lists, OrderedDicts as dicts), for comparing."""
-    return json.loads(json.dumps(value))
-
-
-def hyperparam_differences(algo: str, saved: dict[str, Any], wanted: dict[str, Any]) -> list[str]:
-    """Where two resolved configs of ``algo`` would train differently (a left-out key counts as
-    the algorithm's default; ``n_timesteps`` is not compared).
-
-    :param algo: a zoo algorithm name.
-    :param saved: the config a run was trained with.
-    :param wanted: the config asked for.
-    """
-    saved, wanted = json_plain(saved), json_plain(wanted)
-    out = []
-    for key in sorted((set(saved) | set(wanted)) - {"n_timesteps"}):
-        default = json_plain(d) if (d := zoo.hyperparam_default(algo, key)) is not zoo.NO_DEFAULT else "<no default>"
-        mine, theirs = saved.get(key, default), wanted.get(key, default)
-        if mine != theirs:
-            out.append(f"{key}: {mine!r} there, {theirs!r} here")
-    return out
-
-
-def adoption_problems(spec: RunSpec, source: Path, ev: Evaluation) -> list[str]:
-    """Why the finished run in ``source`` is not ``spec``'s run (empty when it is): its method,
-    algorithm, env, seed, steps, evaluation settings and hyperparameters (``<env>/config.yml``).
-
-    :param spec: the run asked for.
-    :param source: a finished run folder.
-    :param ev: the evaluation settings asked for.
-    """
-    source = Path(source)
-    if not (source / RESULT).exists():
-        return [f"it has no {RESULT} (not a finished run)"]
-    result = json.loads((source / RESULT).read_text())
-    problems = [f"{key} {result.get(key)!r}, not {want!r}" for key, want in (
-        ("method", spec.method.name), ("algo", spec.method.algo), ("env", spec.method.env), ("seed", spec.seed),
-        ("train_steps", spec.n_timesteps)) if result.get(key) != want]
-    if json_plain(result.get("evaluation")) != json_plain(asdict(ev)):
-        theirs = result.get("evaluation") or {}
-        problems.append("evaluation differs in " + ", ".join(
-            f"{k} ({theirs.get(k)!r} there, {v!r} here)" for k, v in json_plain(asdict(ev)).items() if theirs.get(k) != v))
-    config = source / spec.method.env / "config.yml"
-    if not config.exists():
-        problems.append(f"it has no {config.relative_to(source)} (the zoo's record of its hyperparameters)")
-    else:
-        problems += hyperparam_differences(spec.method.algo, read_zoo_yaml(config), run_hyperparams(spec))
-    return problems
-
-
-def adopt_run(spec: RunSpec, source: Path, root: Path, ev: Evaluation) -> dict:
-    """Copy the finished run ``source`` in as ``spec``'s run under ``root`` (its own arm, recipe
-    and overrides kept under ``adopted_from``); ``ConfigError`` if :func:`adoption_problems` finds
-    any, or a run is there already (but one adopted from the same source).
-
-    :param spec: the run asked for.
-    :param source: a finished run folder.
-    :param root: the runs folder.
-    :param ev: the evaluation settings asked for.
-    """
-    source = Path(source).resolve()
-    problems = adoption_problems(spec, source, ev)
-    if problems:
-        raise zoo.ConfigError(f"{source} cannot stand in for {spec.name}: " + "; ".join(problems))
-    dest = Path(root) / spec.name
-    with run_lock(Path(root), spec.name) as mine:
-        if not mine:
-            raise zoo.ConfigError(f"{spec.name} is being trained by another process")
-        if (dest / RESULT).exists():
-            existing = json.loads((dest / RESULT).read_text())
-            if (existing.get(ADOPTED) or {}).get("run") == str(source):
-                return existing
-            raise zoo.ConfigError(f"{dest} has a result already; nothing is replaced")
-        if dest.exists():
-            raise zoo.ConfigError(f"{dest} exists (a run begun here): move it aside to adopt {source}")
-        staging = dest.with_name(f".adopting-{dest.name}")
-        shutil.rmtree(staging, ignore_errors=True)  # a copy an earlier attempt left half done
-        shutil.copytree(source, staging)
-        original = json.loads((staging / RESULT).read_text())
-        result = {**original, "arm": spec.arm, "recipe": spec.recipe, "hyperparams": spec.hyperparams,
-                  ADOPTED: {"run": str(source), **{k: original.get(k) for k in ("arm", "recipe", "hyperparams")}}}
-        (staging / RESULT).write_text(json.dumps(result, indent=1))
-        os.replace(staging, dest)
-    return json.loads((dest / RESULT).read_text())
+        yield True  # closing the file releases the lock
