@@ -22,7 +22,6 @@ import argparse
 import json
 import multiprocessing
 import os
-import shlex
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -134,11 +133,6 @@ def restore_published(runs: list[RunSpec], root: Path, out: Path) -> list[str]:
     return restored
 
 
-def invocation(argv: list[str] | None) -> str:
-    """The command line that ran this, for the outputs that it writes."""
-    return shlex.join(["python", "benchmarks/reproduce.py", *(sys.argv[1:] if argv is None else argv)])
-
-
 def _job(spec: RunSpec, root: Path, plan: Plan, deadline: float | None, threads: int) -> tuple[str, bool]:
     if deadline is not None and time.time() >= deadline:
         return spec.name, False
@@ -194,9 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     if not results:
         print("reproduce.py: error: no finished runs to report", file=sys.stderr)
         return 2
-    for name, path in write_outputs(results, root, out, plan.evaluation, arms=plan.arms, command=invocation(argv)).items():
+    for name, path in write_outputs(results, root, out, plan.evaluation).items():
         print(f"wrote {path}")
-    print((out / ("ablation.md" if plan.arms else "table.md")).read_text())
+    for arm in plan.arms or [None]:
+        print((out / (arm.name if arm else "") / "table.md").read_text())
     return 0
 
 

@@ -68,7 +68,7 @@ class Arm:
     """One variant of the recipe.
 
     :param name: its folder name.
-    :param description: what it changes (goes into the ablation table).
+    :param description: what it changes and why.
     :param hyperparams: overrides on top of the budget's.
     :param recipe: the recipe it trains (None: the budget's).
     """

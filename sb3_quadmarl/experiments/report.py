@@ -10,8 +10,7 @@ import numpy as np
 
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
-from sb3_quadmarl.experiments.ablation import COLLAPSE_TOLERANCE, write_ablation
-from sb3_quadmarl.experiments.plan import Arm, Evaluation, run_name
+from sb3_quadmarl.experiments.plan import Evaluation, run_name
 from sb3_quadmarl.experiments.runs import RESTORED, TRAJECTORIES, evaluate_policy_protocol
 from sb3_quadmarl.plots import learning_curves, trajectory_figure
 
@@ -103,6 +102,9 @@ TARGET_STEPS = 300_000  # a fifth of the paper's 1.5M
 WALL_AIM_H = 1.0  # hours to train one seed on the 2-core machine, two runs side by side
 
 
+COLLAPSE_TOLERANCE = 0.25  # a final model more than 25 % worse than the run's best-protocol one has collapsed
+
+
 def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None) -> list[dict]:
     """The reproduction's targets, each {"target", "passed", "detail"}: e_x ordered CTDE <= DTDE < SARL,
     CTDE within the paper's errors, no CTDE crash, at most a fifth of the paper's steps, no collapse and
@@ -150,24 +152,20 @@ def markdown_checks(checks: list[dict]) -> str:
     return "\n".join(f"- {'met' if c['passed'] else 'missed'}: {c['target']} ({c['detail']})" for c in checks)
 
 
-def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation, arms: list[Arm] | None = None,
-                  command: str | None = None) -> dict[str, Path]:
-    """Write the reproduction's outputs (with arms: each arm's in ``out/<arm>/``, the ablation table in ``out/``); their paths by name.
+def write_outputs(results: list[dict], run_root: Path, out: Path, ev: Evaluation) -> dict[str, Path]:
+    """Write the reproduction's outputs (with arms: each arm's in ``out/<arm>/``); their paths by name.
 
     :param results: the runs' result records.
     :param run_root: the runs folder.
     :param out: the output folder.
     :param ev: the evaluation settings.
-    :param arms: the plan's arms.
-    :param command: the command line that wrote the outputs.
     """
     geometric = geometric_result(ev)
     arm_names = sorted({r["arm"] for r in results if r.get("arm")})
     if not arm_names:
         return _write_tables(results, run_root, out, ev, *geometric)
-    written = {f"{arm}/{k}": v for arm in arm_names
-               for k, v in _write_tables([r for r in results if r.get("arm") == arm], run_root, out / arm, ev, *geometric).items()}
-    return {**written, **write_ablation(results, out, arms, command)}
+    return {f"{arm}/{k}": v for arm in arm_names
+            for k, v in _write_tables([r for r in results if r.get("arm") == arm], run_root, out / arm, ev, *geometric).items()}
 
 
 def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation, geometric_res: dict, geo_traj: dict) -> dict[str, Path]:
