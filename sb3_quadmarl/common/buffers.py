@@ -9,8 +9,6 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_quadmarl.common.n_step import n_step_return, n_step_window
-
 
 class MultiAgentReplayBufferSamples(NamedTuple):
     """SB3's ``ReplayBufferSamples`` plus ``agent_rewards`` (batch, n_agents); with n-step returns
@@ -33,8 +31,8 @@ class MultiAgentReplayBuffer(ReplayBuffer):
 
     :param n_agents: number of agents; with one agent and no ``agent_rewards`` in the infos
         the scalar reward is used.
-    :param n_steps: sample n-step returns (:mod:`sb3_quadmarl.common.n_step`) of the joint and of
-        each agent's reward; 1 samples one-step transitions exactly as ``ReplayBuffer`` does.
+    :param n_steps: sample n-step returns (cut as SB3's ``NStepReplayBuffer`` cuts them) of the joint
+        and of each agent's reward; 1 samples one-step transitions exactly as ``ReplayBuffer`` does.
     :param gamma: the discount of the n-step returns (the algorithm's).
     :param agent_gamma: one discount per agent for the agents' returns and bootstraps; ``None``:
         ``gamma`` for all. The joint reward keeps ``gamma``.
@@ -85,20 +83,41 @@ class MultiAgentReplayBuffer(ReplayBuffer):
 
     def _window_samples(self, batch_inds: np.ndarray, env_indices: np.ndarray, env: VecNormalize | None) -> MultiAgentReplayBufferSamples:
         """The transitions (``batch_inds``, ``env_indices``) with their n-step returns."""
-        window = n_step_window(self, batch_inds, env_indices, self.n_steps, self.gamma)
-        agent_window = window if self.agent_gamma is None else n_step_window(self, batch_inds, env_indices, self.n_steps, np.array(self.agent_gamma))
+        indices, weights, last, discounts = _n_step_window(self, batch_inds, env_indices, self.gamma)
+        agent_weights, agent_discounts = weights[..., None], discounts
+        if self.agent_gamma is not None:
+            _, agent_weights, _, agent_discounts = _n_step_window(self, batch_inds, env_indices, np.array(self.agent_gamma))
         column = env_indices[:, None]
-        rewards = n_step_return(self._normalize_reward(self.rewards[window.indices, column], env), window)
-        agent_rewards = n_step_return(self._normalize_reward(self.agent_rewards[window.indices, column], env), agent_window)
-        dones = self.dones[window.last, env_indices] * (1.0 - self.timeouts[window.last, env_indices])  # a time-out bootstraps
+        rewards = (self._normalize_reward(self.rewards[indices, column], env) * weights).sum(axis=1, keepdims=True)
+        agent_rewards = (self._normalize_reward(self.agent_rewards[indices, column], env) * agent_weights).sum(axis=1)
+        dones = self.dones[last, env_indices] * (1.0 - self.timeouts[last, env_indices])  # a time-out bootstraps
         return MultiAgentReplayBufferSamples(
             observations=self.to_torch(self._normalize_obs(self.observations[batch_inds, env_indices], env)),
             actions=self.to_torch(self.actions[batch_inds, env_indices]),
-            next_observations=self.to_torch(self._normalize_obs(self.next_observations[window.last, env_indices], env)),
+            next_observations=self.to_torch(self._normalize_obs(self.next_observations[last, env_indices], env)),
             dones=self.to_torch(dones[:, None].astype(np.float32)),
             rewards=self.to_torch(rewards),
-            discounts=self.to_torch(window.discounts),
+            discounts=self.to_torch(discounts),
             agent_rewards=self.to_torch(agent_rewards),
             step_next_observations=self.to_torch(self._normalize_obs(self.next_observations[batch_inds, env_indices], env)),
-            agent_discounts=None if self.agent_gamma is None else self.to_torch(agent_window.discounts),
+            agent_discounts=None if self.agent_gamma is None else self.to_torch(agent_discounts),
         )
+
+
+def _n_step_window(buffer: ReplayBuffer, batch_inds: np.ndarray, env_indices: np.ndarray, gamma: float | np.ndarray) -> tuple:
+    """Storage rows (B, n), gamma^j weights ((B, n, A) with one gamma per agent; 0 after the episode
+    ends), row of the last transition (B,) and bootstrap discount gamma^k ((B, 1) or (B, A))."""
+    steps = np.arange(buffer.n_steps).reshape(1, -1)
+    indices = (batch_inds[:, None] + steps) % buffer.buffer_size
+    column = env_indices[:, None]
+    ended = np.logical_or(buffer.dones[indices, column], buffer.timeouts[indices, column])
+    ended |= indices == (buffer.pos - 1) % buffer.buffer_size  # what follows the newest one is not its episode yet
+    length = np.where(ended.any(axis=1), ended.argmax(axis=1), buffer.n_steps - 1)  # offset of the window's last transition
+    inside = steps <= length[:, None]
+    if np.ndim(gamma):  # one discount per agent: a column each
+        gamma = np.asarray(gamma, dtype=np.float32)
+        weights = gamma ** np.arange(buffer.n_steps, dtype=np.float32).reshape(1, -1, 1) * inside[..., None]
+    else:
+        weights = gamma ** np.arange(buffer.n_steps, dtype=np.float32).reshape(1, -1) * inside
+    discounts = gamma ** inside.sum(axis=1, keepdims=True).astype(np.float32)
+    return indices, weights, (batch_inds + length) % buffer.buffer_size, discounts
