@@ -15,7 +15,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import cloudpickle
 import gymnasium as gym
@@ -49,13 +49,11 @@ class CheckpointOptions:
     :param save_freq: env steps between checkpoints; 0 keeps only those on Ctrl-C, deadline or stop step.
     :param deadline: ``time.time()`` after which the run checkpoints and stops (None: never).
     :param stop_at_step: step count at which the run checkpoints and stops (None: never).
-    :param on_save: called after each checkpoint is written.
     """
 
     save_freq: int = 20_000
     deadline: float | None = None
     stop_at_step: int | None = None
-    on_save: Callable[[], None] | None = None
 
 
 class TrainingInterrupted(KeyboardInterrupt):
@@ -80,8 +78,7 @@ def remove_checkpoint(run_dir: Path) -> None:
 
 def checkpoint_info(run_dir: Path) -> dict | None:
     """``state.json`` of the run's checkpoint (num_timesteps, time, reason), or None."""
-    folder = checkpoint_dir(run_dir)
-    return None if folder is None else json.loads((folder / INFO).read_text())
+    return None if (folder := checkpoint_dir(run_dir)) is None else json.loads((folder / INFO).read_text())
 
 
 def _layers(venv: VecEnv) -> list[Any]:
@@ -109,8 +106,7 @@ def _env_state(venv: VecEnv) -> list[dict]:
     states = []
     for layer in _layers(venv):
         state = {"type": type(layer).__qualname__, "attrs": {k: v for k, v in vars(layer).items() if k not in LAYER_LINKS}}
-        csv = _monitor_csv(layer)
-        if csv is not None:
+        if (csv := _monitor_csv(layer)) is not None:
             layer.results_writer.file_handler.flush()
             state["monitor_csv"] = csv.read_text()
         states.append(state)
@@ -119,8 +115,7 @@ def _env_state(venv: VecEnv) -> list[dict]:
 
 def _restore_env_state(venv: VecEnv, states: list[dict]) -> None:
     """Put ``_env_state(venv)``'s result back into an env built the same way, in place."""
-    layers = _layers(venv)
-    kinds = [type(layer).__qualname__ for layer in layers]
+    kinds = [type(layer).__qualname__ for layer in (layers := _layers(venv))]
     if kinds != [s["type"] for s in states]:
         raise ValueError(f"the env is not built as at the checkpoint: layers {kinds}, checkpoint {[s['type'] for s in states]}")
     for layer, state in zip(layers, states):
@@ -193,9 +188,8 @@ def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_
     state = cloudpickle.loads((folder / STATE).read_bytes())
     saved = state["callbacks"]
     ours = [cb for cb in callbacks if not isinstance(cb, TrainingCheckpoint)]
-    if [type(cb).__qualname__ for cb in ours] != [kind for kind, _ in saved]:
-        raise ValueError(f"the run's callbacks are not those of its checkpoint: {[type(cb).__qualname__ for cb in ours]} "
-                         f"vs {[kind for kind, _ in saved]}")
+    if (kinds := [type(cb).__qualname__ for cb in ours]) != [kind for kind, _ in saved]:
+        raise ValueError(f"the run's callbacks are not those of its checkpoint: {kinds} vs {[kind for kind, _ in saved]}")
     for callback, (_, cb_state) in zip(ours, saved):
         for key, (kind, value) in cb_state.items():
             if kind == "venv":
@@ -214,8 +208,7 @@ def restore_checkpoint(model: BaseAlgorithm, callbacks: list[BaseCallback], run_
     if log["tensorboard"] and log["dir"]:  # the same TensorBoard run goes on
         model.set_logger(configure(log["dir"], ["stdout", "tensorboard"] if log["stdout"] else ["tensorboard"]))
     for callback in callbacks:
-        if isinstance(callback, TrainingCheckpoint):
-            # a copy: learn() resets the model's noise in place
+        if isinstance(callback, TrainingCheckpoint):  # a copy of the noise: learn() resets the model's in place
             callback.owed = (state["pending_gradient_steps"], copy.deepcopy(state["model"].get("action_noise")))
 
 
@@ -265,11 +258,9 @@ class TrainingCheckpoint(BaseCallback):
         return None
 
     def _on_rollout_end(self) -> None:
-        model, n = self.model, self.model.num_timesteps
+        model, n, freq = self.model, self.model.num_timesteps, self.options.save_freq
         reason = self._stop_reason(n)
-        freq = self.options.save_freq
-        due = freq > 0 and n // freq > self._last_rollout_end // freq
-        if due or reason:
+        if (freq > 0 and n // freq > self._last_rollout_end // freq) or reason:
             owed = 0 if n <= max(0, model.learning_starts) else model.gradient_steps if model.gradient_steps >= 0 else n - self._last_rollout_end
             try:
                 _save_checkpoint(model, self.callbacks, self.run_dir, owed, reason or "periodic")
@@ -277,9 +268,6 @@ class TrainingCheckpoint(BaseCallback):
                 if reason is not None:
                     raise
                 print(f"warning: checkpoint at step {n} not written ({exc}); the previous one is kept")
-            else:
-                if self.options.on_save is not None:
-                    self.options.on_save()
         self._last_rollout_end = n
         if reason is not None:
             self._on_training_end()

@@ -6,6 +6,7 @@ the camera looks at the goal with -e3 up (docs/envs.md, "Rendering and seeding")
 
 from __future__ import annotations
 
+import itertools
 import os
 import sys
 import time
@@ -31,9 +32,7 @@ AZIMUTH_DEG, ELEVATION_DEG, DISTANCE, FOV_DEG = -50.0, 22.0, 3.9, 45.0  # from e
 
 def has_display() -> bool:
     """Whether a window can be opened here (on Linux: DISPLAY or WAYLAND_DISPLAY is set)."""
-    if sys.platform.startswith("linux"):
-        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    return True
+    return not sys.platform.startswith("linux") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 @dataclass
@@ -100,8 +99,7 @@ class FrameRenderer:
         def project(points) -> np.ndarray:
             return self._project(np.asarray(points, dtype=float), eye, rot)[0]
 
-        image = self._static_layer(scene, project).copy()
-        pen = ImageDraw.Draw(image)
+        pen = ImageDraw.Draw(image := self._static_layer(scene, project).copy())
         self._draw_shadow(pen, scene, project, s)
         self._draw_goal(pen, scene, project, s)
         self._draw_vehicle(pen, scene, eye, rot, s)
@@ -115,8 +113,7 @@ class FrameRenderer:
         key = (scene.x_goal.tobytes(), scene.R_goal.tobytes(), scene.bounds)
         if self._background is None or self._background[0] != key:
             s = SUPERSAMPLE
-            image = Image.new("RGB", (WIDTH * s, HEIGHT * s), BACKGROUND)
-            pen = ImageDraw.Draw(image)
+            pen = ImageDraw.Draw(image := Image.new("RGB", (WIDTH * s, HEIGHT * s), BACKGROUND))
             self._draw_bounds(pen, scene, project, s)
             self._draw_legend(pen, s)
             self._background = (key, image)
@@ -127,33 +124,28 @@ class FrameRenderer:
     def _draw_bounds(self, pen: ImageDraw.ImageDraw, scene: Scene, project, s: int) -> None:
         """The flight bounds: a grid on their floor (below the goal) and their edges."""
         b, G, x_d = scene.bounds, scene.R_goal, scene.x_goal
-        ticks = np.linspace(-b, b, 5)
-        for u in ticks:  # floor grid, the floor at +e3 (down) in the goal frame
+        for u in np.linspace(-b, b, 5):  # floor grid, the floor at +e3 (down) in the goal frame
             for a, z in (((u, -b, b), (u, b, b)), ((-b, u, b), (b, u, b))):
                 ends = project([x_d + G @ np.array(a), x_d + G @ np.array(z)])
                 pen.line([tuple(ends[0]), tuple(ends[1])], fill=GRID, width=s)
         corners = np.array([[i, j, k] for i in (-b, b) for j in (-b, b) for k in (-b, b)])
         pixels = project(x_d + corners @ G.T)
-        for i in range(8):
-            for j in range(i + 1, 8):
-                if np.count_nonzero(corners[i] != corners[j]) == 1:  # an edge of the cube
-                    pen.line([tuple(pixels[i]), tuple(pixels[j])], fill=BOUNDS, width=s)
+        for i, j in itertools.combinations(range(8), 2):
+            if np.count_nonzero(corners[i] != corners[j]) == 1:  # an edge of the cube
+                pen.line([tuple(pixels[i]), tuple(pixels[j])], fill=BOUNDS, width=s)
 
     def _draw_shadow(self, pen: ImageDraw.ImageDraw, scene: Scene, project, s: int) -> None:
         """The vehicle's arms dropped straight down (along e3) onto the floor of the bounds."""
         floor = (scene.x_goal + scene.R_goal @ np.array([0.0, 0.0, scene.bounds]))[2]
         for tip in _rotor_centres(scene):
-            a, z = scene.x.copy(), tip.copy()
-            a[2] = z[2] = floor
-            ends = project([a, z])
+            ends = project([[scene.x[0], scene.x[1], floor], [tip[0], tip[1], floor]])
             pen.line([tuple(ends[0]), tuple(ends[1])], fill=SHADOW, width=3 * s)
 
     def _draw_goal(self, pen: ImageDraw.ImageDraw, scene: Scene, project, s: int) -> None:
         """The goal (a ring and a vertical tick) and the commanded heading b1d (an arrow)."""
         x_d, b1d = scene.x_goal, scene.R_goal[:, 0]
-        centre = project(x_d)
-        r = 5 * s
-        pen.ellipse([centre[0] - r, centre[1] - r, centre[0] + r, centre[1] + r], outline=GOAL, width=s)
+        (cx, cy), r = project(x_d), 5 * s
+        pen.ellipse([cx - r, cy - r, cx + r, cy + r], outline=GOAL, width=s)
         tip = x_d + HEADING_LENGTH * b1d
         side = np.cross([0.0, 0.0, 1.0], b1d)
         head = [tip, tip - 0.12 * b1d + 0.06 * side, tip - 0.12 * b1d - 0.06 * side]
@@ -186,8 +178,7 @@ class FrameRenderer:
     def _draw_text(self, pen: ImageDraw.ImageDraw, scene: Scene) -> None:
         """Time and errors at the top, and a crash notice."""
         ex_cm = 100.0 * float(np.linalg.norm(scene.e_x))
-        text = f"t = {scene.t:5.2f} s   |e_x| = {ex_cm:5.1f} cm   e_b1 = {np.rad2deg(scene.e_b1):6.1f} deg"
-        pen.text((8, 6), text, fill=GOAL, font=self._font)
+        pen.text((8, 6), f"t = {scene.t:5.2f} s   |e_x| = {ex_cm:5.1f} cm   e_b1 = {np.rad2deg(scene.e_b1):6.1f} deg", fill=GOAL, font=self._font)
         if scene.crashed:
             pen.text((8, 10 + self._font.size), "CRASH: left the flight bounds", fill=CRASH, font=self._font)
 
@@ -195,7 +186,7 @@ class FrameRenderer:
         """What each colour is, along the bottom edge (on the supersampled canvas)."""
         font = self._big_font
         y, x = s * HEIGHT - font.size - 8 * s, 8 * s
-        for label, color in (("b1", AXIS_COLORS[0]), ("b2", AXIS_COLORS[1]), ("b3", AXIS_COLORS[2]), ("b1d (goal heading)", HEADING)):
+        for label, color in zip(("b1", "b2", "b3", "b1d (goal heading)"), (*AXIS_COLORS, HEADING)):
             pen.text((x, y), label, fill=color, font=font)
             x += int(pen.textlength(label, font=font)) + 12 * s
 
@@ -225,8 +216,7 @@ class RealTimeClock:
         now = time.perf_counter()
         if self._start_wall is None or sim_time == 0.0:
             self._start_wall = now
-        ahead = self._start_wall + sim_time - now
-        if ahead > 0:
+        if (ahead := self._start_wall + sim_time - now) > 0:
             time.sleep(ahead)
 
 
