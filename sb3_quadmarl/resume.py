@@ -226,17 +226,14 @@ class TrainingCheckpoint(BaseCallback):
         self.options = options or CheckpointOptions()
         self.callbacks = callbacks if callbacks is not None else []
         self.owed: tuple[int, Any] | None = None  # set by restore_checkpoint
-        self._interrupted = False
-        self._previous_handler: Any = None
-        self._last_rollout_end = 0
+        self._interrupted, self._previous_handler, self._last_rollout_end = False, None, 0
 
     def _on_training_start(self) -> None:
         self._last_rollout_end = self.model.num_timesteps
         if threading.current_thread() is threading.main_thread():
             self._previous_handler = signal.signal(signal.SIGINT, self._on_sigint)
         if self.owed is not None:
-            steps, noise = self.owed
-            self.owed = None
+            (steps, noise), self.owed = self.owed, None
             self.model.action_noise = noise  # learn() reset it; the run had not
             if steps > 0:
                 self.model.train(batch_size=self.model.batch_size, gradient_steps=steps)

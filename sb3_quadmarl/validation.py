@@ -96,9 +96,7 @@ class Range:
         is_list = isinstance(value, (list, tuple)) or (hasattr(value, "ndim") and getattr(value, "ndim", 0) == 1)
         if self.items == "per_agent":
             return self._scalar_ok(value) or (is_list and len(value) > 0 and all(self._scalar_ok(v) for v in value))
-        if not is_list or len(value) == 0 or (isinstance(self.items, int) and len(value) != self.items):
-            return False
-        return all(self._scalar_ok(v) for v in value)
+        return is_list and len(value) > 0 and (not isinstance(self.items, int) or len(value) == self.items) and all(map(self._scalar_ok, value))
 
     def check(self, value: Any, name: str, label: str) -> None:
         """Raise a one-line ``ValueError`` naming ``label name`` when ``value`` is out of range.
@@ -138,10 +136,8 @@ def _number(value: Any) -> float | None:
 
 def _lin_value(value: Any) -> float | None:
     """The number of rl_zoo3's linear schedule ``"lin_<number>"``, else None."""
-    if not (isinstance(value, str) and value.startswith("lin_")):
-        return None
     try:
-        return float(value[4:])
+        return float(value[4:]) if isinstance(value, str) and value.startswith("lin_") else None
     except ValueError:
         return None
 
@@ -164,7 +160,6 @@ _POSITIVE = dict(low=0.0, low_open=True)
 _HALF_WIDTH = dict(low=0.0)
 _COUNT = Range("int", low=1)
 
-# ---- the table --------------------------------------------------------------------------------
 RANGES: dict[str, dict[str, Range]] = {
     # QuadrotorEnvConfig (gym.make keywords); meanings and units in its docstring
     "env": {
@@ -249,8 +244,7 @@ def check(section: str, name: str, value: Any, label: str | None = None) -> None
     :param section: a key of :data:`RANGES`. :param name: the option. :param value: its value.
     :param label: a command-line flag naming the option in the error (``"--duration"``).
     """
-    row = RANGES[section].get(name)
-    if row is not None:
+    if (row := RANGES[section].get(name)) is not None:
         row.check(value, "" if label else name, label or LABELS[section])
 
 

@@ -83,9 +83,7 @@ def _sample_regularized_td3_params(trial: optuna.Trial, n_actions: int, n_envs: 
 def _convert_regularized_td3_params(params: dict[str, Any]) -> dict[str, Any]:
     """Sampled values -> hyperparameters, as in a config file."""
     out = dict(params)
-    out["gamma"] = 1.0 - out.pop("one_minus_gamma")
-    out["noise_type"] = "normal"
-    return out
+    return out | {"gamma": 1.0 - out.pop("one_minus_gamma"), "noise_type": "normal"}
 
 
 @dataclass
@@ -107,8 +105,7 @@ LAST_EXPERIMENT: Manager | None = None  # the last one that learned (train.py re
 
 
 def _resume_from(exp: Manager) -> Path | None:
-    run = getattr(exp, "resume_from", CONTROL.resume_from)
-    return None if run is None else Path(run)
+    return None if (run := getattr(exp, "resume_from", CONTROL.resume_from)) is None else Path(run)
 
 
 def _create_callbacks(self: Manager) -> None:
@@ -125,10 +122,8 @@ def _create_callbacks(self: Manager) -> None:
 
 def _setup_experiment(self: Manager) -> tuple[Any, dict] | None:
     """The zoo's setup; to resume, in the run's own folder from its checkpoint."""
-    run = _resume_from(self)
-    if run is not None:
-        folder = checkpoint_dir(run)
-        if folder is None:
+    if (run := _resume_from(self)) is not None:
+        if (folder := checkpoint_dir(run)) is None:
             raise ConfigError(f"{run} has no checkpoint to resume from")
         self.save_path, self.params_path = str(run), str(run / self.env_name)
         self.trained_agent, self.continue_training = str(folder / MODEL), True
@@ -239,8 +234,7 @@ def load_config(path: Path, env_id: str) -> dict[str, Any]:
         raise ConfigError(f"config file {path} is not valid YAML: {exc}") from exc
     if not isinstance(data, dict):
         raise ConfigError(f"config file {path} must map env ids to hyperparameters, got {type(data).__name__}")
-    entry = data.get(env_id, data.get("default"))
-    if entry is None:
+    if (entry := data.get(env_id, data.get("default"))) is None:
         raise ConfigError(f"config file {path} has no entry for {env_id} (nor a 'default' one); it has {sorted(data)}")
     if not isinstance(entry, dict):
         raise ConfigError(f"entry {env_id} of {path} must be a mapping, got {type(entry).__name__}")
@@ -272,8 +266,7 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
     """
     cls = algorithm_class(algo)
     accepted = _accepted_kwargs(cls) - {"env", "policy", "_init_setup_model"}
-    unknown = sorted(set(hyperparams) - accepted - ZOO_KEYS)
-    if unknown:
+    if unknown := sorted(set(hyperparams) - accepted - ZOO_KEYS):
         raise ConfigError(f"{where}: unknown key(s) {unknown} for {algo}; accepted: {sorted(accepted | ZOO_KEYS)}")
     if "n_timesteps" not in hyperparams:
         raise ConfigError(f"{where}: 'n_timesteps' is required")
@@ -303,6 +296,5 @@ def check_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> Non
         policy_cls = cls.policy_aliases.get(policy) if isinstance(policy, str) else policy
         if policy_cls is not None:
             allowed = _accepted_kwargs(policy_cls) - {"observation_space", "action_space", "lr_schedule"}
-            bad = sorted(set(kwargs) - allowed)
-            if bad:
+            if bad := sorted(set(kwargs) - allowed):
                 raise ConfigError(f"{where}: unknown policy_kwargs {bad} for {policy_cls.__name__}; accepted: {sorted(allowed)}")

@@ -6,6 +6,7 @@ Paper frame (e3 down), SI units; errors in the goal frame G (the rotation about 
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -36,16 +37,12 @@ class ObservationLayout:
 
     def slices(self) -> dict[str, slice]:
         """Each field's slice inside the flat observation."""
-        out, start = {}, 0
-        for name, n in self.fields:
-            out[name] = slice(start, start + n)
-            start += n
-        return out
+        starts = list(itertools.accumulate((n for _, n in self.fields), initial=0))
+        return {name: slice(start, start + n) for (name, n), start in zip(self.fields, starts)}
 
     def decode(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         """The fields of ``obs`` (..., size) by name."""
-        obs = np.asarray(obs)
-        return {name: obs[..., sl] for name, sl in self.slices().items()}
+        return {name: np.asarray(obs)[..., sl] for name, sl in self.slices().items()}
 
 
 def agent_layouts(task: str) -> dict[str, ObservationLayout]:
@@ -66,8 +63,7 @@ def horizontal_heading(b1d: np.ndarray) -> np.ndarray:
     """The desired heading ``b1d`` (a finite 3-vector not along e3) projected onto the horizontal plane, normalized."""
     b1 = np.asarray(b1d, dtype=float)
     h = np.array([b1[0], b1[1], 0.0])
-    norm = np.linalg.norm(h)
-    if norm < 1e-6 * max(np.linalg.norm(b1), 1e-300):
+    if (norm := np.linalg.norm(h)) < 1e-6 * max(np.linalg.norm(b1), 1e-300):
         raise ValueError(f"goal b1 must not be parallel to e3 (it sets the heading), got {b1}")
     return h / norm
 
@@ -134,8 +130,7 @@ def leaky_integral_step(I: np.ndarray, e_prev: np.ndarray, e: np.ndarray, alpha:
 
 
 def advance_integrals(err: ErrorState, e_x_prev: np.ndarray, e_b1_prev: np.ndarray, alpha: float, dt: float) -> None:
-    """Integrate e_x and e_b1 over one period ending at ``err``'s errors (``err.I_x``, ``err.I_b1``
-    updated) and keep them in ``e_x_prev``, ``e_b1_prev`` as the next period's start."""
+    """Integrate e_x, e_b1 into ``err.I_x``, ``err.I_b1`` over one period; keep them in ``e_x_prev``, ``e_b1_prev``."""
     leaky_integral_step(err.I_x, e_x_prev, err.e_x, alpha, dt)
     leaky_integral_step(err.I_b1, e_b1_prev, err.e_b1, alpha, dt)
     e_x_prev[:], e_b1_prev[:] = err.e_x, err.e_b1
@@ -221,8 +216,7 @@ class ObservationConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "ObservationConfig":
         """From :meth:`to_dict`'s output (a manifest's ``observation`` entry); extra keys are ignored."""
-        names = set(cls.__dataclass_fields__)
-        return cls(**{k: v for k, v in data.items() if k in names})
+        return cls(**{k: v for k, v in data.items() if k in cls.__dataclass_fields__})
 
 
 def _vector(value: Any, name: str, shape: tuple[int, ...] = (3,)) -> np.ndarray:
@@ -249,10 +243,8 @@ class ObservationBuilder:
         self._features = FeatureMatrix(tuple(sorted(names)), 1)
         self._columns = {agent: self._features.columns_of((layout,)) for agent, layout in self.layouts.items()}
         self._err = ErrorState(1)
-        self._goal = np.zeros((3, 3))  # x_d, v_d, W_d as rows
-        self._frame = np.eye(3)[None]
-        self._e_x_prev, self._e_b1_prev = np.zeros((1, 3)), np.zeros(1)
-        self._ready = False
+        self._goal, self._frame = np.zeros((3, 3)), np.eye(3)[None]  # x_d, v_d, W_d as rows; R_G
+        self._e_x_prev, self._e_b1_prev, self._ready = np.zeros((1, 3)), np.zeros(1), False
 
     @classmethod
     def from_manifest(cls, manifest: dict[str, Any]) -> "ObservationBuilder":
@@ -282,8 +274,7 @@ class ObservationBuilder:
         """Shift the goal (``None`` keeps a part) at the measured x, v, R, W; the integrals carry over
         into the new goal frame, nothing is integrated."""
         self._check_ready()
-        old = self._frame[0].copy()
-        goal = self._goal
+        old, goal = self._frame[0].copy(), self._goal
         self._set_goal(goal[0] if x_d is None else x_d, b1d, goal[1] if v_d is None else v_d, goal[2] if W_d is None else W_d)
         self._err.I_x[0] = carry_integral(self._err.I_x[0], old, self._frame[0])
         return self._refresh(x, v, R, W)
@@ -311,8 +302,7 @@ class ObservationBuilder:
         return self._observe()
 
     def _errors(self, x, v, R, W) -> None:
-        x, v, W = _vector(x, "x")[None], _vector(v, "v")[None], _vector(W, "W")[None]
-        R = _vector(R, "R", (3, 3))[None]
+        x, v, W, R = _vector(x, "x")[None], _vector(v, "v")[None], _vector(W, "W")[None], _vector(R, "R", (3, 3))[None]
         g, e = self._goal, self._err
         compute_errors(x, v, R, W, g[0:1], g[1:2], g[2:3], self._frame, e.e_x, e.e_v, e.e_W, e.R_rel, e.e_w12, e.e_b1, e.e_b3)
 

@@ -20,9 +20,7 @@ BACKGROUND, BOUNDS, GRID, SHADOW = (250, 250, 248), (190, 190, 190), (225, 225, 
 AXIS_COLORS: tuple[Color, Color, Color] = ((214, 39, 40), (44, 160, 44), (31, 119, 180))  # b1, b2, b3
 ARM, ROTOR, FRONT_ROTOR = (60, 60, 60), (120, 120, 120), (214, 39, 40)
 GOAL, HEADING, CRASH = (40, 40, 40), (255, 127, 14), (200, 0, 0)
-ROTOR_RADIUS = 0.12  # m, drawn size of a rotor disc
-AXIS_LENGTH = 0.35  # m, drawn length of each body axis
-HEADING_LENGTH = 0.5  # m, drawn length of the commanded heading arrow
+ROTOR_RADIUS, AXIS_LENGTH, HEADING_LENGTH = 0.12, 0.35, 0.5  # m, drawn: rotor disc radius, body axes, commanded heading arrow
 NON_INTERACTIVE_BACKENDS = {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
 TO_Z_UP = np.diag([1.0, -1.0, -1.0])  # paper frame (e3 down) -> a z-up frame for the camera
 # the camera: a pinhole looking at the goal from this direction and distance, drawn at SUPERSAMPLE x size
@@ -126,8 +124,7 @@ class FrameRenderer:
         b, G, x_d = scene.bounds, scene.R_goal, scene.x_goal
         for u in np.linspace(-b, b, 5):  # floor grid, the floor at +e3 (down) in the goal frame
             for a, z in (((u, -b, b), (u, b, b)), ((-b, u, b), (b, u, b))):
-                ends = project([x_d + G @ np.array(a), x_d + G @ np.array(z)])
-                pen.line([tuple(ends[0]), tuple(ends[1])], fill=GRID, width=s)
+                pen.line([tuple(p) for p in project([x_d + G @ np.array(a), x_d + G @ np.array(z)])], fill=GRID, width=s)
         corners = np.array([[i, j, k] for i in (-b, b) for j in (-b, b) for k in (-b, b)])
         pixels = project(x_d + corners @ G.T)
         for i, j in itertools.combinations(range(8), 2):
@@ -138,8 +135,7 @@ class FrameRenderer:
         """The vehicle's arms dropped straight down (along e3) onto the floor of the bounds."""
         floor = (scene.x_goal + scene.R_goal @ np.array([0.0, 0.0, scene.bounds]))[2]
         for tip in _rotor_centres(scene):
-            ends = project([[scene.x[0], scene.x[1], floor], [tip[0], tip[1], floor]])
-            pen.line([tuple(ends[0]), tuple(ends[1])], fill=SHADOW, width=3 * s)
+            pen.line([tuple(p) for p in project([[scene.x[0], scene.x[1], floor], [tip[0], tip[1], floor]])], fill=SHADOW, width=3 * s)
 
     def _draw_goal(self, pen: ImageDraw.ImageDraw, scene: Scene, project, s: int) -> None:
         """The goal (a ring and a vertical tick) and the commanded heading b1d (an arrow)."""
@@ -149,8 +145,7 @@ class FrameRenderer:
         tip = x_d + HEADING_LENGTH * b1d
         side = np.cross([0.0, 0.0, 1.0], b1d)
         head = [tip, tip - 0.12 * b1d + 0.06 * side, tip - 0.12 * b1d - 0.06 * side]
-        line = project([x_d, tip])
-        pen.line([tuple(line[0]), tuple(line[1])], fill=HEADING, width=3 * s)
+        pen.line([tuple(p) for p in project([x_d, tip])], fill=HEADING, width=3 * s)
         pen.polygon([tuple(p) for p in project(head)], fill=HEADING)
 
     def _draw_vehicle(self, pen: ImageDraw.ImageDraw, scene: Scene, eye: np.ndarray, rot: np.ndarray, s: int) -> None:
@@ -237,8 +232,7 @@ class HumanWindow(RealTimeClock):
             raise RuntimeError(f"matplotlib's backend {plt.get_backend()!r} opens no window; set MPLBACKEND to an interactive one (e.g. TkAgg)")
         super().__init__()
         self._plt, self.max_fps, self._title = plt, max_fps, title
-        self._figure = self._image = None
-        self._last_draw = -np.inf
+        self._figure, self._image, self._last_draw = None, None, -np.inf
 
     def due(self, sim_time: float) -> bool:
         """Whether a frame at ``sim_time`` should be drawn (at most ``max_fps`` per second)."""

@@ -122,37 +122,31 @@ class PyBulletBackend(PhysicsBackend):
         if preset not in PRESETS:
             raise ValueError(f"unknown pybullet preset {preset!r}; available: {sorted(PRESETS)}")
         valid = {f.name for f in fields(GapModel)}
-        unknown = sorted(set(overrides) - valid)
-        if unknown:
+        if unknown := sorted(set(overrides) - valid):
             raise TypeError(f"unknown pybullet option(s) {unknown}; valid: {sorted(valid)}")
         self.gap = replace(PRESETS[preset], **overrides)
         substeps = self.gap.physics_hz * dt
         if abs(substeps - round(substeps)) > 1e-9 or round(substeps) < 1:
             raise ValueError(f"physics_hz={self.gap.physics_hz} must be a multiple of the control rate {1 / dt:g} Hz")
         self.substeps = int(round(substeps))
-        self._rng = np.random.default_rng(seed)
-        self._rngs = [self._rng] * n_envs  # per vehicle: the shared stream until seed() is called
+        self._rngs = [np.random.default_rng(seed)] * n_envs  # per vehicle: the shared stream until seed() is called
         self._debug_items: dict[tuple[int, str], Any] = {}  # GUI lines drawn by show_goal, and what they show
-        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
-        c = self.client
+        self.client = c = pb.connect(pb.GUI if gui else pb.DIRECT)
         pb.setTimeStep(1.0 / self.gap.physics_hz, physicsClientId=c)
         pb.setGravity(0.0, 0.0, -QuadrotorParams().g, physicsClientId=c)
         ground = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
         self.ground = pb.createMultiBody(0.0, ground, physicsClientId=c)
         self.origins = np.array([[SPACING * k, 0.0, self.gap.altitude] for k in range(n_envs)])
-        self.bodies = [
-            pb.loadURDF(str(URDF_PATH), basePosition=self.origins[k].tolist(), flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
-            for k in range(n_envs)
-        ]
+        self.bodies = [pb.loadURDF(str(URDF_PATH), basePosition=origin.tolist(), flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+                       for origin in self.origins]
         if not self.gap.bullet_damping:
             for body in self.bodies:
                 pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
         n, nominal = n_envs, QuadrotorParams()
         self._arm = np.full(n, nominal.d)
         self._c_tf = np.full(n, nominal.c_tf * self.gap.c_tf_scale)
-        hover = nominal.hover_thrust
-        self._thrust = np.full((n, 4), hover)  # actual (lagged) motor thrusts
-        self._pending = [np.full((n, 4), hover) for _ in range(self.gap.action_delay_steps)]  # late commands
+        self._thrust = np.full((n, 4), nominal.hover_thrust)  # actual (lagged) motor thrusts
+        self._pending = [np.full((n, 4), nominal.hover_thrust) for _ in range(self.gap.action_delay_steps)]  # late commands
         self._state = QuadrotorState(np.zeros((n, 3)), np.zeros((n, 3)), np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3)))
         self._history = [self._state.copy() for _ in range(self.gap.sensor_delay_steps + 1)]
         self._sensed = self._state.copy() if self.gap.has_sensor_model else self._state
@@ -165,10 +159,8 @@ class PyBulletBackend(PhysicsBackend):
         pb.resetBasePositionAndOrientation(body, (self.origins[index] + FLIP @ state.x).tolist(), _quaternion(R_b), physicsClientId=c)
         pb.resetBaseVelocity(body, (FLIP @ state.v).tolist(), (R_b @ FLIP @ state.W).tolist(), physicsClientId=c)
         self._arm[index], self._c_tf[index] = params.d, params.c_tf * g.c_tf_scale
-        hover = params.hover_thrust
-        self._thrust[index] = hover  # motors spun up to hover, as the ODE env's instant motors
-        for pending in self._pending:
-            pending[index] = hover
+        for thrust in (self._thrust, *self._pending):  # motors spun up to hover, as the ODE env's instant motors
+            thrust[index] = params.hover_thrust
         self._read(index)
         if self.gap.has_sensor_model:
             for past in self._history:
@@ -181,8 +173,7 @@ class PyBulletBackend(PhysicsBackend):
         if g.action_delay_steps > 0:
             self._pending.append(command)
             command = self._pending.pop(0)
-        h = 1.0 / g.physics_hz
-        lag = 1.0 if g.motor_time_constant <= 0 else 1.0 - np.exp(-h / g.motor_time_constant)
+        lag = 1.0 if g.motor_time_constant <= 0 else 1.0 - np.exp(-(1.0 / g.physics_hz) / g.motor_time_constant)
         for _ in range(self.substeps):
             self._thrust += lag * (command - self._thrust)  # exact first-order lag per substep
             self._apply_wrench()
@@ -218,11 +209,8 @@ class PyBulletBackend(PhysicsBackend):
         if (index, "drawn") in self._debug_items and np.array_equal(self._debug_items[index, "drawn"], drawn):
             return  # unchanged: leave the lines, and the camera where the user moved it
         self._debug_items[index, "drawn"] = drawn
-        lines = {
-            "goal": (centre - [0.0, 0.0, 0.15], centre + [0.0, 0.0, 0.15], GOAL_COLOR),
-            "heading": (centre, centre + 0.5 * (FLIP @ np.asarray(b1d, dtype=float)), HEADING_COLOR),
-        }
-        for name, (start, end, color) in lines.items():
+        for name, start, end, color in (("goal", centre - [0.0, 0.0, 0.15], centre + [0.0, 0.0, 0.15], GOAL_COLOR),
+                                        ("heading", centre, centre + 0.5 * (FLIP @ np.asarray(b1d, dtype=float)), HEADING_COLOR)):
             key = (index, name)
             kwargs = {"replaceItemUniqueId": self._debug_items[key]} if key in self._debug_items else {}
             self._debug_items[key] = pb.addUserDebugLine(start.tolist(), end.tolist(), color, lineWidth=3, physicsClientId=c, **kwargs)
