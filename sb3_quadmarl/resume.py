@@ -115,8 +115,8 @@ def _env_state(venv: VecEnv) -> list[dict]:
 
 def _restore_env_state(venv: VecEnv, states: list[dict]) -> None:
     """Put ``_env_state(venv)``'s result back into an env built the same way, in place."""
-    kinds = [type(layer).__qualname__ for layer in (layers := _layers(venv))]
-    if kinds != [s["type"] for s in states]:
+    layers = _layers(venv)
+    if (kinds := [type(layer).__qualname__ for layer in layers]) != [s["type"] for s in states]:
         raise ValueError(f"the env is not built as at the checkpoint: layers {kinds}, checkpoint {[s['type'] for s in states]}")
     for layer, state in zip(layers, states):
         vars(layer).update(state["attrs"])
