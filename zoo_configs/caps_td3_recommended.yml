@@ -19,7 +19,7 @@ QuadrotorSARL-v0:
   final_action_noise: 0.05
   noise_decay_steps: 5000000      # sigma = 0.3 - 5e-8 t, as the released code
   max_grad_norm: 100.0
-  n_steps: 3                     # beyond the paper: 3-step returns (sb3_quadmarl/common/n_step.py)
+  n_steps: 3                     # beyond the paper: 3-step returns (sb3_quadmarl/common/buffers.py)
   lambda_t: 0.6
   lambda_s: 0.3
   lambda_m: 0.4                   # toward the hover thrusts

@@ -21,7 +21,7 @@ QuadrotorMARL-v0:
   final_action_noise: 0.05
   noise_decay_steps: 5000000      # sigma = 0.3 - 5e-8 t, as the released code
   max_grad_norm: 100.0
-  n_steps: 3                     # beyond the paper: 3-step returns (sb3_quadmarl/common/n_step.py)
+  n_steps: 3                     # beyond the paper: 3-step returns (sb3_quadmarl/common/buffers.py)
   lambda_t: [0.6, 0.04]          # translation, yaw (0.6 x 0.258^2)
   lambda_s: [0.3, 0.02]
   lambda_m: [0.4, 0.0]           # toward (f, tau) = (mg, 0); none on M3 (the equivariant yaw actor holds M3 = 0 on the goal)
