@@ -15,7 +15,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import cloudpickle
 import gymnasium as gym
@@ -49,11 +49,13 @@ class CheckpointOptions:
     :param save_freq: env steps between checkpoints; 0 keeps only those on Ctrl-C, deadline or stop step.
     :param deadline: ``time.time()`` after which the run checkpoints and stops (None: never).
     :param stop_at_step: step count at which the run checkpoints and stops (None: never).
+    :param on_save: called after each checkpoint is written (a runner records its wall time there).
     """
 
     save_freq: int = 20_000
     deadline: float | None = None
     stop_at_step: int | None = None
+    on_save: Callable[[], None] | None = None
 
 
 class TrainingInterrupted(KeyboardInterrupt):
@@ -265,6 +267,9 @@ class TrainingCheckpoint(BaseCallback):
                 if reason is not None:
                     raise
                 print(f"warning: checkpoint at step {n} not written ({exc}); the previous one is kept")
+            else:
+                if self.options.on_save is not None:
+                    self.options.on_save()
         self._last_rollout_end = n
         if reason is not None:
             self._on_training_end()
