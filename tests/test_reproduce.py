@@ -60,7 +60,7 @@ def test_a_stopped_run_resumes_where_its_checkpoint_is(tmp_path):
 
 
 def test_an_invocation_killed_after_a_checkpoint_keeps_its_wall_time(tmp_path):
-    """SIGKILL (a session that ends) gives no chance to write anything at the end: the wall time up
+    """SIGKILL (a process killed outright) gives no chance to write anything at the end: the wall time up
     to the last checkpoint is on disk already, and the resumed invocation adds its own."""
     script = (
         "import sys; from pathlib import Path; from sb3_quadmarl.experiments.plan import load_plan; "
