@@ -83,10 +83,11 @@ class MultiAgentReplayBuffer(ReplayBuffer):
 
     def _window_samples(self, batch_inds: np.ndarray, env_indices: np.ndarray, env: VecNormalize | None) -> MultiAgentReplayBufferSamples:
         """The transitions (``batch_inds``, ``env_indices``) with their n-step returns."""
-        indices, weights, last, discounts = _n_step_window(self, batch_inds, env_indices, self.gamma)
+        indices, inside, last = _n_step_window(self, batch_inds, env_indices)
+        weights, discounts = _discounting(inside, self.gamma)
         agent_weights, agent_discounts = weights[..., None], discounts
-        if self.agent_gamma is not None:
-            _, agent_weights, _, agent_discounts = _n_step_window(self, batch_inds, env_indices, np.array(self.agent_gamma))
+        if self.agent_gamma is not None:  # the same windows, each agent's own discount
+            agent_weights, agent_discounts = _discounting(inside, np.array(self.agent_gamma))
         column = env_indices[:, None]
         rewards = (self._normalize_reward(self.rewards[indices, column], env) * weights).sum(axis=1, keepdims=True)
         agent_rewards = (self._normalize_reward(self.agent_rewards[indices, column], env) * agent_weights).sum(axis=1)
@@ -104,20 +105,25 @@ class MultiAgentReplayBuffer(ReplayBuffer):
         )
 
 
-def _n_step_window(buffer: ReplayBuffer, batch_inds: np.ndarray, env_indices: np.ndarray, gamma: float | np.ndarray) -> tuple:
-    """Storage rows (B, n), gamma^j weights ((B, n, A) with one gamma per agent; 0 after the episode
-    ends), row of the last transition (B,) and bootstrap discount gamma^k ((B, 1) or (B, A))."""
+def _n_step_window(buffer: ReplayBuffer, batch_inds: np.ndarray, env_indices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Storage rows (B, n) of each sampled transition's window, which of them lie inside it (B, n:
+    up to the episode's end or the newest transition) and the row of its last transition (B,)."""
     steps = np.arange(buffer.n_steps).reshape(1, -1)
     indices = (batch_inds[:, None] + steps) % buffer.buffer_size
     column = env_indices[:, None]
     ended = np.logical_or(buffer.dones[indices, column], buffer.timeouts[indices, column])
     ended |= indices == (buffer.pos - 1) % buffer.buffer_size  # what follows the newest one is not its episode yet
     length = np.where(ended.any(axis=1), ended.argmax(axis=1), buffer.n_steps - 1)  # offset of the window's last transition
-    inside = steps <= length[:, None]
+    return indices, steps <= length[:, None], (batch_inds + length) % buffer.buffer_size
+
+
+def _discounting(inside: np.ndarray, gamma: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """gamma^j weights of the window's rewards (0 outside it; (B, n, A) with one gamma per agent) and
+    the bootstrap's gamma^k ((B, 1) or (B, A))."""
+    n_steps = inside.shape[1]
     if np.ndim(gamma):  # one discount per agent: a column each
         gamma = np.asarray(gamma, dtype=np.float32)
-        weights = gamma ** np.arange(buffer.n_steps, dtype=np.float32).reshape(1, -1, 1) * inside[..., None]
+        weights = gamma ** np.arange(n_steps, dtype=np.float32).reshape(1, -1, 1) * inside[..., None]
     else:
-        weights = gamma ** np.arange(buffer.n_steps, dtype=np.float32).reshape(1, -1) * inside
-    discounts = gamma ** inside.sum(axis=1, keepdims=True).astype(np.float32)
-    return indices, weights, (batch_inds + length) % buffer.buffer_size, discounts
+        weights = gamma ** np.arange(n_steps, dtype=np.float32).reshape(1, -1) * inside
+    return weights, gamma ** inside.sum(axis=1, keepdims=True).astype(np.float32)
