@@ -9,7 +9,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
 from sb3_quadmarl import MATD3, CAPSTD3
-from sb3_quadmarl.common.regularizers import MirrorMap, mirror_symmetry
+from sb3_quadmarl.common.regularizers import MirrorMap, distance
 from sb3_quadmarl.envs.observation_builder import goal_frame
 from sb3_quadmarl.envs.symmetry import mirror_state
 
@@ -76,8 +76,8 @@ def test_symmetry_term_vanishes_for_an_equivariant_actor_which_holds_no_bias_at_
 
     obs = th.rand(256, 21) * 2 - 1
     with th.no_grad():
-        assert mirror_symmetry(net(g.obs(obs)), g.action(net(obs))).item() > 1e-4
-        assert mirror_symmetry(symmetrized(g.obs(obs)), g.action(symmetrized(obs))).item() < 1e-12
+        assert distance(net(g.obs(obs)), g.action(net(obs))).item() > 1e-4
+        assert distance(symmetrized(g.obs(obs)), g.action(symmetrized(obs))).item() < 1e-12
         env = gym.make("QuadrotorMARL-v0", domain_randomization=False)
         at_goal = th.as_tensor(env.reset(seed=0, options={"state": {}})[0])[None]  # at rest on the goal: its own mirror image
         assert th.equal(g.obs(at_goal), at_goal)
@@ -94,7 +94,7 @@ def test_lambda_sym_drives_the_actor_toward_equivariance_and_is_logged():
     def asymmetry(model):
         with th.no_grad():
             a = model.actor(obs)
-            return sum(mirror_symmetry(model.actor(m.obs(obs))[:, :4], m.action(a)[:, :4]).item() for m in maps)
+            return sum(distance(model.actor(m.obs(obs))[:, :4], m.action(a)[:, :4]).item() for m in maps)
 
     model = MATD3("MlpPolicy", env, lambda_sym=[300.0, 30.0], **SMALL)
     model.learn(200)

@@ -16,7 +16,6 @@ def distance(a: th.Tensor, b: th.Tensor) -> th.Tensor:
     return F.mse_loss(a, b.expand_as(a))
 
 
-mirror_symmetry = distance  # L_sym = D(pi(g s), rho(g) pi(s)) for one mirror g
 
 
 def perturb(observations: th.Tensor, sigma: float) -> th.Tensor:
@@ -76,8 +75,8 @@ def caps_penalty(actor: Callable[[th.Tensor], th.Tensor], observations: th.Tenso
     used = sorted({m for g in groups if g.lambda_sym > 0 for m in g.mirrors})
     mirrored = {m: (actor(mirrors[m].obs(observations)), mirrors[m].action(actions)) for m in used}
 
-    def symmetry_term(g: CAPSGroup) -> th.Tensor:
-        return sum(mirror_symmetry(mirrored[m][0][:, g.actions], mirrored[m][1][:, g.actions]) for m in g.mirrors) / len(g.mirrors)
+    def symmetry_term(g: CAPSGroup) -> th.Tensor:  # L_sym = D(pi(g s), rho(g) pi(s)), averaged over the agent's mirrors
+        return sum(distance(mirrored[m][0][:, g.actions], mirrored[m][1][:, g.actions]) for m in g.mirrors) / len(g.mirrors)
 
     for g in groups:
         penalty: th.Tensor | float = 0.0
