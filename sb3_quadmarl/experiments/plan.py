@@ -99,6 +99,11 @@ class RunSpec:
     recipe: str = "paper"
 
     @property
+    def overrides(self) -> dict[str, Any]:
+        """What the run lays over its zoo config: the method's own overrides, then :attr:`hyperparams`."""
+        return {**self.method.hyperparams, **self.hyperparams}
+
+    @property
     def name(self) -> str:
         return run_name(self.method.name, self.seed, self.arm)
 

@@ -47,7 +47,7 @@ def run_hyperparams(spec: RunSpec) -> dict[str, Any]:
     :param spec: the run.
     """
     zoo.register()
-    hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **spec.method.hyperparams, **spec.hyperparams}
+    hyperparams = {**zoo.load_config(spec.method.conf_path, spec.method.env), **spec.overrides}
     where = f"{spec.method.conf_path} [{spec.method.env}] + method and budget overrides"
     zoo.check_hyperparams(spec.method.algo, hyperparams, where)
     zoo.check_env_kwargs(spec.method.env, hyperparams.get("env_kwargs"), where)
@@ -66,7 +66,7 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, options: CheckpointO
         print(f"{run_dir} had no checkpoint: moved to {aside}, starting over")
     from rl_zoo3.exp_manager import ExperimentManager
 
-    hyperparams = {**spec.method.hyperparams, **spec.hyperparams}
+    hyperparams = spec.overrides
     args = argparse.Namespace(method=spec.method.name, algo=spec.method.algo, env=spec.method.env, seed=spec.seed,
                               n_timesteps=spec.n_timesteps, conf_file=str(spec.method.conf_path), hyperparams=hyperparams)
     exp = ExperimentManager(
