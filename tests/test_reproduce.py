@@ -15,7 +15,8 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 
 from sb3_quadmarl.experiments.plan import load_plan
 from sb3_quadmarl.experiments.report import table_rows, target_checks
-from sb3_quadmarl.experiments.runs import CHECKPOINT, RESTORED, RESULT, run_job, run_lock
+from sb3_quadmarl.experiments.runs import RESTORED, RESULT, run_job, run_lock
+from sb3_quadmarl.resume import CHECKPOINT
 from sb3_quadmarl.zoo import ConfigError
 
 pytestmark = pytest.mark.slow  # trains models or runs the CLIs end to end

@@ -23,7 +23,7 @@ from sb3_quadmarl.callbacks import BEST_PROTOCOL_INFO, BEST_PROTOCOL_MODEL
 from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.evaluation.protocol import ProtocolConfig, run_protocol
 from sb3_quadmarl.experiments.plan import Evaluation, RunSpec
-from sb3_quadmarl.resume import CHECKPOINT, CheckpointOptions, TrainingInterrupted, checkpoint_dir, remove_checkpoint  # noqa: F401
+from sb3_quadmarl.resume import CheckpointOptions, TrainingInterrupted, checkpoint_dir, remove_checkpoint
 
 RESULT = "result.json"
 TRAJECTORIES = "trajectories.json"
