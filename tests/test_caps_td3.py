@@ -71,7 +71,8 @@ def test_spatial_term_perturbs_the_observation(warm_model):
         model._actor_loss(batch)
     finally:
         hook.remove()
-    plain, perturbed = seen  # pi(s), then pi(s_bar)
+    (stacked,) = seen  # one pass over s and s_bar
+    plain, perturbed = stacked.split(len(batch.observations))
     assert th.equal(plain, batch.observations)
     assert (perturbed - plain).std().item() == pytest.approx(model.caps_sigma, rel=0.15)
     assert perturb(th.zeros(4096, 3), 0.05).std().item() == pytest.approx(0.05, rel=0.05)
@@ -90,7 +91,7 @@ def test_spatial_term_is_a_ridge_on_the_policys_gain():
     obs = th.rand(200_000, 6)
     group = CAPSGroup("", slice(0, 2), lambda_t=0.0, lambda_s=1.0, lambda_m=0.0)
     for sigma in (0.05, 0.01):
-        _, logs = caps_penalty(actor, obs, obs, actor(obs), th.zeros(2), sigma, [group])
+        _, _, logs = caps_penalty(actor, obs, obs, th.zeros(2), sigma, [group])
         ridge = sigma**2 * actor.weight.pow(2).sum().item() / 2
         assert logs["train/caps_spatial"] == pytest.approx(ridge, rel=0.02)
 

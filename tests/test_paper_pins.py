@@ -392,7 +392,7 @@ def test_magnitude_term_pulls_toward_the_nominal_action_not_zero():
     obs = th.zeros(8, 21)
     cases = [(a_bar.expand(8, -1), (0.0, 0.0)), (th.zeros(8, 5), (A_F**2 / 4, 0.0)), (th.full((8, 5), 0.5), (((0.5 - A_F) ** 2 + 3 * 0.25) / 4, 0.25))]
     for actions, expected in cases:
-        penalties, logs = caps_penalty(lambda o: actions, obs, obs, actions, a_bar, 0.05, groups)
+        _, penalties, logs = caps_penalty(lambda o: actions.repeat(len(o) // len(actions), 1), obs, obs, a_bar, 0.05, groups)
         assert [float(p) for p in penalties] == pytest.approx(expected, abs=1e-7)
         assert [logs["train/translation/caps_magnitude"], logs["train/yaw/caps_magnitude"]] == pytest.approx(expected, abs=1e-7)
 

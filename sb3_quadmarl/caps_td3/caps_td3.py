@@ -23,7 +23,5 @@ class CAPSTD3(RegularizedTD3):
 
     def _actor_loss(self, replay_data: ReplayBufferSamples) -> tuple[th.Tensor, Logs]:
         obs, groups = replay_data.observations, self._caps_groups()
-        actions = self.actor(obs)
-        loss = -self._actor_q(obs, actions).mean()
-        (penalty,), logs = self._caps_penalty(obs, self._temporal_next(replay_data), actions, groups)
-        return loss + penalty, logs
+        actions, (penalty,), logs = self._caps_penalty(obs, self._temporal_next(replay_data), groups)
+        return -self._actor_q(obs, actions).mean() + penalty, logs

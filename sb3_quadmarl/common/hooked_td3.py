@@ -17,7 +17,7 @@ from torch.nn import functional as F
 
 from sb3_quadmarl.common.denormals import flush_denormal_scope
 from sb3_quadmarl.common.model_files import check_loads_as
-from sb3_quadmarl.common.optim import clip_grad_norm, frozen
+from sb3_quadmarl.common.optim import clip_grad_norms, frozen
 from sb3_quadmarl.common.schedules import SGDRSchedule, linear_decay, noise_progress_remaining
 
 SelfHookedTD3 = TypeVar("SelfHookedTD3", bound="HookedTD3")
@@ -144,7 +144,7 @@ class HookedTD3(TD3):
         module.optimizer.step()
 
     def _clip_gradients(self, module: th.nn.Module) -> None:
-        clip_grad_norm([p.grad for p in module.parameters() if p.grad is not None], self.max_grad_norm)
+        clip_grad_norms([[p.grad for p in module.parameters() if p.grad is not None]], self.max_grad_norm)
 
     def _update_targets(self) -> None:
         polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)

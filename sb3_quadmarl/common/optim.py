@@ -54,17 +54,21 @@ class CachedTrainingMode:
                 return super().set_training_mode(mode)
             self.__dict__["_mode_modules"] = modules
         for m in modules:
-            m.training = mode
-        self.training = mode
+            m.__dict__["training"] = mode  # a plain attribute: what nn.Module.__setattr__ would store, without its checks
+        self.__dict__["training"] = mode
 
 
-def clip_grad_norm(grads: list[th.Tensor], max_norm: float) -> None:
-    """``torch.nn.utils.clip_grad_norm_`` on these gradients, without the scaling pass when its
-    factor would be 1."""
-    if not grads:
+def clip_grad_norms(groups: list[list[th.Tensor]], max_norm: float) -> None:
+    """``torch.nn.utils.clip_grad_norm_`` on each group of gradients on its own, all groups' norms
+    in one pass: each group scaled by min(1, max_norm / (its norm + 1e-6)) (a factor of 1 leaves
+    its gradients as they are, bit for bit)."""
+    groups = [g for g in groups if g]
+    if not groups:
         return
-    total = th.nn.utils.get_total_norm(grads)
-    coef = max_norm / (total + 1e-6)
-    if coef.item() < 1.0:
-        for g in grads:
-            g.mul_(coef)
+    norms = th._foreach_norm([g for group in groups for g in group])
+    totals, start = [], 0
+    for group in groups:  # each group's total norm, as get_total_norm computes it
+        totals.append(th.linalg.vector_norm(th.stack(norms[start:start + len(group)]), 2.0))
+        start += len(group)
+    coefs = (max_norm / (th.stack(totals) + 1e-6)).clamp(max=1.0)
+    th._foreach_mul_([g for group in groups for g in group], [coef for coef, group in zip(coefs, groups) for _ in group])

@@ -132,9 +132,9 @@ class RegularizedTD3(HookedTD3):
         step_next = getattr(replay_data, "step_next_observations", None)
         return replay_data.next_observations if step_next is None else step_next
 
-    def _caps_penalty(self, observations: th.Tensor, next_observations: th.Tensor, actions: th.Tensor, groups: list[CAPSGroup]):
-        """Each agent's regularizers (:func:`~sb3_quadmarl.common.regularizers.caps_penalty`)."""
-        return caps_penalty(self.actor, observations, next_observations, actions, self._nominal_tensor, self.caps_sigma, groups, self._mirror_maps)
+    def _caps_penalty(self, observations: th.Tensor, next_observations: th.Tensor, groups: list[CAPSGroup]):
+        """pi(s) and each agent's regularizers (:func:`~sb3_quadmarl.common.regularizers.caps_penalty`)."""
+        return caps_penalty(self.actor, observations, next_observations, self._nominal_tensor, self.caps_sigma, groups, self._mirror_maps)
 
     def _setup_model(self) -> None:
         if self.critic_zoom and self.env is not None:  # load() without an env keeps the saved columns

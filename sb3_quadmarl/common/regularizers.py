@@ -35,10 +35,10 @@ class MirrorMap:
         self.action_sign = th.as_tensor(symmetry.action_sign, dtype=th.float32, device=device)
 
     def obs(self, observations: th.Tensor) -> th.Tensor:
-        return observations[:, self.obs_index] * self.obs_sign
+        return observations.index_select(1, self.obs_index) * self.obs_sign
 
     def action(self, actions: th.Tensor) -> th.Tensor:
-        return actions[:, self.action_index] * self.action_sign
+        return actions.index_select(1, self.action_index) * self.action_sign
 
 
 @dataclass(frozen=True)
@@ -58,22 +58,29 @@ class CAPSGroup:
     mirrors: tuple[int, ...] = ()
 
 
-def caps_penalty(actor: Callable[[th.Tensor], th.Tensor], observations: th.Tensor, next_observations: th.Tensor, actions: th.Tensor,
+def caps_penalty(actor: Callable[[th.Tensor], th.Tensor], observations: th.Tensor, next_observations: th.Tensor,
                  nominal_action: th.Tensor, sigma: float, groups: list[CAPSGroup],
-                 mirrors: Sequence[MirrorMap] = ()) -> tuple[list[th.Tensor | float], dict[str, float]]:
-    """Per agent, lambda_T L_T + lambda_S L_S + lambda_M L_M (paper eq. J_caps) + lambda_sym
-    L_sym, and each term's value for logging. Terms of weight 0 are not computed (no RNG drawn).
+                 mirrors: Sequence[MirrorMap] = ()) -> tuple[th.Tensor, list[th.Tensor | float], dict[str, float]]:
+    """pi(s_t) and, per agent, lambda_T L_T + lambda_S L_S + lambda_M L_M (paper eq. J_caps) +
+    lambda_sym L_sym, and each term's value for logging. The actor runs once, on s_t and every
+    input its terms need stacked; terms of weight 0 are not computed (no RNG drawn).
 
     :param actor: the joint actor. :param observations: s_t. :param next_observations: s_{t+1}.
-    :param actions: pi(s_t). :param nominal_action: a_bar. :param sigma: L_S's perturbation.
+    :param nominal_action: a_bar. :param sigma: L_S's perturbation.
     :param groups: each agent's weights. :param mirrors: the env's mirrors L_sym reads.
     """
+    used = sorted({m for g in groups if g.lambda_sym > 0 for m in g.mirrors})
+    inputs = {"s": observations}
+    if any(g.lambda_t > 0 for g in groups):
+        inputs["next"] = next_observations
+    if any(g.lambda_s > 0 for g in groups):
+        inputs["perturbed"] = perturb(observations, sigma)
+    inputs.update({m: mirrors[m].obs(observations) for m in used})
+    outputs = dict(zip(inputs, actor(th.cat(list(inputs.values()))).split(observations.shape[0])))  # one pass for all of them
+    actions = outputs["s"]
+    mirrored = {m: (outputs[m], mirrors[m].action(actions)) for m in used}
     penalties: list[th.Tensor | float] = []
     logs: dict[str, float] = {}
-    next_actions = actor(next_observations) if any(g.lambda_t > 0 for g in groups) else None
-    perturbed = actor(perturb(observations, sigma)) if any(g.lambda_s > 0 for g in groups) else None
-    used = sorted({m for g in groups if g.lambda_sym > 0 for m in g.mirrors})
-    mirrored = {m: (actor(mirrors[m].obs(observations)), mirrors[m].action(actions)) for m in used}
 
     def symmetry_term(g: CAPSGroup) -> th.Tensor:  # L_sym = D(pi(g s), rho(g) pi(s)), averaged over the agent's mirrors
         return sum(distance(mirrored[m][0][:, g.actions], mirrored[m][1][:, g.actions]) for m in g.mirrors) / len(g.mirrors)
@@ -82,8 +89,8 @@ def caps_penalty(actor: Callable[[th.Tensor], th.Tensor], observations: th.Tenso
         penalty: th.Tensor | float = 0.0
         a = actions[:, g.actions]
         terms = (
-            ("caps_temporal", g.lambda_t, lambda: distance(a, next_actions[:, g.actions])),  # L_T = D(pi(s_t), pi(s_{t+1}))
-            ("caps_spatial", g.lambda_s, lambda: distance(a, perturbed[:, g.actions])),  # L_S = D(pi(s_t), pi(s_bar))
+            ("caps_temporal", g.lambda_t, lambda: distance(a, outputs["next"][:, g.actions])),  # L_T = D(pi(s_t), pi(s_{t+1}))
+            ("caps_spatial", g.lambda_s, lambda: distance(a, outputs["perturbed"][:, g.actions])),  # L_S = D(pi(s_t), pi(s_bar))
             ("caps_magnitude", g.lambda_m, lambda: distance(a, nominal_action[g.actions])),  # paper eq. L_M = D(pi(s_t), a_bar)
             ("symmetry", g.lambda_sym, lambda: symmetry_term(g)),
         )
@@ -93,4 +100,4 @@ def caps_penalty(actor: Callable[[th.Tensor], th.Tensor], observations: th.Tenso
                 penalty = penalty + weight * value
                 logs[f"train/{g.prefix}{name}"] = value.item()
         penalties.append(penalty)
-    return penalties, logs
+    return actions, penalties, logs

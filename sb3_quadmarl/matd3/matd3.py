@@ -14,7 +14,7 @@ from torch.nn import functional as F
 
 from sb3_quadmarl.common.buffers import MultiAgentReplayBuffer, MultiAgentReplayBufferSamples
 from sb3_quadmarl.common.hooked_td3 import Logs
-from sb3_quadmarl.common.optim import clip_grad_norm
+from sb3_quadmarl.common.optim import clip_grad_norms
 from sb3_quadmarl.common.regularized_td3 import NO_MIRROR, RegularizedTD3
 from sb3_quadmarl.matd3.policies import MATD3Policy, MlpPolicy
 
@@ -135,14 +135,13 @@ class MATD3(RegularizedTD3):
         """Per agent i: -Q_{i,1}(s, a_1, .., pi_i(o_i), .., a_N) + CAPS_i, the other agents'
         actions from the batch (no agent's loss reaches another agent's actor)."""
         obs, groups = replay_data.observations, self._caps_groups()
-        actions = self.actor(obs)
+        actions, penalties, logs = self._caps_penalty(obs, self._temporal_next(replay_data), groups)
         joint = []
         for group in groups:
             a = replay_data.actions.clone()
             a[:, group.actions] = actions[:, group.actions]
             joint.append(a)
         q = self.critic.agent_q1(obs, th.stack(joint))  # (N, B, 1)
-        penalties, logs = self._caps_penalty(obs, self._temporal_next(replay_data), actions, groups)
         losses = [-q[i].mean() + penalties[i] for i in range(len(joint))]
         if len(losses) > 1:
             logs.update({f"train/{name}/actor_loss": loss.item() for name, loss in zip(self.agent_names, losses)})
@@ -154,8 +153,7 @@ class MATD3(RegularizedTD3):
 
     def _clip_gradients(self, module: th.nn.Module) -> None:
         """Each agent's networks are clipped to ``max_grad_norm`` on their own."""
-        for grads in module.agent_grads():
-            clip_grad_norm(grads, self.max_grad_norm)
+        clip_grad_norms(module.agent_grads(), self.max_grad_norm)
 
     def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
         super()._update_info_buffer(infos, dones)

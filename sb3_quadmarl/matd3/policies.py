@@ -135,14 +135,14 @@ class MultiAgentCritic(BaseModel):
         params = [p for p in (*self.weights, *self.biases) if p.grad is not None]
         return [[p.grad[i * k : (i + 1) * k] for p in params] for i in range(self.n_agents)]
 
-    def _batched(self, x: th.Tensor, heads: th.Tensor | None = None) -> th.Tensor:
+    def _batched(self, x: th.Tensor, heads: slice | None = None) -> th.Tensor:
         """x: (H', B, D) joint inputs of the heads ``heads`` (the first H' when None) -> (H', B, 1)."""
         x = th.cat([x, x.new_zeros(x.shape[:-1] + (1,))], dim=-1)
-        heads = slice(0, x.shape[0]) if heads is None else heads  # a leading slice is a view of the weights
+        heads = slice(0, x.shape[0]) if heads is None else heads  # a slice is a view of the weights, never a copy
         h = th.gather(x, 2, self.input_index[heads][:, None, :].expand(-1, x.shape[1], -1))
         last = len(self.weights) - 1
         for layer, (w, b) in enumerate(zip(self.weights, self.biases)):
-            w, b = w[heads], b[heads]  # indexing by a tensor copies the weights: only for a subset of heads
+            w, b = w[heads], b[heads]
             if layer < last:
                 h = self.activation(th.baddbmm(b, h, w))
             else:
@@ -164,11 +164,11 @@ class MultiAgentCritic(BaseModel):
         (n_agents, B, 1). The critic's own parameters get no gradient from this call."""
         features = self.extract_features(obs, self.features_extractor)
         x = th.cat([features.expand(self.n_agents, -1, -1), agent_actions], dim=-1)
-        heads = th.arange(0, self.n_agents * self.n_critics, self.n_critics, device=x.device)  # each agent's first head
+        heads = slice(0, self.n_agents * self.n_critics, self.n_critics)  # each agent's first head
         with frozen(self):
             if self.batched:
                 return self._batched(x, heads)
-            return th.stack([self.heads[h](x[j][:, self._inputs[h]]) for j, h in enumerate(heads.tolist())])
+            return th.stack([self.heads[h](x[j][:, self._inputs[h]]) for j, h in enumerate(range(*heads.indices(len(self.heads))))])
 
 
 class MATD3Policy(CachedTrainingMode, TD3Policy):
