@@ -6,12 +6,14 @@
     python evaluate.py --algo matd3 --env QuadrotorMARL-v0 --exp-id 2 --load-best --physics pybullet
     python evaluate.py --model path/to/model.zip --algo caps_td3 --env QuadrotorSARL-v0 --plot traj.png
     python evaluate.py --baseline geometric --env QuadrotorMARL-v0 --yaw0 30 150 --n-starts 100 --json out.json
+    python evaluate.py --export deploy/ctde --physics pybullet    # an export folder of python -m sb3_quadmarl.export
     python evaluate.py --algo matd3 --env QuadrotorMARL-v0 --goal-x 2 -1 -0.5 --goal-heading-deg 90   # elsewhere
 
 Prints the paper-style table (mean e_x [cm], mean e_b1 [deg], crashes, smoothness) per initial
 heading error, writes it as JSON with --json, and with --plot the e_x(t), e_b1(t), tilt(t)
 figure of start --plot-start. --goal-x and --goal-heading-deg move and turn the whole protocol
-(goal, start cube and initial headings). A model whose class or spaces do not match --algo and
+(goal, start cube and initial headings). --export flies the exported actors (ONNX or TorchScript)
+in the env and with the env options their manifest names. A model whose class or spaces do not match --algo and
 --env (with --env-kwargs) is refused with the reason, as are a file that is not a complete model
 .zip, flags out of their range (sb3_quadmarl/validation.py: --duration 0, --yaw0 nan) and --json
 or --plot paths that cannot be written, all before anything flies.
@@ -34,6 +36,7 @@ from stable_baselines3.common.save_util import load_from_zip_file
 from sb3_quadmarl import validation, zoo
 from sb3_quadmarl.common.model_files import saved_algorithm, saved_policy_class
 from sb3_quadmarl.controllers import GeometricController
+from sb3_quadmarl.deploy import ExportedPolicy
 from sb3_quadmarl.evaluation import ProtocolConfig, format_table, run_protocol
 from sb3_quadmarl.evaluation.protocol import protocol_steps
 from sb3_quadmarl.plots import run_dirs, trajectory_figure
@@ -46,16 +49,18 @@ BASELINES = {"geometric": GeometricController}
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", choices=sorted(TASK_OF_ENV), default="QuadrotorSARL-v0", help="env the policy acts in")
+    parser.add_argument("--env", choices=sorted(TASK_OF_ENV), default=None, help="env the policy acts in (default: the export's, else QuadrotorSARL-v0)")
     parser.add_argument("--algo", choices=zoo.CLI_ALGOS, default=None, help="algorithm of the model to load")
     parser.add_argument("--model", type=Path, default=None, help="model .zip (default: from the zoo layout)")
     parser.add_argument("-f", "--log-folder", type=Path, default=Path("logs"), help="zoo log folder")
     parser.add_argument("--exp-id", type=int, default=0, help="run id in the zoo layout (0: latest)")
     parser.add_argument("--load-best", action="store_true", help="load best_model.zip instead of the final model")
     parser.add_argument("--baseline", choices=sorted(BASELINES), default=None, help="evaluate a classical controller instead")
+    parser.add_argument("--export", type=Path, default=None, help="evaluate an export folder (python -m sb3_quadmarl.export) instead")
     parser.add_argument("--physics", choices=["ode", "pybullet"], default="ode", help="physics backend")
     parser.add_argument("--preset", choices=["realistic", "matched"], default="realistic", help="PyBullet gap preset (with --physics pybullet)")
-    parser.add_argument("--env-kwargs", nargs="+", action=StoreDict, default={}, help="env options the model was trained with, k:v (as rl_zoo3)")
+    parser.add_argument("--env-kwargs", nargs="+", action=StoreDict, default={},
+                        help="env options the model was trained with, k:v (as rl_zoo3); with --export, over its manifest's")
     parser.add_argument("--yaw0", type=float, nargs="+", default=[30.0, 150.0], help="initial heading errors [deg]")
     parser.add_argument("--n-starts", type=int, default=100, help="starts per initial heading error")
     parser.add_argument("--duration", type=float, default=7.0, help="episode length [s]")
@@ -72,8 +77,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error("--model needs --algo (the class to load it with)")
     if args.baseline is not None and (args.algo or args.model):
         parser.error("give either --baseline or a model (--algo/--model), not both")
-    if args.baseline is None and args.algo is None:
+    if args.export is not None and (args.baseline or args.algo or args.model):
+        parser.error("--export flies the export alone: leave out --baseline, --algo and --model")
+    if args.baseline is None and args.algo is None and args.export is None:
         args.baseline = "geometric"
+    if args.env is None and args.export is None:
+        args.env = "QuadrotorSARL-v0"
     for flag, key, value in (("--n-starts", "n_starts", args.n_starts), ("--yaw0", "yaw0_deg", args.yaw0),
                              ("--duration", "duration_s", args.duration), ("--seed", "seed", args.seed),
                              ("--goal-x", "goal_x", args.goal_x), ("--goal-heading-deg", "goal_heading_deg", args.goal_heading_deg)):
@@ -133,11 +142,37 @@ def model_path(args: argparse.Namespace) -> Path:
     return path
 
 
-def load_policy(args: argparse.Namespace, env: gym.Env):
-    """The policy to fly and its name: the baseline, or the model checked against --algo and the env.
+def load_export_settings(args: argparse.Namespace) -> ExportedPolicy:
+    """The export at --export; sets --env to its env and lays --env-kwargs over its manifest's env
+    options. ``ValueError`` (``ExportError``) for a folder that is no export or an --env it contradicts.
+
+    :param args: the parsed flags (``env`` and ``env_kwargs`` are filled in).
+    """
+    policy = ExportedPolicy(args.export)
+    manifest = policy.manifest
+    env_id, task = manifest.get("source", {}).get("env_id"), manifest.get("task")
+    if TASK_OF_ENV.get(env_id) != task:
+        raise ValueError(f"export {args.export} was made for env {env_id!r} (task {task!r}); evaluate.py flies {sorted(TASK_OF_ENV)}")
+    if args.env is not None and args.env != env_id:
+        raise ValueError(f"--env {args.env} contradicts export {args.export}, made for {env_id}; leave --env out")
+    saved = manifest.get("env_config", {}).get("env_kwargs") or {}
+    args.env = env_id
+    args.env_kwargs = {**{k: v for k, v in saved.items() if k not in ("physics", "physics_kwargs")}, **args.env_kwargs}
+    return policy
+
+
+def load_policy(args: argparse.Namespace, env: gym.Env, exported: ExportedPolicy | None = None):
+    """The policy to fly and its name: the export, the baseline, or the model checked against --algo and the env.
 
     :param args: the parsed flags. :param env: the env built from --env and --env-kwargs.
+    :param exported: the loaded --export, checked against the env's agents.
     """
+    if exported is not None:
+        mine = [(a.name, a.obs_slice, a.action_slice) for a in env.unwrapped.agents]
+        if exported.agent_slices != mine:
+            raise ValueError(f"export {args.export} has agents (name, observation slice, action slice) {exported.agent_slices}, "
+                             f"but {args.env} with these options has {mine}")
+        return exported, f"{exported.manifest['source']['algo']} {exported.manifest['format']} export"
     if args.baseline is not None:
         return BASELINES[args.baseline](env), args.baseline
     path = model_path(args)
@@ -176,15 +211,16 @@ def check_model_matches(path: Path, algo: str, env_id: str, env: gym.Env) -> Non
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    env_kwargs: dict = {**args.env_kwargs, "physics": args.physics}
-    if args.physics == "pybullet":  # run_protocol seeds the sensor noise with --seed
-        env_kwargs["physics_kwargs"] = {"preset": args.preset}
     try:
+        exported = load_export_settings(args) if args.export is not None else None
+        env_kwargs: dict = {**args.env_kwargs, "physics": args.physics}
+        if args.physics == "pybullet":  # run_protocol seeds the sensor noise with --seed
+            env_kwargs["physics_kwargs"] = {"preset": args.preset}
         config = ProtocolConfig(n_starts=args.n_starts, yaw0_deg=tuple(args.yaw0), duration_s=args.duration, seed=args.seed,
                                 goal_x=tuple(args.goal_x), goal_heading_deg=args.goal_heading_deg)
         env = gym.make(args.env, **env_kwargs)
         protocol_steps(config, env.unwrapped.config.dt)  # --duration of at least one control step
-        policy, name = load_policy(args, env)
+        policy, name = load_policy(args, env, exported)
     except (FileNotFoundError, TypeError, ValueError) as exc:
         print(f"evaluate.py: error: {exc}", file=sys.stderr)
         return 2
@@ -193,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     print(format_table(rows, f"{name} ({args.env}, {physics})"))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        record = {"method": name, "model": str(model_path(args)) if args.baseline is None else None, "env": args.env,
+        record = {"method": name, "model": None if args.baseline else str(args.export or model_path(args)), "env": args.env,
                   "physics": physics, "goal_x": list(args.goal_x), "goal_heading_deg": args.goal_heading_deg,
                   "rows": [r.to_dict() for r in rows]}
         args.json.write_text(json.dumps(record, indent=2))

@@ -15,7 +15,8 @@ import torch as th
 from sb3_quadmarl.deploy.actors import ExportError, action_maps, physical_actors
 from sb3_quadmarl.deploy.manifest import BUILDER_FILE, MANIFEST, add_hashes, build_manifest
 from sb3_quadmarl.deploy.sources import ExportSource
-from sb3_quadmarl.deploy.writers import FORMATS, SUFFIX, load_export, write_actor
+from sb3_quadmarl.deploy.policy import ExportedPolicy
+from sb3_quadmarl.deploy.writers import FORMATS, SUFFIX, write_actor
 from sb3_quadmarl.envs import observation_builder
 from sb3_quadmarl.envs.gym_env import QuadrotorEnv
 from sb3_quadmarl.envs.tasks import TASKS
@@ -92,9 +93,7 @@ def export(source: ExportSource, fmt: str, out_dir: Path) -> Path:
             agent_entry.update(write_actor(actor, agent_entry["input"]["shape"][1], fmt, tmp / files[name], embedded))
         shutil.copyfile(observation_builder.__file__, tmp / BUILDER_FILE)
         (tmp / MANIFEST).write_text(json.dumps(add_hashes(manifest, tmp), indent=2) + "\n")
-        _, runners = load_export(tmp)
-        loaded = {name: runners[name](obs[:, agent.obs_slice]) for name, agent in zip(actors, env.agents)}
-        _check(f"the written {fmt} files", _joint(loaded, env, CHECK_SAMPLES), want)
+        _check(f"the written {fmt} files", ExportedPolicy(tmp).physical(obs), want)
         if out_dir.exists():
             raise ExportError(f"output path {out_dir} appeared while exporting; remove it or choose another")
         umask = os.umask(0)

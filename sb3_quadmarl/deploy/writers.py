@@ -10,6 +10,7 @@ from typing import Any, Callable
 import numpy as np
 
 from sb3_quadmarl.deploy.actors import ExportError, PhysicalActor
+from sb3_quadmarl.deploy.manifest import MANIFEST
 
 SUFFIX = {"torchscript": ".pt", "onnx": ".onnx"}
 FORMATS = tuple(SUFFIX)
@@ -110,8 +111,27 @@ def load_export(folder: Path, threads: int | None = None) -> tuple[dict[str, Any
     """An export's manifest and a runner per agent, by agent name (joint-action order).
 
     :param folder: the export's output folder. :param threads: threads per runner.
+    :raises ExportError: for a folder without a readable manifest or without the files it names.
     """
     folder = Path(folder)
-    manifest = json.loads((folder / "manifest.json").read_text())
-    make = {"torchscript": torchscript_runner, "onnx": onnx_runner}[manifest["format"]]
-    return manifest, {agent["name"]: make(folder / agent["file"], threads) for agent in manifest["agents"]}
+    path = folder / MANIFEST
+    if not folder.is_dir():
+        raise ExportError(f"{folder} {'is not a folder' if folder.exists() else 'does not exist'}; an export is the folder python -m sb3_quadmarl.export writes")
+    if not path.is_file():
+        raise ExportError(f"{folder} is not an export folder: it has no {MANIFEST} (python -m sb3_quadmarl.export writes one)")
+    try:
+        manifest = json.loads(path.read_text())
+        make = {"torchscript": torchscript_runner, "onnx": onnx_runner}[manifest["format"]]
+        files = {agent["name"]: folder / agent["file"] for agent in manifest["agents"]}
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ExportError(f"{path} is not an export manifest ({type(exc).__name__}: {exc})") from exc
+    missing = [str(f) for f in files.values() if not f.is_file()]
+    if missing:
+        raise ExportError(f"{folder} is an incomplete export: {missing} named in its manifest are missing")
+    runners = {}
+    for name, file in files.items():
+        try:
+            runners[name] = make(file, threads)
+        except Exception as exc:  # noqa: BLE001 - torch and onnxruntime raise their own kinds; name the file
+            raise ExportError(f"cannot load {file} as {manifest['format']}: {type(exc).__name__}: {str(exc).strip().splitlines()[0]}") from exc
+    return manifest, runners

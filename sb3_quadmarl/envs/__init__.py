@@ -1,4 +1,5 @@
-"""Quadrotor envs: the shared core, the SARL and joint-action MARL tasks, and a batched VecEnv."""
+"""Quadrotor envs: the shared core, the SARL and joint-action MARL tasks, a batched VecEnv and
+PettingZoo views of the MARL env (``parallel_env``, ``aec_env``: the ``marl`` extra)."""
 
 from sb3_quadmarl.envs.config import InitialStateDistribution, QuadrotorEnvConfig
 from sb3_quadmarl.envs.core import QuadrotorCore
@@ -11,8 +12,12 @@ def __getattr__(name: str):
         from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
 
         return QuadrotorVecEnv
+    if name in ("QuadrotorParallelEnv", "parallel_env", "aec_env"):  # imported on first use: pettingzoo is optional
+        from sb3_quadmarl.envs import pettingzoo_env
+
+        return getattr(pettingzoo_env, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["AgentSpec", "InitialStateDistribution", "QuadrotorCore", "QuadrotorEnv", "QuadrotorEnvConfig", "QuadrotorMARLEnv",
-           "QuadrotorSARLEnv", "QuadrotorVecEnv"]
+           "QuadrotorSARLEnv", "QuadrotorVecEnv"]  # without the PettingZoo views: `import *` works without the extra
