@@ -79,13 +79,16 @@ class GroupAveragedNet(nn.Module):
         self.register_buffer("obs_sign", th.as_tensor(np.stack([o[1] for o, _ in group]), dtype=th.float32), persistent=False)
         self.register_buffer("act_index", th.as_tensor(np.stack([i for i, _ in inverses])), persistent=False)
         self.register_buffer("act_sign", th.as_tensor(np.stack([s for _, s in inverses]), dtype=th.float32), persistent=False)
+        n_act = self.act_index.shape[1]  # act_index as columns of the flattened (|G| x n_act) outputs
+        self.register_buffer("act_flat_index", (self.act_index + n_act * th.arange(len(group)).unsqueeze(1)).flatten(), persistent=False)
 
     @property
     def group_size(self) -> int:
         return int(self.obs_index.shape[0])
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
-        images = obs[:, self.obs_index] * self.obs_sign  # (B, |G|, d): g o for every g
-        out = self.net(images.reshape(-1, obs.shape[1])).view(obs.shape[0], self.group_size, -1)
-        index = self.act_index.unsqueeze(0).expand(obs.shape[0], -1, -1)
-        return (th.gather(out, 2, index) * self.act_sign).mean(dim=1)  # rho(g)^-1 pi(g o), averaged
+        n, size = obs.shape[0], self.group_size
+        images = obs.index_select(1, self.obs_index.flatten()).view(n, size, -1) * self.obs_sign  # (B, |G|, d): g o for every g
+        out = self.net(images.view(n * size, -1)).view(n, size * self.act_index.shape[1])
+        out = out.index_select(1, self.act_flat_index).view(n, size, -1)  # row g: pi(g o) permuted by rho(g)^-1
+        return (out * self.act_sign).mean(dim=1)  # rho(g)^-1 pi(g o), averaged

@@ -147,9 +147,14 @@ class HookedTD3(TD3):
         clip_grad_norms([[p.grad for p in module.parameters() if p.grad is not None]], self.max_grad_norm)
 
     def _update_targets(self) -> None:
-        polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-        polyak_update(self.actor.parameters(), self.actor_target.parameters(), self.tau)
-        # Copy running stats, see SB3 GH issue #996
+        """TD3's soft update theta' <- (1 - tau) theta' + tau theta of the critics and the actor, in two
+        foreach ops over all their tensors; batch-norm statistics copied (SB3 GH issue #996)."""
+        pairs = [(t, p) for online, target in ((self.critic, self.critic_target), (self.actor, self.actor_target))
+                 for p, t in zip(online.parameters(), target.parameters(), strict=True)]
+        targets, online = [t for t, _ in pairs], [p for _, p in pairs]
+        with th.no_grad():
+            th._foreach_mul_(targets, 1 - self.tau)
+            th._foreach_add_(targets, online, alpha=self.tau)
         polyak_update(self.critic_batch_norm_stats, self.critic_batch_norm_stats_target, 1.0)
         polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
 

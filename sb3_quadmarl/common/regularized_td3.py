@@ -104,14 +104,15 @@ class RegularizedTD3(HookedTD3):
         obs = replay_data.observations
         flip = th.rand(obs.shape[0], 1, device=obs.device) < self.mirror_batch
         pick = th.randint(len(self._joint_mirrors), (obs.shape[0], 1), device=obs.device)
+        masks = [flip & (pick == k) for k in range(len(self._joint_mirrors))]  # the samples each mirror maps
         fields = {"observations": "obs", "next_observations": "obs", "step_next_observations": "obs", "actions": "action"}
         out = {}
         for name, kind in fields.items():
             value = getattr(replay_data, name, None)
             if value is None:  # no s_{t+1} of its own: a one-step batch
                 continue
-            for k, m in enumerate(self._joint_mirrors):
-                value = th.where(flip & (pick == k), getattr(m, kind)(value), value)
+            for mask, m in zip(masks, self._joint_mirrors):
+                value = th.where(mask, getattr(m, kind)(value), value)
             out[name] = value
         return replay_data._replace(**out)
 

@@ -145,9 +145,9 @@ class MultiAgentCritic(BaseModel):
             w, b = w[heads], b[heads]
             if layer < last:
                 h = self.activation(th.baddbmm(b, h, w))
-            else:
+            else:  # one output per head: a product and a sum, which this CPU runs ~5x faster than a batched matrix-vector product
                 with fp32_output(h):  # Q ~ 100 must resolve 0.01: never a bf16 output
-                    h = th.baddbmm(b, h.float(), w)
+                    h = (h.float() * w.transpose(1, 2)).sum(dim=-1, keepdim=True) + b
         return h + self.head_offsets[heads]  # each head's agent's q_offset (the same fp32 sum as adding one number)
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
