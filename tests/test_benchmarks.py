@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = ROOT / "benchmarks"
-KEPT = ["caps_smoothness", "compare_runs", "denormals", "env_speed", "export_latency", "recipe_speed", "released_actor", "reproduce", "throughput"]
+KEPT = ["caps_smoothness", "compare_arms", "compare_runs", "denormals", "env_speed", "export_latency", "recipe_speed", "released_actor", "reproduce", "throughput"]
 
 
 def run_script(name: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
