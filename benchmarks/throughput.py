@@ -8,13 +8,24 @@ target update, acting), each timed on the model itself.
     python benchmarks/throughput.py --out docs/benchmarks/throughput.json
 
 Networks and batch are the paper's: critics [512, 512], batch 256, policy delay 3.
+
+``--sizes recipe`` times instead, side by side, stock SB3 TD3, SBX's TD3 (SB3 in JAX, its update
+jit-compiled; the row is skipped with a note where ``sbx-rl`` is not installed) and our CAPS-TD3,
+all at the recommended recipe's widths (actor [16, 16], critics [128, 128], batch 256, policy
+delay 3, ``QuadrotorSARL-v0``), next to the shipped recipes built as train.py builds them
+(benchmarks/recipe_speed.py): the SARL and CTDE recommended recipes and the paper's CTDE:
+
+    python benchmarks/throughput.py --sizes recipe --out docs/benchmarks/throughput_recipe.json
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import platform
+import sys
+import tempfile
 import time
 from datetime import date
 from pathlib import Path
@@ -30,6 +41,8 @@ from sb3_quadmarl import CAPSTD3, MATD3
 
 BATCH, HIDDEN, DELAY, WARMUP = 256, 512, 3, 1000
 COMMON = dict(batch_size=BATCH, policy_delay=DELAY, learning_starts=WARMUP, seed=0)
+RECIPE_NETS = dict(net_arch=dict(pi=[16, 16], qf=[128, 128]))  # the recommended recipe's widths (copied per model: SBX adds its own keys)
+RECIPES = ("SARL recommended", "CTDE recommended", "CTDE paper")  # cases of benchmarks/recipe_speed.py
 
 
 def critic_step_flops(head_inputs: list[int], actor_heads: int) -> float:
@@ -58,6 +71,45 @@ def cases() -> dict:
         "matd3 dtde fp32": (lambda: MATD3("MlpPolicy", marl, mode="dtde", max_grad_norm=100.0, **COMMON), dtde_flops, False),
         "matd3 dtde bf16": (lambda: MATD3("MlpPolicy", marl, mode="dtde", max_grad_norm=100.0, mixed_precision=True, **COMMON), dtde_flops, True),
     }
+
+
+def recipe_cases(folder: Path) -> dict:
+    """Name -> builder of the ``--sizes recipe`` rows (the recipes' run files under ``folder``)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import recipe_speed  # the shipped recipes, built as train.py builds them
+
+    def sarl() -> gym.Env:  # an env of its own per model
+        return gym.make("QuadrotorSARL-v0")
+
+    cases = {"td3 (SB3)": lambda: TD3("MlpPolicy", sarl(), policy_kwargs=copy.deepcopy(RECIPE_NETS), **COMMON)}
+    try:
+        import sbx
+    except ImportError:
+        print("note: sbx-rl is not installed (pip install sbx-rl): the SBX TD3 row is left out")
+    else:
+        cases["td3 (SBX, JAX)"] = lambda: sbx.TD3("MlpPolicy", sarl(), policy_kwargs=copy.deepcopy(RECIPE_NETS), **COMMON)
+    cases["caps_td3 (ours, same sizes)"] = lambda: CAPSTD3("MlpPolicy", sarl(), max_grad_norm=100.0, policy_kwargs=copy.deepcopy(RECIPE_NETS), **COMMON)
+    for i, case in enumerate(RECIPES):
+        cases[f"{case} (ours)"] = lambda case=case, i=i: recipe_speed.make(case, folder / str(i))
+    return cases
+
+
+def recipe_table(args: argparse.Namespace) -> dict:
+    """The ``--sizes recipe`` rows: env steps/s, interleaved repeats, ratios to stock SB3 TD3."""
+    with tempfile.TemporaryDirectory() as tmp:
+        models = {name: make().learn(WARMUP + 10) for name, make in recipe_cases(Path(tmp)).items()}
+        speed: dict[str, list[float]] = {name: [] for name in models}
+        for _ in range(args.repeats):
+            for name, model in models.items():
+                t0 = time.perf_counter()
+                model.learn(args.steps, reset_num_timesteps=False)
+                speed[name].append(args.steps / (time.perf_counter() - t0))
+    base = float(np.median(speed["td3 (SB3)"]))
+    table = {name: {"env_steps_per_s": float(np.median(v)), "x_sb3_td3": float(np.median(v)) / base, "all_repeats": v} for name, v in speed.items()}
+    print(f"{'case':36s} {'steps/s':>8s} {'x SB3 TD3':>10s}")
+    for name, row in table.items():
+        print(f"{name:36s} {row['env_steps_per_s']:8.1f} {row['x_sb3_td3']:10.2f}")
+    return table
 
 
 def matmul_rate(dtype: th.dtype, repeats: int = 200) -> float:
@@ -106,8 +158,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=300, help="env steps (each with a gradient step) per measurement")
     parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats; the median is reported")
+    parser.add_argument("--sizes", choices=["paper", "recipe"], default="paper",
+                        help="paper: the paper's networks with the FLOP analysis; recipe: the recommended recipe's widths, SB3 / SBX / ours")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
+    if args.sizes == "recipe":  # one torch thread, as the reproduction's runs train
+        th.set_num_threads(1)
+        table = recipe_table(args)
+        if args.out:
+            meta = {"date": date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
+                    "torch": th.__version__, "torch_threads": th.get_num_threads()}
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(json.dumps({"meta": meta, "args": {k: str(v) for k, v in vars(args).items()}, "results": table}, indent=2))
+        return
     models, flops, bf16 = {}, {}, {}
     for name, (make, f, mixed) in cases().items():
         models[name], flops[name], bf16[name] = make().learn(WARMUP + 10), f, mixed
