@@ -57,7 +57,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def next_command(args: argparse.Namespace, arms: list[str]) -> str:
-    """The reproduce.py command that trains the next seeds of ``arms`` into the same runs folder."""
+    """The reproduce.py command that trains the next seeds of ``arms`` and of the baseline (every
+    comparison is against it) into the same runs folder."""
+    arms = [args.baseline, *[a for a in arms if a != args.baseline]]
     plan = args.plan.resolve()
     plan = plan.relative_to(Path.cwd()) if plan.is_relative_to(Path.cwd()) else plan  # zoo_configs/... from the checkout
     words = ["python", "benchmarks/reproduce.py", "--plan", str(plan), "--budget", args.budget, "--methods", args.method,

@@ -187,7 +187,7 @@ def test_the_script_writes_the_tables_the_json_and_rliables_figure(tmp_path: Pat
     assert row_of(data, "ex_ode_30", "recipe")["values"] == [4.0, 5.0, 6.0]
     assert [r["arm"] for r in data["metrics"]["ex_ode_30"]["arms"]] == ["recipe", "one_step", "no_q_offset"]  # the plan's order, not the alphabet's
     assert data["more_seeds"] == ["one_step"]
-    command = f"python benchmarks/reproduce.py --plan zoo_configs/leave_one_out.yml --budget screen --methods ctde --seeds 103 104 --arms one_step --runs-dir {runs}"
+    command = f"python benchmarks/reproduce.py --plan zoo_configs/leave_one_out.yml --budget screen --methods ctde --seeds 103 104 --arms recipe one_step --runs-dir {runs}"
     assert data["command"] == command and out.stdout.rstrip().endswith(command)
 
 

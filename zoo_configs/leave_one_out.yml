@@ -1,10 +1,9 @@
 # Leave-one-out of the recommended recipe (benchmarks/reproduce.py --plan zoo_configs/leave_one_out.yml):
 # each arm reverts one departure from the paper (or one tightly coupled pair) to the paper's value,
 # everything else as zoo_configs/matd3_recommended.yml, CTDE, 150k steps, final models, the full protocol.
-# Seeds from 100 up: no earlier choice used them. Screen on 100-102; an arm whose interval overlaps
-# the recipe's gets 103-104 (--seeds 103 104 --arms ...). The two 512-wide arms (critic_512, paper)
-# cost 4x the others and come last. --report writes each arm's tables; benchmarks/compare_arms.py
-# the rliable comparison.
+# Seeds from 100 up: no earlier choice used them. Screen on 100-102; an arm whose interval overlaps the
+# recipe's gets 103-104, and so does the recipe (benchmarks/compare_arms.py: the rliable comparison, and
+# the command for those seeds). The two 512-wide arms (critic_512, paper) cost 4x the others and come last.
 budgets:
   screen:
     n_timesteps: 150000
