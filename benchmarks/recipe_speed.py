@@ -94,6 +94,18 @@ def make(case: str, folder: Path):
     return model.learn(WARMUP + 10)
 
 
+def interleaved_speeds(models: dict, steps: int, repeats: int) -> dict[str, list[float]]:
+    """Env steps/s of each model's training in each of ``repeats`` rounds; a round trains every
+    model ``steps`` steps in turn, so a change of the machine's load falls on all of them alike."""
+    speed: dict[str, list[float]] = {name: [] for name in models}
+    for _ in range(repeats):
+        for name, model in models.items():
+            t0 = time.perf_counter()
+            model.learn(steps, reset_num_timesteps=False)
+            speed[name].append(steps / (time.perf_counter() - t0))
+    return speed
+
+
 def profile(model, steps: int, top: int = 25) -> dict:
     """Where ``steps`` env steps of ``model``'s training spend their time: cProfile's functions
     (own time) and torch's ops (self CPU time, over a tenth of the steps)."""
@@ -153,12 +165,7 @@ def main() -> None:
         return
     with tempfile.TemporaryDirectory() as tmp:
         models = {name: make(name, Path(tmp) / str(i)) for i, name in enumerate(args.cases)}
-        speed: dict[str, list[float]] = {name: [] for name in models}
-        for _ in range(args.repeats):
-            for name, model in models.items():
-                t0 = time.perf_counter()
-                model.learn(args.steps, reset_num_timesteps=False)
-                speed[name].append(args.steps / (time.perf_counter() - t0))
+        speed = interleaved_speeds(models, args.steps, args.repeats)
         for model in models.values():
             model.env.close()
     base = float(np.median(speed[args.cases[0]]))

@@ -39,6 +39,9 @@ from stable_baselines3.common.utils import polyak_update
 import sb3_quadmarl  # noqa: F401
 from sb3_quadmarl import CAPSTD3, MATD3
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import recipe_speed  # noqa: E402  the shipped recipes, built as train.py builds them
+
 BATCH, HIDDEN, DELAY, WARMUP = 256, 512, 3, 1000
 COMMON = dict(batch_size=BATCH, policy_delay=DELAY, learning_starts=WARMUP, seed=0)
 RECIPE_NETS = dict(net_arch=dict(pi=[16, 16], qf=[128, 128]))  # the recommended recipe's widths (copied per model: SBX adds its own keys)
@@ -75,9 +78,6 @@ def cases() -> dict:
 
 def recipe_cases(folder: Path) -> dict:
     """Name -> builder of the ``--sizes recipe`` rows (the recipes' run files under ``folder``)."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    import recipe_speed  # the shipped recipes, built as train.py builds them
-
     def sarl() -> gym.Env:  # an env of its own per model
         return gym.make("QuadrotorSARL-v0")
 
@@ -98,12 +98,7 @@ def recipe_table(args: argparse.Namespace) -> dict:
     """The ``--sizes recipe`` rows: env steps/s, interleaved repeats, ratios to stock SB3 TD3."""
     with tempfile.TemporaryDirectory() as tmp:
         models = {name: make().learn(WARMUP + 10) for name, make in recipe_cases(Path(tmp)).items()}
-        speed: dict[str, list[float]] = {name: [] for name in models}
-        for _ in range(args.repeats):
-            for name, model in models.items():
-                t0 = time.perf_counter()
-                model.learn(args.steps, reset_num_timesteps=False)
-                speed[name].append(args.steps / (time.perf_counter() - t0))
+        speed = recipe_speed.interleaved_speeds(models, args.steps, args.repeats)
     base = float(np.median(speed["td3 (SB3)"]))
     table = {name: {"env_steps_per_s": float(np.median(v)), "x_sb3_td3": float(np.median(v)) / base, "all_repeats": v} for name, v in speed.items()}
     print(f"{'case':36s} {'steps/s':>8s} {'x SB3 TD3':>10s}")
