@@ -14,8 +14,9 @@ Every rl_zoo3 flag works (-n, --seed, -tb, --eval-freq, --eval-episodes, --save-
 --algo matd3 (caps_td3 with --env QuadrotorSARL-v0), --env by the algorithm, and the config file
 zoo_configs/<algo>.yml, or without --algo the quickstart: zoo_configs/quickstart.yml with
 -tb runs, --eval-freq 2000, --eval-episodes 3, --seed 0, --threads 1 (and --progress on a
-terminal), each where not given. The config is checked before anything runs, and a run that
-fails before saving a model leaves no folder behind.
+terminal), each where not given. The config is checked before anything runs (and -i refuses an
+actor-only save: it has no critics to train on), and a run that fails before saving a model leaves
+no folder behind.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from sb3_quadmarl import validation, zoo
+from sb3_quadmarl.common.actor_only import SavedWithoutCritics, check_trainable_file
 from sb3_quadmarl.envs.config import evaluation_env_kwargs
 from sb3_quadmarl.resume import checkpoint_info
 
@@ -56,6 +58,7 @@ def _peek(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("-conf", "--conf-file", default=None)
     parser.add_argument("-params", "--hyperparams", nargs="+", action=zoo.CheckedStoreDict, default=None)
     parser.add_argument("-f", "--log-folder", default="logs")
+    parser.add_argument("-i", "--trained-agent", default="")
     parser.add_argument("-n", "--n-timesteps", default=None)  # a string: the zoo's parser names a non-integer
     parser.add_argument("--env-kwargs", nargs="+", action=zoo.CheckedStoreDict, default=None)
     parser.add_argument("--eval-env-kwargs", nargs="+", default=None)
@@ -121,6 +124,11 @@ def prepare(argv: list[str], interactive: bool | None = None) -> list[str]:
     if conf_file is None:
         conf_file = str(zoo.CONFIG_DIR / ("quickstart.yml" if quickstart else f"{algo}.yml"))
         argv += ["--conf-file", conf_file]
+    if given.trained_agent and Path(given.trained_agent).is_file():  # a warm start needs trained critics to go on from
+        try:
+            check_trainable_file(given.trained_agent, "-i (a warm start)")
+        except SavedWithoutCritics as exc:
+            raise zoo.ConfigError(str(exc)) from exc
     if given.n_timesteps is not None and given.n_timesteps.lstrip("-").isdigit():
         # the zoo reads -n <= 0 as "the config's budget": refuse it rather than train that
         try:

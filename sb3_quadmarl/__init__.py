@@ -6,7 +6,7 @@ matplotlib or tensorboard and patches nothing (:func:`sb3_quadmarl.zoo.register`
 
 Imports run one way (tests/test_imports.py): jit <- dynamics <- physics <- validation <- envs <-
 controllers, evaluation <- common <- caps_td3, matd3 <- this package <- callbacks, resume, plots,
-deploy <- zoo <- zoo_scripts, experiments <- enjoy, record_video, export, and the scripts.
+deploy <- zoo <- zoo_scripts, experiments <- enjoy, record_video, export, trained_agents, and the scripts.
 """
 
 from sb3_quadmarl import jit as _jit  # noqa: F401  (first: numba caches keyed on every inlined source)

@@ -26,7 +26,7 @@ LAYERS = [
     {"callbacks", "resume", "plots", "deploy"},
     {"zoo"},
     {"zoo_scripts", "experiments"},
-    {"enjoy", "record_video", "export"},
+    {"enjoy", "record_video", "export", "trained_agents"},
 ]
 HEAVY = ("rl_zoo3", "optuna", "matplotlib", "tensorboard")
 

@@ -15,6 +15,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, ReplayB
 from stable_baselines3.common.utils import polyak_update, update_learning_rate
 from torch.nn import functional as F
 
+from sb3_quadmarl.common import actor_only as actor_only_saves
 from sb3_quadmarl.common.denormals import flush_denormal_scope
 from sb3_quadmarl.common.model_files import check_loads_as
 from sb3_quadmarl.common.optim import clip_grad_norms, frozen
@@ -49,6 +50,9 @@ class HookedTD3(TD3):
         gradients, losses and the optimizer stay fp32).
     :param flush_denormal: flush denormals to zero on every torch thread while ``learn()`` runs,
         and put each thread's setting back after it.
+
+    ``save(path, actor_only=True)`` writes the actor alone (:mod:`sb3_quadmarl.common.actor_only`);
+    ``load`` reads it back into a model whose ``actor_only`` is True: it predicts, and refuses to train.
     """
 
     def __init__(self, policy: str | type, env: GymEnv | str, *args: Any, max_grad_norm: float | None = None,
@@ -57,6 +61,7 @@ class HookedTD3(TD3):
         self.mixed_precision, self.flush_denormal, self.max_grad_norm = mixed_precision, flush_denormal, max_grad_norm
         self.final_action_noise, self.noise_decay_steps, self.sgdr_kwargs = final_action_noise, noise_decay_steps, sgdr_kwargs
         self.initial_action_noise: np.ndarray | None = None
+        self.actor_only = False  # True once loaded from an actor-only save (load() restores it)
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if _init_setup_model:
             self._setup_model()
@@ -68,6 +73,23 @@ class HookedTD3(TD3):
         if isinstance(path, (str, Path)):
             check_loads_as(cls, path)
         return super().load(path, *args, **kwargs)
+
+    def save(self, path: str | Path | io.BufferedIOBase, exclude: list[str] | None = None, include: list[str] | None = None,
+             actor_only: bool | None = None) -> None:
+        """SB3's ``save``; ``actor_only`` writes the actor's weights alone (what ``predict`` needs: no
+        critics, target networks, optimizer moments).
+
+        :param path: as SB3's. :param exclude: as SB3's. :param include: as SB3's.
+        :param actor_only: True: an actor-only save; False: the full save (refused for a model loaded
+            actor-only: it has no trained critics to write); None: as the model is.
+        """
+        if actor_only is False:
+            actor_only_saves.check_trainable(self, "a full save")
+        with actor_only_saves.saving_as(self, bool(actor_only) or self.actor_only):
+            super().save(path, exclude, include)
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return actor_only_saves.torch_save_params(self, super()._get_torch_save_params())
 
     def _setup_model(self) -> None:
         # a rate of 0 (rl_zoo3's enjoy) has no cycle down to eta_min: it stays 0
@@ -171,6 +193,7 @@ class HookedTD3(TD3):
         self.logger.record("train/actor_learning_rate", actor_lr)
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        actor_only_saves.check_trainable(self, "train()")
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         actor_losses, critic_losses = [], []
@@ -199,5 +222,6 @@ class HookedTD3(TD3):
 
     def learn(self: SelfHookedTD3, total_timesteps: int, callback: MaybeCallback = None, log_interval: int = 4, tb_log_name: str = "",
               reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfHookedTD3:
+        actor_only_saves.check_trainable(self, "learn()")  # before anything: no step is taken on random critics
         with flush_denormal_scope(True) if self.flush_denormal else nullcontext():
             return super().learn(total_timesteps, callback, log_interval, tb_log_name or type(self).__name__, reset_num_timesteps, progress_bar)

@@ -77,7 +77,12 @@ def detect_algo(model_path: Path) -> str:
     return algo
 
 
-def _run_settings(run_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+def run_settings(run_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A zoo run folder's ``<env>/args.yml`` and ``<env>/config.yml`` (empty if absent) as dicts;
+    ``ExportError`` for a folder with no or several ``args.yml``, or one that does not read.
+
+    :param run_dir: the run folder.
+    """
     args_files = sorted(run_dir.glob("*/args.yml"))
     if len(args_files) != 1:
         raise ExportError(f"{run_dir}: expected one <env>/args.yml, found {[str(p) for p in args_files]}")
@@ -109,7 +114,7 @@ def load_source(path: Path, algo: str | None = None, env_id: str | None = None, 
     if not path.exists():
         raise ExportError(f"{path} does not exist")
     run_dir = find_run_dir(path)
-    args, config = _run_settings(run_dir) if run_dir is not None else ({}, {})
+    args, config = run_settings(run_dir) if run_dir is not None else ({}, {})
     env_id = env_id or args.get("env")
     if env_id is None:
         raise ExportError(f"{path} is a bare model (no zoo run folder around it): pass --env (and --env-kwargs it was trained with)")

@@ -33,6 +33,14 @@ class QuadrotorVecEnv(TaskViews, VecEnv):
         self._steps = np.zeros(n_envs, dtype=np.int64)
         self._actions = np.zeros((n_envs,) + self.action_space.shape)
 
+    def seed_resets(self, seed: int) -> None:
+        """Seed the streams the automatic resets (after a crash or the time limit) draw their random
+        starts from, env ``k``'s from ``(seed, k)``; explicit resets' seeds and the physics' noise stay as they are.
+
+        :param seed: the seed.
+        """
+        self._rngs = [np.random.default_rng([int(seed), k]) for k in range(self.num_envs)]
+
     @property
     def core(self) -> QuadrotorCore:
         return self._core

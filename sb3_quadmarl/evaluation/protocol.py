@@ -26,7 +26,8 @@ class ProtocolConfig:
 
     :param n_starts: starts per psi0. :param yaw0_deg: initial heading errors [deg].
     :param duration_s: episode length [s]. :param cube: edge of the start cube [m].
-    :param seed: seed of the starts, and of PyBullet's sensor noise unless ``physics_kwargs`` names one.
+    :param seed: seed of the starts, of the random restarts that follow a crash (whose sensor noise
+        PyBullet draws from the stream every start shares), and of that noise unless ``physics_kwargs`` names one.
     :param goal_x: goal position x_d [m]; the start cube is centred on it.
     :param goal_heading_deg: commanded heading b1d about e3 from e1 [deg]; psi0 is measured from it.
     """
@@ -48,7 +49,9 @@ class ProtocolRow:
     """Result for one psi0, means over all flown steps of all starts: ex_cm (||e_x|| [cm]), eb1_deg
     (|e_b1| [deg]), crashes, smoothness (CAPS Sm of the thrusts scaled to [-1, 1]), thrust_rate_N
     (mean |dT| [N]); ex_final_cm, eb1_final_deg at the last step over the survivors (None if none);
-    trajectory (``record_start``): t, e_x, R, e_b1, thrusts per flown step and crash_t.
+    trajectory (``record_start``): t, e_x, R, e_b1, thrusts per flown step and crash_t;
+    per_start (``per_start``): per start, in start order, ex_cm and eb1_deg (means over its flown
+    steps), steps (flown), crashed, ex_final_cm and eb1_final_deg (None where it crashed).
     """
 
     yaw0_deg: float
@@ -61,11 +64,15 @@ class ProtocolRow:
     ex_final_cm: float | None = None
     eb1_final_deg: float | None = None
     trajectory: dict[str, list] | None = field(default=None, repr=False)
+    per_start: dict[str, list] | None = field(default=None, repr=False)
 
     def to_dict(self, with_trajectory: bool = False) -> dict:
+        """The row as a dict: the trajectory only ``with_trajectory``, the per-start values where recorded."""
         d = asdict(self)
         if not with_trajectory:
             d.pop("trajectory")
+        if d["per_start"] is None:
+            d.pop("per_start")
         return d
 
 
@@ -89,7 +96,8 @@ def protocol_steps(config: ProtocolConfig, dt: float) -> int:
 
 
 def run_protocol(policy: Predictor, task: str, config: ProtocolConfig = ProtocolConfig(), env_kwargs: dict | None = None,
-                 record_start: int | None = None, on_step: Callable[..., None] | None = None, overrides: dict | None = None) -> list[ProtocolRow]:
+                 record_start: int | None = None, on_step: Callable[..., None] | None = None, overrides: dict | None = None,
+                 per_start: bool = False) -> list[ProtocolRow]:
     """Fly ``policy`` (SB3's ``predict``) through the protocol in the ``task`` env (``"sarl"`` or ``"marl"``).
 
     :param policy: a model or controller. :param task: the env's task. :param config: the protocol.
@@ -98,12 +106,14 @@ def run_protocol(policy: Predictor, task: str, config: ProtocolConfig = Protocol
     :param on_step: called after every step as ``on_step(yaw0_deg, t, action, ex, eb1, rewards)``
         with every start's ||e_x|| [m], |e_b1| [rad] and agent rewards.
     :param overrides: env options laid over the evaluation env's (another physics, say).
+    :param per_start: also keep each start's own values (:attr:`ProtocolRow.per_start`).
     """
     kwargs = {**evaluation_env_kwargs(env_kwargs), **(overrides or {})}  # its own window, a fixed goal, the nominal vehicle
     if kwargs.get("physics") == "pybullet":  # seeded noise: the same numbers on every run
         kwargs["physics_kwargs"] = {"seed": config.seed, **kwargs.get("physics_kwargs", {})}
     n = config.n_starts
     env = QuadrotorVecEnv(task, n, **kwargs)
+    env.seed_resets(config.seed)  # a crashed start's restart draws noise from PyBullet's shared stream: the same restarts every run
     dt = env.config.dt  # the env's own period: an override may change it (dt)
     steps = protocol_steps(config, dt)
     env.max_episode_steps = steps + 1  # one step of slack: no episode is truncated (and auto-reset) inside the window
@@ -150,10 +160,23 @@ def run_protocol(policy: Predictor, task: str, config: ProtocolConfig = Protocol
                 ex_final_cm=float(100.0 * ex[-1, survivors].mean()) if len(survivors) else None,
                 eb1_final_deg=float(np.rad2deg(eb1[-1, survivors].mean())) if len(survivors) else None,
                 trajectory=traj if record_start is not None else None,
+                per_start=_per_start(ex, eb1, flown, alive) if per_start else None,
             ))
     finally:
         env.close()
     return rows
+
+
+def _per_start(ex: np.ndarray, eb1: np.ndarray, flown: np.ndarray, alive: np.ndarray) -> dict[str, list]:
+    """Each start's values from the (steps, n) errors [m, rad] and flown mask, and who survived."""
+    steps = flown.sum(axis=0)
+    return {
+        "ex_cm": [float(100.0 * ex[flown[:, k], k].mean()) for k in range(ex.shape[1])],
+        "eb1_deg": [float(np.rad2deg(eb1[flown[:, k], k].mean())) for k in range(ex.shape[1])],
+        "steps": steps.astype(int).tolist(), "crashed": (~alive).tolist(),
+        "ex_final_cm": [float(100.0 * ex[-1, k]) if alive[k] else None for k in range(ex.shape[1])],
+        "eb1_final_deg": [float(np.rad2deg(eb1[-1, k])) if alive[k] else None for k in range(ex.shape[1])],
+    }
 
 
 def format_table(rows: list[ProtocolRow], name: str = "") -> str:

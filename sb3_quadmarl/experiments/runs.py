@@ -93,7 +93,8 @@ def train_run(spec: RunSpec, run_dir: Path, ev: Evaluation, options: CheckpointO
     return True
 
 
-def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs: dict | None = None, record: bool = False) -> tuple[dict, dict]:
+def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs: dict | None = None, record: bool = False,
+                             per_start: bool = False) -> tuple[dict, dict]:
     """The protocol rows of ``policy`` per physics of ``ev`` (PyBullet: realistic preset, seed 0), and the trajectories.
 
     :param policy: a model or controller with ``predict``.
@@ -101,6 +102,7 @@ def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs:
     :param ev: the evaluation settings.
     :param env_kwargs: the env options the policy was trained with.
     :param record: whether to record the trajectory of ``ev.trajectory_start``.
+    :param per_start: whether each row also keeps every start's own values (``per_start``).
     """
     config = ProtocolConfig(n_starts=ev.protocol_starts, yaw0_deg=tuple(ev.yaw0_deg))
     rows, trajectories = {}, {}
@@ -109,7 +111,7 @@ def evaluate_policy_protocol(policy: Any, task: str, ev: Evaluation, env_kwargs:
         if physics == "pybullet":
             kwargs["physics_kwargs"] = {"preset": "realistic", "seed": 0}
         result = run_protocol(policy, task, config, env_kwargs=kwargs,
-                              record_start=ev.trajectory_start if record else None)
+                              record_start=ev.trajectory_start if record else None, per_start=per_start)
         rows[physics] = [r.to_dict() for r in result]
         if record:
             trajectories[physics] = max(result, key=lambda r: r.yaw0_deg).trajectory
