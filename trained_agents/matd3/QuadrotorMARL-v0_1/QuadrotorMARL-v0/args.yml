@@ -1,0 +1,17 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - matd3
+  - - conf_file
+    - /work/wt-runs/zoo_configs/matd3_recommended.yml
+  - - env
+    - QuadrotorMARL-v0
+  - - env_kwargs
+    - null
+  - - hyperparams
+    - {}
+  - - method
+    - ctde
+  - - n_timesteps
+    - 150000
+  - - seed
+    - 100
