@@ -15,6 +15,7 @@ import yaml
 from sb3_quadmarl import CAPSTD3, MATD3, QuadrotorVecEnv, validation, zoo
 from sb3_quadmarl.envs.config import TIME_LIMIT, InitialStateDistribution, QuadrotorEnvConfig
 from sb3_quadmarl.evaluation import ProtocolConfig
+from sb3_quadmarl.experiments.plan import load_plan
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -55,9 +56,15 @@ def test_every_shipped_config_and_the_defaults_pass():
     QuadrotorEnvConfig(), InitialStateDistribution(), ProtocolConfig()
     algo_of = {"td3": "td3", "quickstart": None}  # caps_td3*.yml are caps_td3's, the rest matd3's
     for path in sorted(zoo.CONFIG_DIR.glob("*.yml")):
-        if path.stem in ("ablation", "reproduce"):  # plans, not zoo configs
+        data = yaml.safe_load(path.read_text())
+        if "budgets" in data:  # a plan of benchmarks/reproduce.py, not a zoo config: each arm over its recipe
+            plan = load_plan(next(iter(data["budgets"])), path)
+            for run in plan.runs:
+                entry = {**yaml.safe_load(run.method.conf_path.read_text())[run.method.env], **run.overrides}
+                zoo.check_hyperparams(run.method.algo, entry, f"{path.name} ({run.name})")
+                zoo.check_env_kwargs(run.method.env, entry.get("env_kwargs"), f"{path.name} ({run.name})")
             continue
-        for env_id, entry in yaml.safe_load(path.read_text()).items():
+        for env_id, entry in data.items():
             algo = algo_of.get(path.stem, "caps_td3" if path.stem.startswith("caps_td3") else "matd3") or zoo.DEFAULT_ALGO[env_id]
             zoo.check_hyperparams(algo, dict(entry), path.name)
             zoo.check_env_kwargs(env_id, entry.get("env_kwargs"), path.name)

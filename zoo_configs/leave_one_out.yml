@@ -4,6 +4,8 @@
 # Seeds from 100 up: no earlier choice used them. Screen on 100-102; an arm whose interval overlaps the
 # recipe's gets 103-104, and so does the recipe (benchmarks/compare_arms.py: the rliable comparison, and
 # the command for those seeds). The two 512-wide arms (critic_512, paper) cost 4x the others and come last.
+methods:                           # CTDE only (the other methods and the evaluation as reproduce.yml's)
+  ctde: {algo: matd3, env: QuadrotorMARL-v0, conf: matd3.yml}
 budgets:
   screen:
     n_timesteps: 150000

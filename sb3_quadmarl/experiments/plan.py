@@ -136,7 +136,8 @@ def load_plan(budget: str, path: Path = PLAN_FILE, methods: list[str] | None = N
     """The runs of ``budget``, ordered seed-major, then arm (every method and arm has results early).
 
     :param budget: a budget of the plan file.
-    :param path: the plan file; one other than reproduce.yml without methods and evaluation takes theirs.
+    :param path: the plan file; one other than reproduce.yml without methods and evaluation takes theirs
+        (with methods of its own, reproduce.yml's recipes of those methods).
     :param methods: the methods to run (default: all).
     :param seeds: the seeds to run (default: the budget's).
     :param n_timesteps: env steps per run (default: the budget's).
@@ -149,7 +150,9 @@ def load_plan(budget: str, path: Path = PLAN_FILE, methods: list[str] | None = N
     data = _checked(yaml.safe_load(Path(path).read_text()), {"methods", "recipes", "budgets", "evaluation", "arms"}, str(path))
     if Path(path).resolve() != PLAN_FILE.resolve() and not {"methods", "evaluation"} <= set(data):
         base = yaml.safe_load(PLAN_FILE.read_text())
-        data = {"methods": base["methods"], "recipes": base.get("recipes", {}), "evaluation": base.get("evaluation", {}), **data}
+        own = data.get("methods")  # a plan of its own methods takes reproduce.yml's recipes for those methods only
+        recipes = {name: {m: c for m, c in confs.items() if own is None or m in own} for name, confs in (base.get("recipes") or {}).items()}
+        data = {"methods": base["methods"], "recipes": recipes, "evaluation": base.get("evaluation", {}), **data}
     all_methods = {
         name: Method(name=name, **_checked(m, {"algo", "env", "conf", "hyperparams"}, f"{path}: methods.{name}"))
         for name, m in data["methods"].items()
