@@ -1,0 +1,17 @@
+!!python/object/apply:collections.OrderedDict
+- - - algo
+    - caps_td3
+  - - conf_file
+    - /work/wt-runs/zoo_configs/caps_td3_recommended.yml
+  - - env
+    - QuadrotorSARL-v0
+  - - env_kwargs
+    - null
+  - - hyperparams
+    - {}
+  - - method
+    - sarl
+  - - n_timesteps
+    - 150000
+  - - seed
+    - 100
