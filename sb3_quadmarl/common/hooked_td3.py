@@ -171,9 +171,8 @@ class HookedTD3(TD3):
     def _update_targets(self) -> None:
         """TD3's soft update theta' <- (1 - tau) theta' + tau theta of the critics and the actor, in two
         foreach ops over all their tensors; batch-norm statistics copied (SB3 GH issue #996)."""
-        pairs = [(t, p) for online, target in ((self.critic, self.critic_target), (self.actor, self.actor_target))
-                 for p, t in zip(online.parameters(), target.parameters(), strict=True)]
-        targets, online = [t for t, _ in pairs], [p for _, p in pairs]
+        online, targets = zip(*[pair for net, target in ((self.critic, self.critic_target), (self.actor, self.actor_target))
+                                for pair in zip(net.parameters(), target.parameters(), strict=True)])
         with th.no_grad():
             th._foreach_mul_(targets, 1 - self.tau)
             th._foreach_add_(targets, online, alpha=self.tau)

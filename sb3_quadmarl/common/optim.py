@@ -65,10 +65,11 @@ def clip_grad_norms(groups: list[list[th.Tensor]], max_norm: float) -> None:
     groups = [g for g in groups if g]
     if not groups:
         return
-    norms = th._foreach_norm([g for group in groups for g in group])
+    grads = [g for group in groups for g in group]
+    norms = th._foreach_norm(grads)
     totals, start = [], 0
     for group in groups:  # each group's total norm, as get_total_norm computes it
         totals.append(th.linalg.vector_norm(th.stack(norms[start:start + len(group)]), 2.0))
         start += len(group)
     coefs = (max_norm / (th.stack(totals) + 1e-6)).clamp(max=1.0)
-    th._foreach_mul_([g for group in groups for g in group], [coef for coef, group in zip(coefs, groups) for _ in group])
+    th._foreach_mul_(grads, [coef for coef, group in zip(coefs, groups) for _ in group])
