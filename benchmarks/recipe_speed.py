@@ -18,6 +18,13 @@ is the first case; ``--cases`` times a subset, with its ratios to the first one 
 torch's profiler over a tenth of them) and prints where the time goes, by function and by torch op:
 
     python benchmarks/recipe_speed.py --profile --cases "CTDE recommended" --steps 2000
+
+``--against REV`` times the same cases on this tree and on git revision REV (a temporary worktree),
+each measurement a fresh process, the two trees alternating ``--repeats`` times, and reports each
+tree's median env steps per wall second and per second of the process's CPU time (with one torch
+thread the CPU time is the work, whatever else the machine runs) and their ratio:
+
+    python benchmarks/recipe_speed.py --against 824884c --cases "CTDE recommended" --steps 1000 --repeats 5
 """
 
 from __future__ import annotations
@@ -31,6 +38,9 @@ import os
 import platform
 import pstats
 import re
+import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from datetime import date
@@ -94,16 +104,61 @@ def make(case: str, folder: Path):
     return model.learn(WARMUP + 10)
 
 
-def interleaved_speeds(models: dict, steps: int, repeats: int) -> dict[str, list[float]]:
+def interleaved_speeds(models: dict, steps: int, repeats: int, cpu: dict | None = None) -> dict[str, list[float]]:
     """Env steps/s of each model's training in each of ``repeats`` rounds; a round trains every
-    model ``steps`` steps in turn, so a change of the machine's load falls on all of them alike."""
+    model ``steps`` steps in turn, so a change of the machine's load falls on all of them alike.
+    ``cpu``, where given, receives the same rounds in env steps per second of process CPU time."""
     speed: dict[str, list[float]] = {name: [] for name in models}
     for _ in range(repeats):
         for name, model in models.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             model.learn(steps, reset_num_timesteps=False)
             speed[name].append(steps / (time.perf_counter() - t0))
+            if cpu is not None:
+                cpu.setdefault(name, []).append(steps / (time.process_time() - c0))
     return speed
+
+
+def tree_speeds(root: Path, cases: list[str], steps: int, threads: int) -> dict[str, dict[str, float]]:
+    """One measurement of ``cases`` on the tree at ``root``: a fresh interpreter running this script
+    with ``root`` first on its path (its package and its zoo_configs/), each case timed once; per case
+    its env steps per wall second and per CPU second."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep),
+           "OMP_NUM_THREADS": str(threads)}
+    command = [sys.executable, __file__, "--print-json", "--root", str(root), "--steps", str(steps), "--threads", str(threads),
+               "--repeats", "1", "--cases", *cases]
+    out = subprocess.run(command, capture_output=True, text=True, env=env, cwd=root)
+    if out.returncode != 0:
+        last = (out.stderr.strip().splitlines() or ["(no output)"])[-1]
+        raise SystemExit(f"recipe_speed.py: timing on {root} failed: {last}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def against(rev: str, cases: list[str], steps: int, repeats: int, threads: int) -> dict:
+    """``cases`` timed on this tree and on git revision ``rev``, alternating fresh processes
+    ``repeats`` times; per tree and case the medians, and the ratios this tree / ``rev``."""
+    sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", "--short", f"{rev}^{{commit}}"], capture_output=True, text=True)
+    if sha.returncode != 0:
+        raise SystemExit(f"recipe_speed.py: --against {rev!r} names no commit of {ROOT}")
+    here = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    dirty = bool(subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True).stdout.strip())
+    trees = {"this tree": here + (" (with uncommitted changes)" if dirty else ""), rev: sha.stdout.strip()}
+    tmp = Path(tempfile.mkdtemp(prefix="recipe_speed_"))
+    other = tmp / "tree"
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "--quiet", str(other), trees[rev]], check=True)
+    runs: dict[str, dict[str, dict[str, list[float]]]] = {t: {c: {"wall": [], "cpu": []} for c in cases} for t in trees}
+    try:
+        for _ in range(repeats):
+            for tree, root in (("this tree", ROOT), (rev, other)):
+                for case, speed in tree_speeds(root, cases, steps, threads).items():
+                    for clock in ("wall", "cpu"):
+                        runs[tree][case][clock].append(speed[clock])
+    finally:
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(other)], capture_output=True)
+        shutil.rmtree(tmp, ignore_errors=True)
+    median = {t: {c: {k: float(np.median(v)) for k, v in clocks.items()} for c, clocks in per_case.items()} for t, per_case in runs.items()}
+    ratio = {c: {k: median["this tree"][c][k] / median[rev][c][k] for k in ("wall", "cpu")} for c in cases}
+    return {"trees": trees, "runs": runs, "median_env_steps_per_s": median, "ratio_this_to_rev": ratio}
 
 
 def profile(model, steps: int, top: int = 25) -> dict:
@@ -135,14 +190,23 @@ def main() -> None:
     parser.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES), metavar="CASE",
                         help=f"the cases to time (default: all); ratios are to the first one. Available: {list(CASES)}")
     parser.add_argument("--profile", action="store_true", help="profile each case's training instead of timing it")
+    parser.add_argument("--against", metavar="REV", default=None,
+                        help="time the cases on this tree and on git revision REV, alternating fresh processes (see above)")
     parser.add_argument("--out", type=Path, default=None, help="write the table (and the machine it ran on) here as JSON")
+    parser.add_argument("--print-json", action="store_true",
+                        help="print each case's env steps per wall and per CPU second as one JSON line (what --against reads)")
+    parser.add_argument("--root", type=Path, default=ROOT, help="the tree whose zoo_configs/ the cases read (default: this script's)")
     args = parser.parse_args()
     for flag in ("steps", "repeats", "threads"):
         if getattr(args, flag) < 1:
             parser.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")
+    global CONFIGS
+    CONFIGS = args.root.resolve() / "zoo_configs"
     missing = sorted({CASES[name][2] for name in args.cases if not (CONFIGS / CASES[name][2]).exists()})
     if missing:
-        parser.error(f"zoo_configs/ has no {', '.join(missing)}")
+        parser.error(f"{CONFIGS} has no {', '.join(missing)}")
+    if args.against and (args.profile or args.print_json):
+        parser.error("--against times whole trees; it does not go with --profile or --print-json")
     th.set_num_threads(args.threads)
     meta = {"date": date.today().isoformat(), "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
             "torch": th.__version__, "torch_threads": th.get_num_threads(), "first_case": args.cases[0]}
@@ -163,11 +227,34 @@ def main() -> None:
             args.out.parent.mkdir(parents=True, exist_ok=True)
             args.out.write_text(json.dumps({"meta": meta, "args": {k: str(v) for k, v in vars(args).items()}, "profiles": profiles}, indent=2))
         return
+    if args.against:
+        table = against(args.against, args.cases, args.steps, args.repeats, args.threads)
+        rev = args.against
+        print(f"this tree: {table['trees']['this tree']}; {rev}: {table['trees'][rev]}; medians of {args.repeats} alternating processes")
+        print(f"{'case':42s} {'tree':>10s} {'wall steps/s':>13s} {'CPU steps/s':>12s}")
+        for case in args.cases:
+            for tree in table["trees"]:
+                m = table["median_env_steps_per_s"][tree][case]
+                print(f"{case:42s} {tree[:10]:>10s} {m['wall']:13.1f} {m['cpu']:12.1f}")
+            r = table["ratio_this_to_rev"][case]
+            print(f"{case:42s} {'ratio':>10s} {r['wall']:13.2f} {r['cpu']:12.2f}")
+        if args.out:
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(json.dumps({"meta": meta, "args": {k: str(v) for k, v in vars(args).items()}, **table}, indent=2))
+        return
+    cpu: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         models = {name: make(name, Path(tmp) / str(i)) for i, name in enumerate(args.cases)}
-        speed = interleaved_speeds(models, args.steps, args.repeats)
+        speed = interleaved_speeds(models, args.steps, args.repeats, cpu)
         for model in models.values():
             model.env.close()
+    if args.print_json:
+        import sb3_quadmarl
+
+        if not Path(sb3_quadmarl.__file__).resolve().is_relative_to(args.root.resolve()):
+            raise SystemExit(f"recipe_speed.py: imported {sb3_quadmarl.__file__}, not the package under {args.root}")
+        print(json.dumps({name: {"wall": speed[name][0], "cpu": cpu[name][0]} for name in speed}))
+        return
     base = float(np.median(speed[args.cases[0]]))
     table = {name: {"config": CASES[name][2], "overrides": hyperparams_of(name), "env_steps_per_s": float(np.median(v)),
                     "ratio_to_first": float(np.median(v)) / base, "h_per_300k_steps": 300_000 / float(np.median(v)) / 3600}

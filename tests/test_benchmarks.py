@@ -167,3 +167,24 @@ def test_recipe_speed_profiles_where_a_recipes_training_spends_its_time(tmp_path
     assert profile["steps"] == 40 and profile["total_s"] > 0
     assert 0 < sum(row["own_share"] for row in profile["functions"]) <= 1.0 + 1e-9
     assert any("baddbmm" in row["op"] for row in profile["torch_ops"])  # the batched critics' layers
+
+
+@pytest.mark.skipif(not (ROOT / ".git").exists(), reason="needs the project's git history")
+def test_recipe_speed_against_a_revision_times_both_trees_in_fresh_processes(tmp_path: Path) -> None:
+    """--against REV: the same case on this tree and on REV's (a temporary worktree, removed after),
+    each tree's wall and CPU medians and their ratio; a revision that names no commit is one line."""
+    worktrees = subprocess.run(["git", "-C", str(ROOT), "worktree", "list"], capture_output=True, text=True).stdout
+    out = run_script("recipe_speed", "--against", "HEAD", "--cases", "SARL recommended", "--steps", "5", "--repeats", "1",
+                     "--out", str(tmp_path / "ab.json"))
+    assert out.returncode == 0, out.stderr
+    table = json.loads((tmp_path / "ab.json").read_text())
+    assert list(table["trees"]) == ["this tree", "HEAD"]
+    for tree in table["trees"]:
+        speed = table["median_env_steps_per_s"][tree]["SARL recommended"]
+        assert speed["wall"] > 0 and speed["cpu"] > 0
+    ratio = table["ratio_this_to_rev"]["SARL recommended"]
+    assert ratio["cpu"] == pytest.approx(table["median_env_steps_per_s"]["this tree"]["SARL recommended"]["cpu"]
+                                         / table["median_env_steps_per_s"]["HEAD"]["SARL recommended"]["cpu"])
+    assert subprocess.run(["git", "-C", str(ROOT), "worktree", "list"], capture_output=True, text=True).stdout == worktrees
+    bad = run_script("recipe_speed", "--against", "no-such-revision", "--cases", "SARL recommended", timeout=120)
+    assert bad.returncode != 0 and "--against 'no-such-revision' names no commit" in bad.stderr
