@@ -232,3 +232,23 @@ def test_bad_inputs_are_named_in_one_line(script, tmp_path: Path, capsys, case: 
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("compare_arms.py: error: ")
     assert re.search(message, err), err
+
+
+def test_the_paired_delta_holds_the_seed_fixed_where_the_unpaired_intervals_overlap() -> None:
+    """An arm exactly 1 cm worse than the recipe on each of its seeds, where the seeds themselves spread 2-9
+    cm: the unpaired mean intervals overlap, the paired delta is +1 with the interval [1, 1]; seeds only one
+    arm ran are left out of the pairs, and an arm sharing no seed has no paired delta."""
+    recipe = {100: 2.0, 101: 9.0, 102: 5.0, 103: 3.0}
+    results = [record("recipe", s, ex) for s, ex in recipe.items()]
+    results += [record("worse_by_1", s, recipe[s] + 1.0) for s in (100, 101, 102)] + [record("worse_by_1", 104, 50.0)]
+    results += [record("elsewhere", s, 4.0 + s % 2) for s in (200, 201)]
+    c = compare.compare_arms(results, reps=REPS)
+    w = row_of(c, "ex_ode_30", "worse_by_1")
+    assert w["overlaps_baseline"] is True
+    assert w["paired_seeds"] == [100, 101, 102]
+    assert w["paired_delta"] == pytest.approx(1.0) and w["paired_delta_ci"] == pytest.approx([1.0, 1.0])
+    e = row_of(c, "ex_ode_30", "elsewhere")
+    assert e["paired_seeds"] == [] and e["paired_delta"] is None and e["paired_delta_ci"] is None
+    assert row_of(c, "ex_ode_30", "recipe")["paired_delta"] is None
+    table = compare.markdown(c)
+    assert "| +1.00 [+1.00, +1.00] (3) |" in table

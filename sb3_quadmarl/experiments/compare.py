@@ -221,6 +221,24 @@ def probability_lower(baseline: np.ndarray, other: np.ndarray, reps: int = 2000,
     return float(points["p"]), np.asarray(intervals["p"], dtype=float).ravel().tolist()
 
 
+def paired_delta(baseline: list[tuple[int, float]], other: list[tuple[int, float]], reps: int = 2000, seed: int = 0) -> dict[str, Any]:
+    """The mean over the seeds both arms ran of (arm - baseline), with its stratified-bootstrap interval
+    over those seeds (None under two): what the arm changes where the seed's own luck is held fixed.
+
+    :param baseline: the baseline's (seed, value) pairs.
+    :param other: the arm's (seed, value) pairs.
+    :param reps: bootstrap replications.
+    :param seed: the bootstrap's seed.
+    """
+    base = dict(baseline)
+    seeds = [s for s, _ in other if s in base]
+    if not seeds:
+        return {"paired_seeds": [], "paired_delta": None, "paired_delta_ci": None}
+    diffs = np.array([v - base[s] for s, v in other if s in base])
+    stats = mean_and_iqm(diffs, reps, seed)
+    return {"paired_seeds": seeds, "paired_delta": stats["mean"], "paired_delta_ci": stats["mean_ci"]}
+
+
 def overlaps(a: list[float] | None, b: list[float] | None) -> bool | None:
     """Whether two closed intervals [lo, hi] share a point; None where either is missing.
 
@@ -234,8 +252,9 @@ def overlaps(a: list[float] | None, b: list[float] | None) -> bool | None:
 
 def compare_arms(results: list[dict], baseline: str = "recipe", model: str = "final", reps: int = 2000, seed: int = 0,
                  descriptions: dict[str, str] | None = None) -> dict[str, Any]:
-    """Every arm against the baseline, per metric: n, mean and IQM with intervals, range, delta of means
-    and P(baseline better); the arms whose mean interval overlaps the baseline's in a :data:`MAIN` metric,
+    """Every arm against the baseline, per metric: n, mean and IQM with intervals, range, delta of means,
+    the paired delta over the seeds both ran (with its interval) and P(baseline better); the arms whose
+    mean interval overlaps the baseline's in a :data:`MAIN` metric,
     and those with too few runs to tell (the baseline's included). The JSON of comparison.json.
 
     :param results: result records (``arm_of`` names their arm).
@@ -274,6 +293,9 @@ def compare_arms(results: list[dict], baseline: str = "recipe", model: str = "fi
                        if is_other else (None, None))
             row["p_baseline_better"], row["p_baseline_better_ci"] = p, p_ci
             row["overlaps_baseline"] = overlaps(row["mean_ci"], base["mean_ci"]) if is_other else None
+            row.update(paired_delta(by_arm[baseline].values[metric.name], by_arm[row["arm"]].values[metric.name], reps,
+                                    _stream(seed, metric.name, row["arm"], "paired")) if is_other
+                       else {"paired_seeds": [], "paired_delta": None, "paired_delta_ci": None})
         table[metric.name] = {"label": metric.label, "arms": rows}
     others = [a for a in order if a != baseline]
     overlapping = {name: [r["arm"] for r in table[name]["arms"] if r["overlaps_baseline"]] for name in MAIN}
@@ -304,18 +326,24 @@ def markdown(comparison: dict[str, Any]) -> str:
              f"Model: {comparison['model']}. Every metric is lower-is-better. Intervals: {pct} stratified-bootstrap percentile "
              f"intervals (rliable, {comparison['reps']} replications, seed {comparison['seed']}); none under {MIN_RUNS} runs. "
              f"IQM: the mean of the middle half of the runs (scipy's trim_mean at 25 %; the mean itself under 4 runs). "
-             f"Δ mean: the arm's mean minus `{base}`'s (+: the arm is worse). P({base} better): the probability that a run "
+             f"Δ mean: the arm's mean minus `{base}`'s (+: the arm is worse). Paired Δ: the mean over the seeds both ran "
+             f"of the arm's value minus `{base}`'s on the same seed (the same initial weights and warm-up), its interval "
+             f"bootstrapped over those seeds, their number in brackets. P({base} better): the probability that a run "
              f"of `{base}` has the lower value than a run of the arm (ties count half).", ""]
     for name, block in comparison["metrics"].items():
         lines += [f"## {name}: {block['label']}", "",
-                  f"| arm | description | n | mean [{pct} CI] | IQM [{pct} CI] | range | Δ mean vs {base} | P({base} better) [{pct} CI] |",
-                  "|---|---|---|---|---|---|---|---|"]
+                  f"| arm | description | n | mean [{pct} CI] | IQM [{pct} CI] | range | Δ mean vs {base} | paired Δ [{pct} CI] (seeds) "
+                  f"| P({base} better) [{pct} CI] |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for r in block["arms"]:
             p = "–" if r["p_baseline_better"] is None else _with_ci(r["p_baseline_better"], r["p_baseline_better_ci"])
             delta = "–" if r["delta_mean"] is None or r["arm"] == base else f"{r['delta_mean']:+.2f}"
             description = r["description"].replace("|", "\\|")  # a bar would end the cell
+            paired = "–" if r["paired_delta"] is None else (f"{r['paired_delta']:+.2f}" + (
+                "" if r["paired_delta_ci"] is None else f" [{r['paired_delta_ci'][0]:+.2f}, {r['paired_delta_ci'][1]:+.2f}]")
+                + f" ({len(r['paired_seeds'])})")
             lines.append(f"| {r['arm']} | {description} | {r['n']} | {_with_ci(r['mean'], r['mean_ci'])} | "
-                         f"{_with_ci(r['iqm'], r['iqm_ci'])} | {_number(r['min'])} – {_number(r['max'])} | {delta} | {p} |")
+                         f"{_with_ci(r['iqm'], r['iqm_ci'])} | {_number(r['min'])} – {_number(r['max'])} | {delta} | {paired} | {p} |")
         lines.append("")
     lines += [f"## Arms whose mean interval overlaps `{base}`'s", ""]
     for name in MAIN:
