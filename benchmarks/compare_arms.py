@@ -1,7 +1,8 @@
 #!/usr/bin/env python
 """The arms of a study against its baseline, with rliable: per arm and metric the number of seeds, the
 mean and the interquartile mean (IQM) with stratified-bootstrap 95 % intervals, the range over seeds,
-the delta of means and the probability that the baseline (the arm ``recipe``) beats the arm. After
+the delta of means, the paired delta over the seeds both ran (the seed's luck held fixed) and the
+probability that the baseline (the arm ``recipe``) beats the arm. After
 
     python benchmarks/reproduce.py --plan zoo_configs/leave_one_out.yml --budget screen --methods ctde --runs-dir logs/leave_one_out
 
@@ -17,6 +18,11 @@ docs/results/recommended/runs.json). Metrics are lower-is-better: ē_x (cm) and 
 protocol's rows, and crashes summed over every condition of a run. An arm with fewer than 2 seeds
 in a metric is listed with its n and point estimates but no interval (a bootstrap of one run is that
 run), and has no overlap verdict. The bootstrap is seeded (``--seed``), so the outputs reproduce.
+The study's published comparison and the ablation summary's leave-one-out rows:
+
+    python benchmarks/compare_arms.py --runs-dir docs/results/leave_one_out/arms --out docs/results/leave_one_out \\
+        --ablation docs/results/ablation.md
+
 Needs the stats extra: pip install -e ".[stats]".
 """
 
@@ -32,7 +38,8 @@ import matplotlib
 
 matplotlib.use("Agg")  # rliable's plot draws through pyplot
 
-from sb3_quadmarl.experiments.compare import MAIN, MIN_RUNS, CompareError, compare_arms, interval_figure, markdown, read_runs_dir, read_runs_json
+from sb3_quadmarl.experiments.compare import (MAIN, MIN_RUNS, CompareError, compare_arms, interval_figure, markdown, read_runs_dir, read_runs_json,
+                                              replace_block, summary_markdown)
 from sb3_quadmarl.experiments.plan import load_plan
 from sb3_quadmarl.zoo import CONFIG_DIR, ConfigError
 
@@ -53,6 +60,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstraps")
     p.add_argument("--next-seeds", type=int, nargs="+", default=[103, 104], help="the seeds the printed command trains")
     p.add_argument("--out", type=Path, default=None, help="output folder (default <runs-dir>/comparison)")
+    p.add_argument("--ablation", type=Path, default=None,
+                   help="a markdown file whose leave-one-out block (between its two marker lines) gets the summary table")
     return p.parse_args(argv)
 
 
@@ -82,16 +91,21 @@ def main(argv: list[str] | None = None) -> int:
         arms = load_plan(args.budget, args.plan, [args.method]).arms
         comparison = compare_arms(results, args.baseline, args.model, args.reps, args.seed, {a.name: a.description for a in arms})
         comparison["command"] = next_command(args, comparison["more_seeds"]) if comparison["more_seeds"] else None
+        ablation = replace_block(args.ablation.read_text(), summary_markdown(comparison)) if args.ablation else None
         out.mkdir(parents=True, exist_ok=True)
+        if ablation is not None:
+            args.ablation.write_text(ablation)
         (out / "comparison.md").write_text(markdown(comparison))
         (out / "comparison.json").write_text(json.dumps(comparison, indent=1))
         figure = interval_figure(comparison, out / "intervals.png")
-    except (CompareError, ConfigError, ImportError) as exc:
+    except (CompareError, ConfigError, ImportError, OSError) as exc:
         print(f"compare_arms.py: error: {exc}", file=sys.stderr)
         return 2
     print(markdown(comparison))
     for name in ("comparison.md", "comparison.json"):
         print(f"wrote {out / name}")
+    if args.ablation:
+        print(f"wrote the leave-one-out block of {args.ablation}")
     print(f"wrote {figure}" if figure else f"no intervals.png: no arm has {MIN_RUNS} runs or more in {', '.join(MAIN)}")
     print(f"overlapping {args.baseline!r} ({', '.join(MAIN)}): {', '.join(comparison['more_seeds']) or 'none'}")
     if comparison["command"]:

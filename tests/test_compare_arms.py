@@ -170,16 +170,27 @@ def write_runs(root: Path, runs: dict[str, list[float]]) -> None:
 def test_the_script_writes_the_tables_the_json_and_rliables_figure(tmp_path: Path) -> None:
     """End to end on a runs folder: comparison.md (a table per metric with the plan's descriptions),
     comparison.json (the numbers of the runs, not of the DTDE run or the failed attempt beside them),
-    intervals.png, and the reproduce.py command for the overlapping arm's next seeds."""
+    intervals.png, the reproduce.py command for the overlapping arm's next seeds, and the summary rows
+    written between the markers of an ablation file, the rest of it as it was."""
     runs = tmp_path / "runs"
     write_runs(runs, {"recipe": [4.0, 5.0, 6.0], "one_step": [4.5, 5.5, 6.5], "no_q_offset": [20.0, 21.0, 22.0]})
+    before, after = "# Ablation\n\nrows above\n", "\nrows below\n"
+    ablation = tmp_path / "ablation.md"
+    ablation.write_text(f"{before}{compare.BLOCK[0]}\nan old table\n{compare.BLOCK[1]}{after}")
     for stray in ("recipe/ctde_seed100.failed-20250101-000000", "recipe/dtde_seed100"):
         (runs / stray).mkdir()
         (runs / stray / "result.json").write_text(json.dumps(record("recipe", 100, 99.0)))
     out = subprocess.run([sys.executable, str(BENCHMARKS / "compare_arms.py"), "--runs-dir", str(runs), "--out", str(tmp_path / "cmp"),
-                          "--reps", str(REPS)], capture_output=True, text=True, timeout=300, cwd=ROOT)
+                          "--reps", str(REPS), "--ablation", str(ablation)], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     md = (tmp_path / "cmp" / "comparison.md").read_text()
+    text = ablation.read_text()
+    assert text.startswith(before + compare.BLOCK[0] + "\n| arm |") and text.endswith(compare.BLOCK[1] + after)
+    assert "an old table" not in text
+    rows = [line for line in text.splitlines() if line.startswith("| `")]
+    assert [row.split(" | ")[0] for row in rows] == ["| `recipe`", "| `one_step`", "| `no_q_offset`"]
+    assert rows[2].split(" | ")[3].endswith("; +16.00 [+16.00, +16.00] (3)")  # ē_x: 16 cm worse on each paired seed
+    assert rows[0] in md  # the same summary heads comparison.md
     data = json.loads((tmp_path / "cmp" / "comparison.json").read_text())
     assert (tmp_path / "cmp" / "intervals.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [md.count(f"## {m.name}: {m.label}") for m in compare.METRICS] == [1] * len(compare.METRICS)
@@ -208,6 +219,7 @@ def script(monkeypatch):
     ("runs-json missing", r"--runs-json \S+nothing.json does not exist"),
     ("not records", r"--runs-json \S+ is not a list of result records"),
     ("no model", r"no run has a 'best_protocol' model in its protocol"),
+    ("no markers", r"the file needs the lines '<!-- leave-one-out: start"),
 ])
 def test_bad_inputs_are_named_in_one_line(script, tmp_path: Path, capsys, case: str, message: str) -> None:
     runs = tmp_path / "runs"
@@ -221,6 +233,10 @@ def test_bad_inputs_are_named_in_one_line(script, tmp_path: Path, capsys, case: 
     elif case in ("runs-json missing", "not records"):
         (tmp_path / "bad.json").write_text(json.dumps({"method": "ctde"}))
         args = ["--runs-json", str(tmp_path / ("nothing.json" if case == "runs-json missing" else "bad.json")), "--out", str(tmp_path / "o")]
+    elif case == "no markers":
+        write_runs(runs, {"recipe": [4.0, 5.0]})
+        (tmp_path / "ablation.md").write_text("a summary without the block\n")
+        args += ["--ablation", str(tmp_path / "ablation.md")]
     elif case == "no model":
         write_runs(runs, {"recipe": [4.0, 5.0]})
         args += ["--model", "best_protocol"]
@@ -232,6 +248,8 @@ def test_bad_inputs_are_named_in_one_line(script, tmp_path: Path, capsys, case: 
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("compare_arms.py: error: ")
     assert re.search(message, err), err
+    if case == "no markers":
+        assert (tmp_path / "ablation.md").read_text() == "a summary without the block\n"  # nothing written
 
 
 def test_the_paired_delta_holds_the_seed_fixed_where_the_unpaired_intervals_overlap() -> None:

@@ -316,6 +316,55 @@ def _with_ci(x: float, ci: list[float] | None) -> str:
     return _number(x) if ci is None else f"{_number(x)} [{_number(ci[0])}, {_number(ci[1])}]"
 
 
+SUMMARY = {"ex_ode_30": "ē_x ODE 30° (cm)", "eb1_ode_30": "ē_b1 ODE 30° (deg)",  # the summary's metrics and their headers
+           "eb1_pybullet_150": "ē_b1 PyBullet 150° (deg)"}
+BLOCK = ("<!-- leave-one-out: start (benchmarks/compare_arms.py --ablation writes between these lines) -->",
+         "<!-- leave-one-out: end -->")
+
+
+def summary_markdown(comparison: dict[str, Any]) -> str:
+    """One row per arm: its seeds, and per :data:`SUMMARY` metric the mean with its interval and the paired
+    delta against the baseline with its; the crashes summed over its runs (the ablation summary's rows).
+
+    :param comparison: what :func:`compare_arms` returns.
+    """
+    base, metrics = comparison["baseline"], comparison["metrics"]
+    rows = {r["arm"]: {} for r in metrics["crashes"]["arms"]}
+    for name in (*SUMMARY, "crashes"):
+        for r in metrics[name]["arms"]:
+            rows.setdefault(r["arm"], {})[name] = r
+    head = " | ".join(f"{header}: mean [CI]; paired Δ [CI] (seeds)" for header in SUMMARY.values())
+    lines = [f"| arm | what it reverts | seeds | {head} | crashes |", "|---|---|---|" + "---|" * len(SUMMARY) + "---|"]
+    for arm, cells in rows.items():
+        first = next(iter(cells.values()))
+        out = [f"`{arm}`", first["description"].replace("|", "\\|"), ", ".join(map(str, first["seeds"]))]
+        for m in SUMMARY:
+            r = cells.get(m)
+            if r is None:
+                out.append("–")
+                continue
+            paired = "" if r["paired_delta"] is None else "; " + (f"{r['paired_delta']:+.2f}" + (
+                "" if r["paired_delta_ci"] is None else f" [{r['paired_delta_ci'][0]:+.2f}, {r['paired_delta_ci'][1]:+.2f}]")
+                + f" ({len(r['paired_seeds'])})")
+            out.append(_with_ci(r["mean"], r["mean_ci"]) + paired)
+        crashes = cells.get("crashes")
+        out.append("–" if crashes is None else f"{sum(crashes['values']):.0f}")
+        lines.append("| " + " | ".join(out) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def replace_block(text: str, table: str) -> str:
+    """``text`` with the lines between the :data:`BLOCK` markers replaced by ``table``.
+
+    :param text: a markdown file's text holding both markers once, in order.
+    :param table: what goes between them.
+    """
+    start, end = (text.find(marker) for marker in BLOCK)
+    if start < 0 or end < start or text.count(BLOCK[0]) != 1 or text.count(BLOCK[1]) != 1:
+        raise CompareError(f"the file needs the lines {BLOCK[0]!r} and {BLOCK[1]!r}, once each and in that order")
+    return text[: start + len(BLOCK[0])] + "\n" + table + text[end:]
+
+
 def markdown(comparison: dict[str, Any]) -> str:
     """comparison.md: one table per metric and the arms that get more seeds.
 
@@ -329,7 +378,8 @@ def markdown(comparison: dict[str, Any]) -> str:
              f"Δ mean: the arm's mean minus `{base}`'s (+: the arm is worse). Paired Δ: the mean over the seeds both ran "
              f"of the arm's value minus `{base}`'s on the same seed (the same initial weights and warm-up), its interval "
              f"bootstrapped over those seeds, their number in brackets. P({base} better): the probability that a run "
-             f"of `{base}` has the lower value than a run of the arm (ties count half).", ""]
+             f"of `{base}` has the lower value than a run of the arm (ties count half).", "",
+             "## Summary", "", summary_markdown(comparison)]
     for name, block in comparison["metrics"].items():
         lines += [f"## {name}: {block['label']}", "",
                   f"| arm | description | n | mean [{pct} CI] | IQM [{pct} CI] | range | Δ mean vs {base} | paired Δ [{pct} CI] (seeds) "
