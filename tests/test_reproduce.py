@@ -126,7 +126,7 @@ def test_command_writes_the_table_and_figures_and_skips_done_runs(tmp_path):
     assert "| CTDE | ours |" in md and "| | paper | 5.81 | 1.81 | 5.81 | 13.60 | 5.90 | 1.89 | 10.10 | 16.00 |" in md
     assert "| geometric | ours |" in md and "DTDE" not in md  # only what was run
     checks = json.loads((out / "targets.json").read_text())  # no DTDE run: no ordering check
-    assert [c["target"] for c in checks if "CTDE <= DTDE" in c["target"]] == [] and len(checks) == 5
+    assert [c["target"] for c in checks if "CTDE <= DTDE" in c["target"]] == [] and len(checks) == 7  # with every seed and the aim
     assert checks[-1]["passed"] and checks[-1]["target"].startswith("CTDE trains one seed in at most 1 h")  # its wall time
     assert not any("collapse" in c["target"] for c in checks)  # the quick budget keeps no best-protocol model
     assert "The reproduction's targets:" in md and "- missed: CTDE, training env, 30 deg" in md  # 600 steps
@@ -267,3 +267,28 @@ def test_output_folders_are_checked_before_any_training(tmp_path):
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2 and f"--out {blocker / 'out'}: cannot be created: {blocker} is a file" in proc.stderr
     assert not (tmp_path / "runs").exists()
+
+
+def test_every_ctde_seed_and_the_mean_aim_are_checked_and_the_seed_statistics_are_the_closed_forms():
+    """A CTDE row whose seeds fly 2, 4 and 9 cm: the mean (5.0) meets the paper's 5.81 but not the 4.0 aim,
+    seed 2 misses the every-seed target; over the seeds the mean is 5.0 inside its interval, the IQM of
+    three runs their mean, the range 2-9; a row of one seed gets no statistics."""
+    pytest.importorskip("rliable")
+    from sb3_quadmarl.experiments.report import markdown_seed_statistics, seed_statistics
+
+    row = {"method": "ctde", "physics": "ode", "yaw0_deg": 30, "ex_cm": 5.0, "eb1_deg": 1.5, "crashes": 0, "n_starts": 300,
+           "train_steps": 150_000, "seed_ids": [0, 1, 2], "ex_cm_per_seed": [2.0, 4.0, 9.0], "eb1_deg_per_seed": [1.0, 1.5, 2.0]}
+    checks = {c["target"]: c for c in target_checks([row])}
+    every = checks["every CTDE seed: e_x (training env, 30 deg) <= 5.81 cm"]
+    assert not every["passed"] and every["detail"] == "seed 0: 2.00, seed 1: 4.00, seed 2: 9.00"
+    assert not checks["CTDE mean e_x (training env, 30 deg) <= 4.0 cm (the aim)"]["passed"]
+    assert checks["CTDE, training env, 30 deg: e_x <= 5.81 cm and e_b1 <= 1.81 deg"]["passed"]
+    assert target_checks([{**row, "ex_cm_per_seed": [2.0, 4.0, 5.8], "ex_cm": 3.93}])[1:3] == [
+        {"target": "every CTDE seed: e_x (training env, 30 deg) <= 5.81 cm", "passed": True, "detail": "seed 0: 2.00, seed 1: 4.00, seed 2: 5.80"},
+        {"target": "CTDE mean e_x (training env, 30 deg) <= 4.0 cm (the aim)", "passed": True, "detail": "3.93 cm"}]
+    (stats,) = seed_statistics([row, {**row, "physics": "pybullet", "seed_ids": [0], "ex_cm_per_seed": [3.0], "eb1_deg_per_seed": [2.0]}], reps=200)
+    ex = stats["ex_cm"]
+    assert ex["mean"] == pytest.approx(5.0) and ex["iqm"] == pytest.approx(5.0) and (ex["min"], ex["max"]) == (2.0, 9.0)
+    assert 2.0 <= ex["mean_ci"][0] < 5.0 < ex["mean_ci"][1] <= 9.0
+    assert stats["eb1_deg"]["mean"] == pytest.approx(1.5)
+    assert "| CTDE | training env 30° | 0, 1, 2 | 5.00 [" in markdown_seed_statistics([stats])

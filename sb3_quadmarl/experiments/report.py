@@ -10,6 +10,7 @@ import numpy as np
 
 from sb3_quadmarl.controllers import GeometricController
 from sb3_quadmarl.envs.vec_env import QuadrotorVecEnv
+from sb3_quadmarl.experiments.compare import MIN_RUNS, mean_and_iqm
 from sb3_quadmarl.experiments.plan import Evaluation, run_name
 from sb3_quadmarl.experiments.runs import RESTORED, TRAJECTORIES, evaluate_policy_protocol
 from sb3_quadmarl.plots import learning_curves, trajectory_figure
@@ -98,7 +99,52 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def seed_statistics(rows: list[dict], reps: int = 2000, seed: int = 0) -> list[dict]:
+    """Per (method, physics, psi0) row of two seeds or more, ē_x and ē_b1 over its seeds: the mean and
+    the IQM with rliable's stratified-bootstrap 95 % intervals, and the range.
+
+    :param rows: :func:`table_rows`' rows.
+    :param reps: bootstrap replications.
+    :param seed: the bootstrap's seed (each row and metric draws its own stream from it).
+    """
+    out = []
+    for i, r in enumerate(r for r in rows if len(r.get("ex_cm_per_seed", [])) >= MIN_RUNS):
+        stats = {}
+        for j, key in enumerate(("ex_cm", "eb1_deg")):
+            values = np.asarray(r[f"{key}_per_seed"], dtype=float)
+            stats[key] = {**mean_and_iqm(values, reps, seed + 2 * i + j), "min": float(values.min()), "max": float(values.max())}
+        out.append({"method": r["method"], "physics": r["physics"], "yaw0_deg": r["yaw0_deg"], "seeds": r["seed_ids"], **stats})
+    return out
+
+
+def markdown_seed_statistics(stats: list[dict]) -> str:
+    """The over-seeds table: a line per method and condition."""
+    def cell(x: dict) -> str:
+        return (f"{x['mean']:.2f} [{x['mean_ci'][0]:.2f}, {x['mean_ci'][1]:.2f}] | {x['iqm']:.2f} [{x['iqm_ci'][0]:.2f}, {x['iqm_ci'][1]:.2f}] | "
+                f"{x['min']:.2f} – {x['max']:.2f}")
+
+    lines = ["| method | condition | seeds | ē_x mean [95% CI] | ē_x IQM [95% CI] | ē_x range | ē_b1 mean [95% CI] | ē_b1 IQM [95% CI] | ē_b1 range |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in stats:
+        where = f"{'training env' if r['physics'] == 'ode' else 'PyBullet'} {r['yaw0_deg']}°"
+        lines.append(f"| {r['method'].upper()} | {where} | {', '.join(map(str, r['seeds']))} | {cell(r['ex_cm'])} | {cell(r['eb1_deg'])} |")
+    return "\n".join(lines)
+
+
+def seed_statistics_section(rows: list[dict]) -> str:
+    """table.md's over-seeds section: the table, or why it is not there (one seed a row, or no rliable)."""
+    if not any(len(r.get("ex_cm_per_seed", [])) >= MIN_RUNS for r in rows):
+        return ""
+    try:
+        stats = seed_statistics(rows)
+    except ImportError:
+        return "\n\nOver the seeds: `pip install -e \".[stats]\"` (rliable) adds the means' and IQMs' intervals here.\n"
+    return ("\n\nOver the seeds (final ē_x [cm] and ē_b1 [deg] of each seed; the mean and the interquartile mean with 95 % "
+            "stratified-bootstrap intervals, rliable, 2000 replications, seed 0; the range):\n\n" + markdown_seed_statistics(stats) + "\n")
+
+
 TARGET_STEPS = 300_000  # a fifth of the paper's 1.5M
+EX_AIM_CM = 4.0  # the CTDE mean e_x (training env, 30 deg) aimed at: better than the paper's 5.81
 WALL_AIM_H = 1.0  # hours to train one seed on the 2-core machine, two runs side by side
 
 
@@ -131,6 +177,11 @@ def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None
         if row := cells.get(("ctde", physics, yaw0)):
             check(f"CTDE, {where}, {yaw0} deg: e_x <= {ex_paper} cm and e_b1 <= {eb1_paper} deg",
                   row["ex_cm"] <= ex_paper and row["eb1_deg"] <= eb1_paper, f"{row['ex_cm']:.2f} cm, {row['eb1_deg']:.2f} deg")
+    if (row := cells.get(("ctde", "ode", 30))) and row.get("ex_cm_per_seed"):
+        per_seed = list(zip(row["seed_ids"], row["ex_cm_per_seed"]))
+        check(f"every CTDE seed: e_x (training env, 30 deg) <= {PAPER_TABLE['ctde'][('ode', 30)][0]} cm",
+              all(ex <= PAPER_TABLE["ctde"][("ode", 30)][0] for _, ex in per_seed), ", ".join(f"seed {s}: {ex:.2f}" for s, ex in per_seed))
+        check(f"CTDE mean e_x (training env, 30 deg) <= {EX_AIM_CM} cm (the aim)", row["ex_cm"] <= EX_AIM_CM, f"{row['ex_cm']:.2f} cm")
     crashes = sum(r["crashes"] for r in ctde)
     check("no CTDE crash in any condition", crashes == 0, f"{crashes} of {sum(r['n_starts'] for r in ctde)} starts crashed")
     steps = max(r["train_steps"] for r in ctde)
@@ -143,8 +194,9 @@ def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None
               all(ex <= (1 + COLLAPSE_TOLERANCE) * b for _, ex, b in pairs),
               ", ".join(f"seed {s}: {ex:.2f} against {b:.2f} cm ({ex / b:.2f}x)" for s, ex, b in pairs))
     if walls := ctde[0].get("wall_h_per_seed"):
+        cpus = ctde[0].get("cpu_h_per_seed") or [None] * len(walls)
         check(f"CTDE trains one seed in at most {WALL_AIM_H:g} h (the aim)", max(walls) <= WALL_AIM_H,
-              ", ".join(f"seed {s}: {h:.2f} h" for s, h in zip(ctde[0]["seed_ids"], walls)))
+              ", ".join(f"seed {s}: {h:.2f} h" + ("" if c is None else f" ({c:.2f} CPU h)") for s, h, c in zip(ctde[0]["seed_ids"], walls, cpus)))
     return checks
 
 
@@ -180,7 +232,7 @@ def _write_tables(results: list[dict], run_root: Path, out: Path, ev: Evaluation
         table, md, targets = out / fname, out / fname.replace(".json", ".md"), out / fname.replace("table", "targets")
         checks = target_checks(rows, tables["best_protocol"] if model == "final" else None)  # collapse: final against best
         table.write_text(json.dumps(rows, indent=1))
-        md.write_text(markdown_table(rows) + "\n\nThe reproduction's targets:\n\n" + markdown_checks(checks) + "\n")
+        md.write_text(markdown_table(rows) + seed_statistics_section(rows) + "\n\nThe reproduction's targets:\n\n" + markdown_checks(checks) + "\n")
         targets.write_text(json.dumps(checks, indent=1))
         written.update({fname: table, md.name: md, targets.name: targets})
     written["runs.json"] = out / "runs.json"
