@@ -138,9 +138,9 @@ def seed_statistics_section(rows: list[dict]) -> str:
     try:
         stats = seed_statistics(rows)
     except ImportError:
-        return "\n\nOver the seeds: `pip install -e \".[stats]\"` (rliable) adds the means' and IQMs' intervals here.\n"
+        return "\n\nOver the seeds: `pip install -e \".[stats]\"` (rliable) adds the means' and IQMs' intervals here."
     return ("\n\nOver the seeds (final ē_x [cm] and ē_b1 [deg] of each seed; the mean and the interquartile mean with 95 % "
-            "stratified-bootstrap intervals, rliable, 2000 replications, seed 0; the range):\n\n" + markdown_seed_statistics(stats) + "\n")
+            "stratified-bootstrap intervals, rliable, 2000 replications, seed 0; the range):\n\n" + markdown_seed_statistics(stats))
 
 
 TARGET_STEPS = 300_000  # a fifth of the paper's 1.5M
