@@ -65,12 +65,15 @@ def test_an_arm_worse_in_every_seed_than_every_recipe_seed_has_the_recipe_better
 
 def test_the_mean_iqm_range_and_crashes_are_the_closed_forms() -> None:
     """Mean: numpy's; IQM: scipy's 25 % trimmed mean (it drops a quarter of 8 runs at each end); range:
-    min and max; crashes: the sum over the run's four conditions."""
+    min and max; crashes: the sum over the run's four conditions; CPU hours: the record's cpu_s / 3600, a
+    run that did not count it left out."""
     rng = np.random.default_rng(7)
     recipe, arm = rng.uniform(3, 9, 8), rng.uniform(3, 9, 5)
     crashes = [(i % 2, 0, i, 1) for i in range(8)]
     results = [record("recipe", 100 + i, ex, crashes=crashes[i]) for i, ex in enumerate(recipe)]
     results += [record("lr_paper", 100 + i, ex) for i, ex in enumerate(arm)]
+    for i, res in enumerate(results[:8]):
+        res["cpu_s"] = None if i == 0 else 1800.0 * i
     c = compare.compare_arms(results, reps=REPS)
     for name, values in (("recipe", recipe), ("lr_paper", arm)):
         r = row_of(c, "ex_ode_30", name)
@@ -81,6 +84,8 @@ def test_the_mean_iqm_range_and_crashes_are_the_closed_forms() -> None:
     assert row_of(c, "ex_ode_30", "recipe")["iqm"] != pytest.approx(np.mean(recipe))  # the trim drops runs here
     assert row_of(c, "crashes", "recipe")["values"] == [float(sum(k)) for k in crashes]
     assert row_of(c, "crashes", "recipe")["mean"] == pytest.approx(np.mean([sum(k) for k in crashes]))
+    cpu = row_of(c, "cpu_h", "recipe")
+    assert cpu["seeds"] == list(range(101, 108)) and cpu["values"] == pytest.approx([0.5 * i for i in range(1, 8)])
 
 
 def test_intervals_hold_their_estimate_and_reproduce_with_the_seed() -> None:

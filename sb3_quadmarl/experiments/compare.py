@@ -30,13 +30,16 @@ class CompareError(ValueError):
 
 @dataclass(frozen=True)
 class Metric:
-    """One lower-is-better number per run, read from its protocol rows.
+    """One lower-is-better number per run, read from its protocol rows or from the record itself.
 
     :param name: its key in the outputs.
     :param label: what it is and under which condition, for the tables.
-    :param field: the protocol row's field (``ex_cm``, ``eb1_deg``, ``crashes``).
+    :param field: the protocol row's field (``ex_cm``, ``eb1_deg``, ``crashes``), or with ``per_run``
+        the record's (``cpu_s``).
     :param physics: the backend of the row (None: summed over every row of the run).
     :param yaw0_deg: the initial heading error of the row (None: summed over every row).
+    :param per_run: the value is the record's ``field``, whatever the model (divided by ``scale``).
+    :param scale: the record's value is divided by this (seconds to hours: 3600).
     """
 
     name: str
@@ -44,12 +47,19 @@ class Metric:
     field: str
     physics: str | None = None
     yaw0_deg: float | None = None
+    per_run: bool = False
+    scale: float = 1.0
 
-    def of(self, protocol: dict[str, list[dict]]) -> float | None:
-        """The run's value from one model's protocol ({physics: rows}); None where the run lacks the condition.
+    def of(self, protocol: dict[str, list[dict]], result: dict | None = None) -> float | None:
+        """The run's value from one model's protocol ({physics: rows}) or from its record; None where the
+        run lacks the condition or the field.
 
         :param protocol: ``result["protocol"][model]``.
+        :param result: the run's record (for a ``per_run`` metric).
         """
+        if self.per_run:
+            value = (result or {}).get(self.field)
+            return None if value is None else float(value) / self.scale
         if self.physics is None:
             return float(sum(row[self.field] for rows in protocol.values() for row in rows))
         rows = [r for r in protocol.get(self.physics, []) if float(r["yaw0_deg"]) == self.yaw0_deg]
@@ -62,6 +72,7 @@ METRICS = (
     Metric("ex_pybullet_150", "ē_x (cm), PyBullet (realistic preset), ψ0 = 150°", "ex_cm", "pybullet", 150.0),
     Metric("eb1_pybullet_150", "ē_b1 (deg), PyBullet (realistic preset), ψ0 = 150°", "eb1_deg", "pybullet", 150.0),
     Metric("crashes", "crashes, summed over every condition of the run (each physics and ψ0)", "crashes"),
+    Metric("cpu_h", "CPU hours of the run's training (its process CPU time, one torch thread)", "cpu_s", per_run=True, scale=3600.0),
 )
 MAIN = ("ex_ode_30", "eb1_pybullet_150")  # an arm whose mean interval overlaps the recipe's in one of them gets more seeds
 
@@ -152,7 +163,7 @@ def scores_by_arm(results: list[dict], model: str = "final") -> dict[str, ArmSco
             continue
         scores.seeds.append(seed)
         for metric in METRICS:
-            if (value := metric.of(protocol)) is not None:
+            if (value := metric.of(protocol, res)) is not None:
                 scores.values[metric.name].append((seed, value))
     if not any(s.seeds for s in out.values()):
         raise CompareError(f"no run has a {model!r} model in its protocol")
@@ -317,7 +328,7 @@ def _with_ci(x: float, ci: list[float] | None) -> str:
 
 
 SUMMARY = {"ex_ode_30": "ē_x ODE 30° (cm)", "eb1_ode_30": "ē_b1 ODE 30° (deg)",  # the summary's metrics and their headers
-           "eb1_pybullet_150": "ē_b1 PyBullet 150° (deg)"}
+           "eb1_pybullet_150": "ē_b1 PyBullet 150° (deg)", "cpu_h": "CPU h"}
 BLOCK = ("<!-- leave-one-out: start (benchmarks/compare_arms.py --ablation writes between these lines) -->",
          "<!-- leave-one-out: end -->")
 
