@@ -69,16 +69,16 @@ CASES = {
 }
 
 
-def hyperparams_of(case: str) -> dict:
-    """The hyperparameters laid over ``case``'s zoo config: its own, and updates from env step
-    :data:`WARMUP`."""
+def hyperparams_of(case: str, configs: Path = CONFIGS) -> dict:
+    """The hyperparameters laid over ``case``'s zoo config (in ``configs``): its own, and updates from
+    env step :data:`WARMUP`."""
     algo, env_id, conf, extra = CASES[case]
     extra = dict(extra)
     width = extra.pop("critic_width", None)
     if width is not None:
         from sb3_quadmarl import zoo
 
-        policy_kwargs = zoo.load_config(CONFIGS / conf, env_id).get("policy_kwargs", "")
+        policy_kwargs = zoo.load_config(configs / conf, env_id).get("policy_kwargs", "")
         policy_kwargs, n = re.subn(r"critic_net_arch=\[\d+, \d+\]", f"critic_net_arch=[{width}, {width}]", policy_kwargs)
         if n != 1:
             raise ValueError(f"{case}: {conf} names no critic_net_arch=[w, w] in its policy_kwargs to widen")
@@ -86,19 +86,19 @@ def hyperparams_of(case: str) -> dict:
     return {**extra, "learning_starts": WARMUP}
 
 
-def make(case: str, folder: Path):
-    """``case``'s model as train.py would build it (the zoo's experiment manager, seed 0), its run
-    files written under ``folder``; trained up to the first updates."""
+def make(case: str, folder: Path, configs: Path = CONFIGS):
+    """``case``'s model as train.py would build it (the zoo's experiment manager, seed 0) from its config
+    in ``configs``, its run files written under ``folder``; trained up to the first updates."""
     from rl_zoo3.exp_manager import ExperimentManager
 
     from sb3_quadmarl import zoo
 
     zoo.register()
     algo, env_id, conf, _ = CASES[case]
-    hyperparams = hyperparams_of(case)
-    args = argparse.Namespace(algo=algo, env=env_id, seed=0, conf_file=str(CONFIGS / conf), hyperparams=hyperparams)
+    hyperparams = hyperparams_of(case, configs)
+    args = argparse.Namespace(algo=algo, env=env_id, seed=0, conf_file=str(configs / conf), hyperparams=hyperparams)
     exp = ExperimentManager(args, algo, env_id, str(folder), eval_freq=-1, hyperparams=hyperparams, seed=0, verbose=0,
-                            config=str(CONFIGS / conf))
+                            config=str(configs / conf))
     with contextlib.redirect_stdout(io.StringIO()):  # the zoo prints the env options
         model, _ = exp.setup_experiment()
     return model.learn(WARMUP + 10)
@@ -200,11 +200,10 @@ def main() -> None:
     for flag in ("steps", "repeats", "threads"):
         if getattr(args, flag) < 1:
             parser.error(f"--{flag} must be >= 1, got {getattr(args, flag)}")
-    global CONFIGS
-    CONFIGS = args.root.resolve() / "zoo_configs"
-    missing = sorted({CASES[name][2] for name in args.cases if not (CONFIGS / CASES[name][2]).exists()})
+    configs = args.root.resolve() / "zoo_configs"
+    missing = sorted({CASES[name][2] for name in args.cases if not (configs / CASES[name][2]).exists()})
     if missing:
-        parser.error(f"{CONFIGS} has no {', '.join(missing)}")
+        parser.error(f"{configs} has no {', '.join(missing)}")
     if args.against and (args.profile or args.print_json):
         parser.error("--against times whole trees; it does not go with --profile or --print-json")
     th.set_num_threads(args.threads)
@@ -214,7 +213,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             profiles = {}
             for i, name in enumerate(args.cases):
-                model = make(name, Path(tmp) / str(i))
+                model = make(name, Path(tmp) / str(i), configs)
                 profiles[name] = profile(model, args.steps)
                 model.env.close()
                 print(f"== {name}: {args.steps / profiles[name]['total_s']:.1f} env steps/s under cProfile")
@@ -244,7 +243,7 @@ def main() -> None:
         return
     cpu: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        models = {name: make(name, Path(tmp) / str(i)) for i, name in enumerate(args.cases)}
+        models = {name: make(name, Path(tmp) / str(i), configs) for i, name in enumerate(args.cases)}
         speed = interleaved_speeds(models, args.steps, args.repeats, cpu)
         for model in models.values():
             model.env.close()
@@ -256,7 +255,7 @@ def main() -> None:
         print(json.dumps({name: {"wall": speed[name][0], "cpu": cpu[name][0]} for name in speed}))
         return
     base = float(np.median(speed[args.cases[0]]))
-    table = {name: {"config": CASES[name][2], "overrides": hyperparams_of(name), "env_steps_per_s": float(np.median(v)),
+    table = {name: {"config": CASES[name][2], "overrides": hyperparams_of(name, configs), "env_steps_per_s": float(np.median(v)),
                     "ratio_to_first": float(np.median(v)) / base, "h_per_300k_steps": 300_000 / float(np.median(v)) / 3600}
              for name, v in speed.items()}
     print(f"{'case':42s} {'steps/s':>8s} {'x first':>8s} {'h / 300k':>9s}")
