@@ -432,7 +432,9 @@ def interval_figure(comparison: dict[str, Any], path: Path, metric_names: tuple[
     points = {a: np.array([blocks[n][a][k] for n in metric_names for k in ("mean", "iqm")]) for a in arms}
     intervals = {a: np.array([blocks[n][a][f"{k}_ci"] for n in metric_names for k in ("mean", "iqm")]).T for a in arms}
     titles = [f"{n}: {'mean' if k == 'mean' else 'IQM'}" for n in metric_names for k in ("mean", "iqm")]
-    fig, _ = plot_utils.plot_interval_estimates(points, intervals, titles, algorithms=arms[::-1], row_height=0.5,
+    height = max(0.5 * len(arms), 1.8)  # inches: room for the x label under few arms
+    fig, _ = plot_utils.plot_interval_estimates(points, intervals, titles, algorithms=arms[::-1], row_height=height / len(arms),
+                                                xlabel_y_coordinate=-0.5 / height,  # below the tick labels (~0.4 in)
                                                 xlabel=f"lower is better ({comparison['confidence']:.0%} intervals; ē_x in cm, ē_b1 in deg)")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
