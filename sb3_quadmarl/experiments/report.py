@@ -1,5 +1,6 @@
-"""The reproduction's outputs from finished runs: the table (paper layout, ``table.json``), the
-learning-curve figure, the trajectory figures and the raw per-run JSON."""
+"""The reproduction's outputs from finished runs: the table (paper layout, ``table.json``) with its
+over-seeds statistics and targets, the learning-curve figure, the trajectory figures and the raw
+per-run JSON."""
 
 from __future__ import annotations
 
@@ -153,8 +154,9 @@ COLLAPSE_TOLERANCE = 0.25  # a final model more than 25 % worse than the run's b
 
 def target_checks(rows: list[dict], best_protocol_rows: list[dict] | None = None) -> list[dict]:
     """The reproduction's targets, each {"target", "passed", "detail"}: e_x ordered CTDE <= DTDE < SARL,
-    CTDE within the paper's errors, no CTDE crash, at most a fifth of the paper's steps, no collapse and
-    at most 1 h per seed; checks of what was not run are left out.
+    CTDE within the paper's errors (on the mean and on every seed), the mean under :data:`EX_AIM_CM`, no
+    CTDE crash, at most a fifth of the paper's steps, no collapse and at most 1 h per seed (CPU hours
+    beside); checks of what was not run are left out.
 
     :param rows: :func:`table_rows`' rows of the final models.
     :param best_protocol_rows: those of the best-protocol models (for the collapse check).
