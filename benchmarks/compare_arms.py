@@ -44,6 +44,8 @@ from sb3_quadmarl.experiments.plan import load_plan
 from sb3_quadmarl.zoo import CONFIG_DIR, ConfigError
 
 PLAN = CONFIG_DIR / "leave_one_out.yml"
+PUBLISHED = Path(__file__).resolve().parents[1] / "docs" / "results"  # result.json copies, not a folder to train in
+TRAIN_RUNS = "logs/leave_one_out"  # where the printed command trains when the results read are the published ones
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -73,7 +75,13 @@ def next_command(args: argparse.Namespace, arms: list[str]) -> str:
     plan = plan.relative_to(Path.cwd()) if plan.is_relative_to(Path.cwd()) else plan  # zoo_configs/... from the checkout
     words = ["python", "benchmarks/reproduce.py", "--plan", str(plan), "--budget", args.budget, "--methods", args.method,
              "--seeds", *map(str, args.next_seeds), "--arms", *arms]
-    return shlex.join(words + (["--runs-dir", str(args.runs_dir)] if args.runs_dir else []))
+    if args.runs_dir is None:
+        return shlex.join(words)
+    if not args.runs_dir.resolve().is_relative_to(PUBLISHED):
+        return shlex.join(words + ["--runs-dir", str(args.runs_dir)])
+    # the published copies: train in a runs folder that starts from them (their runs are skipped, not retrained)
+    copy = f"mkdir -p {TRAIN_RUNS} && cp -r {shlex.quote(str(args.runs_dir))}/. {TRAIN_RUNS}/"
+    return f"{copy} && {shlex.join(words + ['--runs-dir', TRAIN_RUNS])}"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -275,3 +275,16 @@ def test_the_paired_delta_holds_the_seed_fixed_where_the_unpaired_intervals_over
     assert row_of(c, "ex_ode_30", "recipe")["paired_delta"] is None
     table = compare.markdown(c)
     assert "| +1.00 [+1.00, +1.00] (3) |" in table
+
+
+def test_the_next_command_trains_in_a_runs_folder_never_in_the_published_copies(script, tmp_path: Path, monkeypatch) -> None:
+    """Read from docs/results/..., the printed command first copies those results into logs/leave_one_out
+    (so their runs are skipped) and trains there; read from a runs folder, it trains in that folder."""
+    monkeypatch.chdir(ROOT)
+    args = script.parse_args(["--runs-dir", "docs/results/leave_one_out/arms"])
+    command = script.next_command(args, ["one_step"])
+    copy, train = command.split(" && python ")
+    assert copy == "mkdir -p logs/leave_one_out && cp -r docs/results/leave_one_out/arms/. logs/leave_one_out/"
+    assert train.endswith("--arms recipe one_step --runs-dir logs/leave_one_out") and "docs/results" not in train
+    own = script.next_command(script.parse_args(["--runs-dir", str(tmp_path / "runs")]), ["one_step"])
+    assert own.startswith("python benchmarks/reproduce.py ") and own.endswith(f"--runs-dir {tmp_path / 'runs'}")
