@@ -327,6 +327,12 @@ def _with_ci(x: float, ci: list[float] | None) -> str:
     return _number(x) if ci is None else f"{_number(x)} [{_number(ci[0])}, {_number(ci[1])}]"
 
 
+def _paired(r: dict[str, Any]) -> str:
+    """A row's paired delta, its interval where it has one, and its number of seeds: ``+1.00 [+0.50, +1.50] (3)``."""
+    ci = r["paired_delta_ci"]
+    return f"{r['paired_delta']:+.2f}" + ("" if ci is None else f" [{ci[0]:+.2f}, {ci[1]:+.2f}]") + f" ({len(r['paired_seeds'])})"
+
+
 SUMMARY = {"ex_ode_30": "ē_x ODE 30° (cm)", "eb1_ode_30": "ē_b1 ODE 30° (deg)",  # the summary's metrics and their headers
            "eb1_pybullet_150": "ē_b1 PyBullet 150° (deg)", "cpu_h": "CPU h"}
 BLOCK = ("<!-- leave-one-out: start (benchmarks/compare_arms.py --ablation writes between these lines) -->",
@@ -354,10 +360,7 @@ def summary_markdown(comparison: dict[str, Any]) -> str:
             if r is None:
                 out.append("–")
                 continue
-            paired = "" if r["paired_delta"] is None else "; " + (f"{r['paired_delta']:+.2f}" + (
-                "" if r["paired_delta_ci"] is None else f" [{r['paired_delta_ci'][0]:+.2f}, {r['paired_delta_ci'][1]:+.2f}]")
-                + f" ({len(r['paired_seeds'])})")
-            out.append(_with_ci(r["mean"], r["mean_ci"]) + paired)
+            out.append(_with_ci(r["mean"], r["mean_ci"]) + ("" if r["paired_delta"] is None else "; " + _paired(r)))
         crashes = cells.get("crashes")
         out.append("–" if crashes is None else f"{sum(crashes['values']):.0f}")
         lines.append("| " + " | ".join(out) + " |")
@@ -400,9 +403,7 @@ def markdown(comparison: dict[str, Any]) -> str:
             p = "–" if r["p_baseline_better"] is None else _with_ci(r["p_baseline_better"], r["p_baseline_better_ci"])
             delta = "–" if r["delta_mean"] is None or r["arm"] == base else f"{r['delta_mean']:+.2f}"
             description = r["description"].replace("|", "\\|")  # a bar would end the cell
-            paired = "–" if r["paired_delta"] is None else (f"{r['paired_delta']:+.2f}" + (
-                "" if r["paired_delta_ci"] is None else f" [{r['paired_delta_ci'][0]:+.2f}, {r['paired_delta_ci'][1]:+.2f}]")
-                + f" ({len(r['paired_seeds'])})")
+            paired = "–" if r["paired_delta"] is None else _paired(r)
             lines.append(f"| {r['arm']} | {description} | {r['n']} | {_with_ci(r['mean'], r['mean_ci'])} | "
                          f"{_with_ci(r['iqm'], r['iqm_ci'])} | {_number(r['min'])} – {_number(r['max'])} | {delta} | {paired} | {p} |")
         lines.append("")
